@@ -1,0 +1,113 @@
+"""
+Disturbances of the paper's scenarios (simulation scenario 2, experiment scenario 2); no ROS.
+
+Each torque disturbance is a callable of time returning N m on the pendulum joint.
+They compose by summation with :class:`Sum`.
+"""
+from dataclasses import dataclass
+import math
+
+
+def _check(name, value, minimum=0.0):
+    if not math.isfinite(value) or value < minimum:
+        raise ValueError(f'{name} must be finite and >= {minimum}, got {value!r}')
+
+
+@dataclass(frozen=True)
+class NoDisturbance:
+    """Zero torque."""
+
+    def __call__(self, t: float) -> float:
+        """Return 0 N m."""
+        return 0.0
+
+
+@dataclass(frozen=True)
+class Sawtooth:
+    """
+    Rising sawtooth 0..amplitude with ``period``, active on [start, start + duration).
+
+    Simulation scenario 2: 0.3 N m from t = 4 s for 3 s; the paper gives no period.
+    """
+
+    amplitude: float = 0.3
+    start: float = 4.0
+    duration: float = 3.0
+    period: float = 1.0
+
+    def __post_init__(self):
+        """Validate the shape."""
+        _check('sawtooth duration', self.duration)
+        _check('sawtooth start', self.start)
+        if not math.isfinite(self.amplitude):
+            raise ValueError('sawtooth amplitude must be finite')
+        if not (math.isfinite(self.period) and self.period > 0.0):
+            raise ValueError(f'sawtooth period must be > 0, got {self.period!r}')
+
+    def __call__(self, t: float) -> float:
+        """Torque at time ``t``."""
+        if not self.start <= t < self.start + self.duration:
+            return 0.0
+        phase = ((t - self.start) / self.period) % 1.0
+        return self.amplitude * phase
+
+
+@dataclass(frozen=True)
+class BiasedSine:
+    """D = offset + amplitude sin(omega t) on [start, end); scenario 2: 0.1 sin(15 t) + 0.15."""
+
+    offset: float = 0.15
+    amplitude: float = 0.1
+    omega: float = 15.0
+    start: float = 10.0
+    end: float = 13.0
+
+    def __post_init__(self):
+        """Validate the interval."""
+        for name in ('offset', 'amplitude', 'omega', 'start', 'end'):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f'sine {name} must be finite')
+        if self.end < self.start:
+            raise ValueError('sine end must not precede its start')
+
+    def __call__(self, t: float) -> float:
+        """Torque at time ``t``."""
+        if not self.start <= t < self.end:
+            return 0.0
+        return self.offset + self.amplitude * math.sin(self.omega * t)
+
+
+@dataclass(frozen=True)
+class Sum:
+    """The sum of several disturbances."""
+
+    parts: tuple = ()
+
+    def __call__(self, t: float) -> float:
+        """Sum of the parts at time ``t``."""
+        return sum(part(t) for part in self.parts)
+
+
+@dataclass(frozen=True)
+class AddedMass:
+    """
+    A mass ``mass`` at distance ``arm`` on the body during ``intervals`` (experiment scenario 2).
+
+    The paper adds it during [10.5, 16.5] s and [21, 26] s and gives neither value nor position.
+    """
+
+    mass: float = 0.0
+    arm: float = 0.0
+    intervals: tuple = ()
+
+    def __post_init__(self):
+        """Validate mass, arm and intervals."""
+        _check('added mass', self.mass)
+        _check('added mass arm', self.arm)
+        for start, end in self.intervals:
+            if not (math.isfinite(start) and math.isfinite(end) and end >= start):
+                raise ValueError(f'bad added-mass interval {(start, end)!r}')
+
+    def active(self, t: float) -> bool:
+        """Whether the mass is on the body at time ``t``."""
+        return self.mass > 0.0 and any(a <= t < b for a, b in self.intervals)

@@ -1,0 +1,78 @@
+"""
+The simulated IWIP plant: eq. 28 with uncertainty, disturbances, added mass, sensor; no ROS.
+
+Used alike by the offline simulator and the ROS ``plant`` node.
+"""
+import math
+
+import numpy as np
+
+from .disturbances import AddedMass, NoDisturbance
+from .model import LumpedParams, NOMINAL, rk4_step
+from .sensor import SensorModel
+
+
+class Plant:
+    """
+    Integrates eq. 28 over each control period with the torque held (zero-order hold).
+
+    ``uncertainty`` = (dI0, dm0) scales the plant's own I0 and m0 (scenario 1); controllers
+    keep the nominal values. The torque is clamped to ``torque_limit``; a fall
+    (|theta1| > ``fall_limit``) freezes the state and sets ``fallen``.
+    """
+
+    def __init__(self, theta0: float = 0.2, nominal: LumpedParams = NOMINAL,
+                 uncertainty=(0.0, 0.0), disturbance=NoDisturbance(),
+                 added_mass: AddedMass = AddedMass(), sensor: SensorModel = None,
+                 torque_limit: float = 5.0, fall_limit: float = 1.0, substeps: int = 4):
+        """Build the plant at rest at ``theta0`` rad."""
+        if not (math.isfinite(torque_limit) and torque_limit > 0.0):
+            raise ValueError(f'torque_limit must be > 0, got {torque_limit!r}')
+        if not (math.isfinite(fall_limit) and 0.0 < fall_limit <= math.pi):
+            raise ValueError(f'fall_limit must be in (0, pi], got {fall_limit!r}')
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f'substeps must be a positive integer, got {substeps!r}')
+        if not math.isfinite(theta0):
+            raise ValueError(f'theta0 must be finite, got {theta0!r}')
+        self.params = nominal.scaled(*uncertainty)
+        self.disturbance = disturbance
+        self.added_mass = added_mass
+        self.sensor = sensor if sensor is not None else SensorModel()
+        self.torque_limit = float(torque_limit)
+        self.fall_limit = float(fall_limit)
+        self.substeps = int(substeps)
+        self.t = 0.0
+        self.x = np.array([float(theta0), 0.0, 0.0, 0.0])
+        self.fallen = False
+        self.applied_torque = 0.0
+
+    def params_at(self, t: float) -> LumpedParams:
+        """Return the plant's I0, m0 at time ``t`` (with the added mass when it is on)."""
+        if self.added_mass.active(t):
+            return self.params.with_added_mass(self.added_mass.mass, self.added_mass.arm)
+        return self.params
+
+    def clamp(self, torque: float) -> float:
+        """Return the torque applied: 0 for a non-finite command, else clamped to the limit."""
+        if not math.isfinite(torque):
+            return 0.0
+        return max(-self.torque_limit, min(self.torque_limit, float(torque)))
+
+    def step(self, torque: float, h: float) -> np.ndarray:
+        """Apply ``torque`` (clamped) for ``h`` seconds and return the new true state."""
+        if not (math.isfinite(h) and h > 0.0):
+            raise ValueError(f'step must be finite and > 0, got {h!r}')
+        self.applied_torque = self.clamp(torque)
+        if not self.fallen:
+            x = rk4_step(self.x, self.applied_torque, self.disturbance, self.t, h,
+                         self.params_at(self.t), self.substeps)
+            if abs(x[0]) > self.fall_limit or not np.all(np.isfinite(x)):
+                self.fallen = True
+            else:
+                self.x = x
+        self.t += h
+        return self.x
+
+    def measure(self) -> tuple:
+        """Measured (theta1, theta2, wheel_speed) through the sensor model."""
+        return self.sensor.measure(self.x)

@@ -1,0 +1,88 @@
+"""
+Named readings of the paper's gain tables (paper-notes.md); no ROS.
+
+Each preset says what it assumes. Controller presets give a ``kind`` ('rise' or 'smc'),
+a gain set and the control period they are meant for; Levant presets give L and
+(lambda0, lambda1, lambda2).
+"""
+from dataclasses import dataclass
+
+from .controllers import RiseGains, SmcGains
+
+
+@dataclass(frozen=True)
+class ControllerPreset:
+    """A controller reading: kind, gains, the period it needs, and what it assumes."""
+
+    kind: str
+    gains: object
+    period: float
+    doc: str
+
+
+@dataclass(frozen=True)
+class LevantPreset:
+    """A Levant differentiator reading: L, (lambda0, lambda1, lambda2), what it assumes."""
+
+    lipschitz: float
+    lambdas: tuple
+    doc: str
+
+
+CONTROLLER_PRESETS = {
+    'table2-theta0': ControllerPreset('rise', RiseGains(
+        alpha1=15.3, alpha2=1.5, beta=14.05, ks=125.0, torque_scale=0.0092,
+        use_initial_e2=True, torque_limit=5.0), 1e-3,
+        'Table 2 gains, tau = Theta0 u with Theta0 = 0.0092, with the -(ks+1) e2(0) term of '
+        'eq. 47, 5 N m limit. Stable at 1 kHz with about 1 N m peak torque; slower than '
+        'Table 3. The package default.'),
+    'table2-tau-u': ControllerPreset('rise', RiseGains(
+        alpha1=15.3, alpha2=1.5, beta=14.05, ks=125.0, torque_scale=1.0,
+        use_initial_e2=False, torque_limit=1000.0), 2e-4,
+        'Table 2 gains read as tau = u (N m), without the e2(0) term: reproduces Table 3 '
+        'closely but asks for hundreds of N m and needs a period below 2 I0/(ks+1) = 0.7 ms; '
+        'meant for 0.2 ms. The 1000 N m limit is effectively none.'),
+    'table5-theta0': ControllerPreset('rise', RiseGains(
+        alpha1=7.3, alpha2=3.2, beta=14.05, ks=19.09, torque_scale=0.0092,
+        use_initial_e2=True, torque_limit=5.0), 1e-3,
+        'Table 5 (experiment) gains with tau = Theta0 u: known to fall over (paper-notes.md); '
+        'kept to show it.'),
+    'table5-tau-u': ControllerPreset('rise', RiseGains(
+        alpha1=7.3, alpha2=3.2, beta=14.05, ks=19.09, torque_scale=1.0,
+        use_initial_e2=True, torque_limit=2.0), 1e-3,
+        'Table 5 gains with tau = u saturated at 2 N m: settles into a limit cycle rather '
+        'than converging (paper-notes.md); the real command was scaled or saturated.'),
+    'smc-paper-like': ControllerPreset('smc', SmcGains(
+        surface_slope=2.0, switching_gain=1.2, boundary_layer=0.2,
+        equivalent_control=True, torque_limit=5.0), 1e-3,
+        'First-order SMC (law not in the paper): slow surface lambda = 2 1/s and K = 1.2 N m, '
+        'as the paper\'s SMC numbers suggest, with the nominal equivalent control.'),
+}
+
+DEFAULT_PRESET = {'rise': 'table2-theta0', 'smc': 'smc-paper-like'}
+
+LEVANT_PRESETS = {
+    'standard': LevantPreset(
+        1000.0, (1.1, 1.5, 2.0),
+        'Levant (2003) gains for n = 2 with L = 1000 rad/s^3, which bounds the closed-loop '
+        'jerk of theta1 under the default RISE (smaller L loses the transient).'),
+    'standard-3': LevantPreset(
+        1000.0, (1.1, 1.5, 3.0), 'The other standard n = 2 set, lambda2 = 3, L = 1000.'),
+    'table5': LevantPreset(
+        1.0, (110.0, 80.0, 50.0),
+        'Table 5 lambdas with L = 1: the constants absorb L; they imply no single L.'),
+}
+
+
+def controller_preset(name: str) -> ControllerPreset:
+    """Look up a controller preset; unknown names raise ValueError listing the known ones."""
+    if name not in CONTROLLER_PRESETS:
+        raise ValueError(f'unknown preset {name!r}; choose one of {sorted(CONTROLLER_PRESETS)}')
+    return CONTROLLER_PRESETS[name]
+
+
+def levant_preset(name: str) -> LevantPreset:
+    """Look up a Levant preset; unknown names raise ValueError listing the known ones."""
+    if name not in LEVANT_PRESETS:
+        raise ValueError(f'unknown Levant preset {name!r}; choose one of {sorted(LEVANT_PRESETS)}')
+    return LEVANT_PRESETS[name]

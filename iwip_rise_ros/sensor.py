@@ -1,0 +1,37 @@
+"""Sensor model: encoder quantisation and Gaussian noise on the pendulum angle; no ROS."""
+import math
+
+import numpy as np
+
+
+class SensorModel:
+    """
+    Measures the plant: noisy, quantised pendulum angle; wheel angle and speed as measured.
+
+    ``noise_std`` [rad] is Gaussian noise on the angles, ``encoder_cpr`` counts per revolution
+    (0 disables quantisation). The wheel speed is measured directly (tachometer), unquantised.
+    """
+
+    def __init__(self, noise_std: float = 0.0, encoder_cpr: int = 0, seed: int = 0):
+        """Validate and seed the noise generator."""
+        if not (math.isfinite(noise_std) and noise_std >= 0.0):
+            raise ValueError(f'noise_std must be finite and >= 0, got {noise_std!r}')
+        if int(encoder_cpr) != encoder_cpr or encoder_cpr < 0:
+            raise ValueError(f'encoder_cpr must be a non-negative integer, got {encoder_cpr!r}')
+        self.noise_std = float(noise_std)
+        self.encoder_cpr = int(encoder_cpr)
+        self._rng = np.random.default_rng(seed)
+
+    def quantise(self, angle: float) -> float:
+        """Round ``angle`` to the encoder's resolution."""
+        if self.encoder_cpr == 0:
+            return angle
+        step = 2.0 * math.pi / self.encoder_cpr
+        return step * round(angle / step)
+
+    def measure(self, x) -> tuple:
+        """Return measured (theta1, theta2, wheel_speed) for plant state ``x``."""
+        noise = self._rng.normal(0.0, self.noise_std, 2) if self.noise_std > 0.0 else (0.0, 0.0)
+        theta1 = self.quantise(x[0] + noise[0])
+        theta2 = self.quantise(x[2] + noise[1])
+        return theta1, theta2, float(x[3])

@@ -1,0 +1,121 @@
+"""``iwip sim``: the offline closed loop (plant, sensor, estimator, controller) without ROS."""
+import csv
+import json
+import math
+import sys
+
+from .controllers import RiseController, SmcController
+from .differentiators import ESTIMATORS, make_estimator
+from .plant import Plant
+from .presets import DEFAULT_PRESET, controller_preset, levant_preset
+from .scenarios import scenario
+from .sensor import SensorModel
+from .simulation import CSV_COLUMNS, run_closed_loop
+
+CONTROLLERS = {'rise': RiseController, 'smc': SmcController}
+
+
+def add_arguments(parser):
+    """Declare the flags of ``iwip sim``."""
+    parser.add_argument('--controller', choices=sorted(CONTROLLERS),
+                        help='default: the preset\'s kind, else rise')
+    parser.add_argument('--estimator', default='levant', choices=ESTIMATORS + ('true',),
+                        help='velocity estimator; "true" feeds the true state (default levant)')
+    parser.add_argument('--preset', help='controller preset (default: table2-theta0 for rise, '
+                                         'smc-paper-like for smc)')
+    parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
+    parser.add_argument('--scenario', default='nominal', help='scenario name (scenarios.py)')
+    parser.add_argument('--duration', type=float, help='run length [s] (default: scenario)')
+    parser.add_argument('--period', type=float, help='control period [s] (default: preset)')
+    parser.add_argument('--noise-std', type=float, help='angle noise std [rad]')
+    parser.add_argument('--encoder-cpr', type=int, help='encoder counts per revolution')
+    parser.add_argument('--uncertainty', type=float, help='plant I0 and m0 error, fraction')
+    parser.add_argument('--theta0', type=float, help='initial pendulum angle [rad]')
+    parser.add_argument('--seed', type=int, default=0, help='noise seed')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--csv', metavar='FILE', help='write one row per control period')
+
+
+def resolve_controller(kind, preset_name):
+    """Return (kind, preset name, preset) from the --controller and --preset flags."""
+    if preset_name is None:
+        kind = kind or 'rise'
+        preset_name = DEFAULT_PRESET[kind]
+    preset = controller_preset(preset_name)
+    if kind is not None and kind != preset.kind:
+        raise ValueError(f'preset {preset_name!r} is for the {preset.kind} controller, '
+                         f'not {kind}')
+    return preset.kind, preset_name, preset
+
+
+def build(args):
+    """Build (plant, estimator, controller, scenario, period) from parsed flags."""
+    kind, preset_name, preset = resolve_controller(args.controller, args.preset)
+    scen = scenario(args.scenario).with_overrides(
+        theta0=args.theta0, uncertainty=args.uncertainty, noise_std=args.noise_std,
+        encoder_cpr=args.encoder_cpr, duration=args.duration)
+    period = preset.period if args.period is None else args.period
+    if not (math.isfinite(period) and period > 0.0):
+        raise ValueError(f'--period must be > 0, got {period!r}')
+    sensor = SensorModel(scen.noise_std, scen.encoder_cpr, args.seed)
+    plant = Plant(scen.theta0, uncertainty=(scen.uncertainty, scen.uncertainty),
+                  disturbance=scen.disturbance, added_mass=scen.added_mass, sensor=sensor,
+                  torque_limit=preset.gains.torque_limit)
+    estimator = None
+    if args.estimator != 'true':
+        lev = levant_preset(args.levant_preset)
+        estimator = make_estimator(args.estimator, lev.lipschitz, lev.lambdas)
+        estimator.reset(scen.theta1_hat0)
+    controller = CONTROLLERS[kind](preset.gains)
+    return plant, estimator, controller, scen, period, preset_name
+
+
+def summary(result, kind, estimator, duration, period) -> dict:
+    """Return the JSON summary of a run (``iwip experiment`` writes the same keys)."""
+    c = result.columns
+    m = result.metrics()
+    return {
+        'controller': kind, 'estimator': estimator, 'duration': duration, 'period': period,
+        'fell': bool(result.fell),
+        'final': {'theta1': float(c['theta1'][-1]), 'theta1_dot': float(c['theta1_dot'][-1]),
+                  'wheel_speed': float(c['theta2_dot'][-1])},
+        'metrics': m,
+    }
+
+
+def format_table(summary_: dict) -> str:
+    """Format a human-readable metrics table of a summary."""
+    m = summary_['metrics']
+    lines = [f"controller {summary_['controller']}, estimator {summary_['estimator']}, "
+             f"{summary_['duration']:g} s at {summary_['period'] * 1e3:g} ms, "
+             f"fell: {summary_['fell']}",
+             f"{'error':<28}{'ISE':>12}{'IAE':>12}{'RMSE':>12}"]
+    for key, label in (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1')):
+        e = m[key]
+        lines.append(f"{label:<28}{e['ise']:>12.5g}{e['iae']:>12.5g}{e['rmse']:>12.5g}")
+    lines.append(f"E_tau {m['e_tau']:.5g}  peak torque {m['peak_torque']:.4g} N m  "
+                 f"torque TV {m['torque_tv']:.5g} N m  settling {m['settling_time']:.3g} s")
+    f = summary_['final']
+    lines.append(f"final theta1 {f['theta1']:.3e} rad, theta1_dot {f['theta1_dot']:.3e} rad/s, "
+                 f"wheel {f['wheel_speed']:.3e} rad/s")
+    return '\n'.join(lines)
+
+
+def run(args) -> int:
+    """Run ``iwip sim``; exit code 0, or 1 if the pendulum fell."""
+    plant, estimator, controller, scen, period, _ = build(args)
+    kind = 'rise' if isinstance(controller, RiseController) else 'smc'
+    result = run_closed_loop(plant, estimator, controller, scen.duration, period)
+    out = summary(result, kind, args.estimator, scen.duration, period)
+    if args.csv:
+        with open(args.csv, 'w', newline='') as handle:
+            writer = csv.writer(handle)
+            writer.writerow(CSV_COLUMNS)
+            rows = zip(*(result.columns[name] for name in CSV_COLUMNS))
+            writer.writerows([f'{v:.10g}' for v in row] for row in rows)
+    if args.json:
+        json.dump(out, sys.stdout)
+        print()
+    else:
+        print(format_table(out))
+    return 1 if result.fell else 0

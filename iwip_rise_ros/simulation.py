@@ -1,0 +1,55 @@
+"""Offline closed loop in one process, no ROS: plant -> sensor -> estimator -> controller."""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .metrics import compute_metrics, tracking_reference
+from .model import NOMINAL
+
+CSV_COLUMNS = ('t', 'theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'theta1_meas',
+               'theta1_est', 'theta1_dot_est', 'torque', 'disturbance')
+
+
+@dataclass
+class RunResult:
+    """Arrays of one run, one row per control period (see ``CSV_COLUMNS``)."""
+
+    columns: dict
+    fell: bool
+
+    def metrics(self, window=None) -> dict:
+        """Compute the evaluation indices of the run (metrics.compute_metrics)."""
+        c = self.columns
+        ref = tracking_reference(c['theta1'], c['theta1_dot'], c['theta2_dot'], NOMINAL)
+        return compute_metrics(c['t'], c['theta1'], ref, c['torque'], window)
+
+
+def run_closed_loop(plant, estimator, controller, duration: float, period: float) -> RunResult:
+    """
+    Run for ``duration`` s at ``period`` s; ``estimator`` None feeds the true state.
+
+    At each sample t_k: measure, estimate, compute the torque, hold it over [t_k, t_k+1).
+    """
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f'duration must be > 0, got {duration!r}')
+    if not (math.isfinite(period) and 0.0 < period <= duration):
+        raise ValueError(f'period must be in (0, duration], got {period!r}')
+    n = int(round(duration / period))
+    rows = np.empty((n, len(CSV_COLUMNS)))
+    for k in range(n):
+        x = plant.x.copy()
+        t = plant.t
+        theta1_meas, _, wheel_speed = plant.measure()
+        if estimator is None:
+            theta1_est, theta1_dot_est = x[0], x[1]
+        else:
+            theta1_est, theta1_dot_est, _ = estimator.update(theta1_meas, period)
+        torque = controller.step((theta1_est, theta1_dot_est, wheel_speed), period)
+        plant.step(torque, period)
+        rows[k] = (t, x[0], x[1], x[2], x[3], theta1_meas, theta1_est, theta1_dot_est,
+                   plant.applied_torque, plant.disturbance(t))
+        if plant.fallen:
+            rows = rows[:k + 1]
+            break
+    return RunResult({name: rows[:, i] for i, name in enumerate(CSV_COLUMNS)}, plant.fallen)

@@ -1,0 +1,115 @@
+"""RISE (eqs. 37-48) and SMC in closed loop with the plant, no ROS."""
+import math
+
+import numpy as np
+import pytest
+
+from iwip_rise_ros.controllers import (
+    desired_trajectory, RiseController, RiseGains, SmcController, SmcGains)
+from iwip_rise_ros.differentiators import make_estimator
+from iwip_rise_ros.model import NOMINAL
+from iwip_rise_ros.plant import Plant
+from iwip_rise_ros.presets import CONTROLLER_PRESETS, levant_preset
+from iwip_rise_ros.sensor import SensorModel
+from iwip_rise_ros.simulation import run_closed_loop
+
+CONTROLLERS = {'rise': (RiseController, 'table2-theta0'), 'smc': (SmcController, 'smc-paper-like')}
+
+
+def closed_loop(kind, uncertainty=0.0, estimator=None, noise=0.0, duration=10.0, seed=0):
+    cls, preset = CONTROLLERS[kind]
+    gains = CONTROLLER_PRESETS[preset].gains
+    plant = Plant(0.2, uncertainty=(uncertainty, uncertainty),
+                  sensor=SensorModel(noise, 0, seed), torque_limit=gains.torque_limit)
+    est = None
+    if estimator is not None:
+        lev = levant_preset('standard')
+        est = make_estimator(estimator, lev.lipschitz, lev.lambdas)
+    return run_closed_loop(plant, est, cls(gains), duration, 1e-3), gains.torque_limit
+
+
+@pytest.mark.parametrize('kind', ['rise', 'smc'])
+@pytest.mark.parametrize('uncertainty', [0.0, 0.2, 0.5, -0.3])
+def test_upright_within_six_seconds_and_wheel_stops(kind, uncertainty):
+    result, limit = closed_loop(kind, uncertainty)
+    c = result.columns
+    assert not result.fell
+    after = c['t'] >= 6.0
+    assert np.max(np.abs(c['theta1'][after])) < 1e-3
+    assert abs(c['theta2_dot'][-1]) < 1.0
+    assert np.max(np.abs(c['torque'])) <= limit
+
+
+@pytest.mark.parametrize('kind', ['rise', 'smc'])
+def test_upright_on_the_levant_estimate(kind):
+    result, _ = closed_loop(kind, 0.2, estimator='levant')
+    c = result.columns
+    assert not result.fell
+    assert np.max(np.abs(c['theta1'][c['t'] >= 6.0])) < 1e-3
+
+
+def test_levant_saves_torque_under_noise():
+    """Under sigma = 1e-3 rad, RISE on Levant uses <= 30 % of the E_tau it uses on the FD."""
+    levant, _ = closed_loop('rise', estimator='levant', noise=1e-3, seed=4)
+    fd, _ = closed_loop('rise', estimator='finite-difference', noise=1e-3, seed=4)
+    assert not levant.fell
+    assert levant.metrics()['e_tau'] <= 0.3 * fd.metrics()['e_tau']
+
+
+def test_desired_trajectory_derivatives_match_finite_differences():
+    """theta1d' = -m0 g sin(theta1)/(1 + z1^2) (eq. 38 with its sign fixed), and theta1d''."""
+    result, _ = closed_loop('rise', duration=1.0)
+    c = result.columns
+    ref = [desired_trajectory(a, b, w, NOMINAL) for a, b, w in
+           zip(c['theta1'], c['theta1_dot'], c['theta2_dot'])]
+    th = np.array([r.theta1d for r in ref])
+    d1 = np.array([r.theta1d_dot for r in ref])
+    d2 = np.array([r.theta1d_ddot for r in ref])
+    h = 1e-3
+    np.testing.assert_allclose(np.gradient(th, h)[5:-5], d1[5:-5], atol=2e-3)
+    np.testing.assert_allclose(np.gradient(d1, h)[5:-5], d2[5:-5], atol=5e-2)
+
+
+def test_rise_sign_is_stabilising():
+    """e1 = theta1 - theta1d > 0 must give a positive torque (I0 theta1'' = ... - tau)."""
+    ctrl = RiseController(RiseGains(use_initial_e2=False))
+    assert ctrl.step((0.1, 0.0, 0.0), 1e-3) > 0.0
+
+
+def test_new_gain_set_applies_whole_at_the_next_step():
+    a = RiseController(RiseGains())
+    b = RiseController(RiseGains())
+    for ctrl in (a, b):
+        ctrl.step((0.2, 0.0, 0.0), 1e-3)
+    b.set_gains(RiseGains(ks=50.0, torque_scale=0.02))
+    ta, tb = a.step((0.19, -0.5, 3.0), 1e-3), b.step((0.19, -0.5, 3.0), 1e-3)
+    assert ta != tb
+    assert b.gains == RiseGains(ks=50.0, torque_scale=0.02)
+
+
+@pytest.mark.parametrize('bad', [dict(alpha1=-1.0), dict(ks=-0.1), dict(beta=math.nan),
+                                 dict(torque_limit=0.0), dict(torque_scale=math.inf)])
+def test_out_of_range_rise_gains_raise(bad):
+    with pytest.raises(ValueError):
+        RiseGains(**bad)
+
+
+@pytest.mark.parametrize('bad', [dict(surface_slope=-2.0), dict(switching_gain=math.nan),
+                                 dict(boundary_layer=0.0)])
+def test_out_of_range_smc_gains_raise(bad):
+    with pytest.raises(ValueError):
+        SmcGains(**bad)
+
+
+@pytest.mark.parametrize('cls', [RiseController, SmcController])
+@pytest.mark.parametrize('estimate,dt', [((math.nan, 0.0, 0.0), 1e-3),
+                                         ((0.1, math.inf, 0.0), 1e-3),
+                                         ((0.1, 0.0, 0.0), 0.0), ((0.1, 0.0, 0.0), -1.0),
+                                         ((0.1, 0.0), 1e-3)])
+def test_bad_input_raises_and_never_becomes_a_torque(cls, estimate, dt):
+    ctrl = cls()
+    ctrl.step((0.2, 0.0, 0.0), 1e-3)
+    state = dict(vars(ctrl))
+    with pytest.raises(ValueError):
+        ctrl.step(estimate, dt)
+    assert {k: v for k, v in vars(ctrl).items()} == state
