@@ -14,6 +14,7 @@ COMMANDS = {
     'report': ('iwip_rise_ros.report', 'metrics, tables and figures from bags'),
     'recover': ('iwip_rise_ros.bags', 'rebuild a readable bag from a killed recording'),
     'reproduce': ('iwip_rise_ros.reproduce', "reproduce the paper's tables and figures"),
+    'tune': ('iwip_rise_ros.tuning', 'automatic gain tuning on the offline simulator'),
 }
 
 

@@ -76,11 +76,10 @@ class LumpedParams:
 NOMINAL = LumpedParams.from_physical(IwipParams())
 
 
-def derivatives(x, tau: float, d: float, p: LumpedParams) -> np.ndarray:
+def derivatives(x, tau: float, d: float, p: LumpedParams) -> tuple:
     """Right-hand side of eq. 28 with torque ``tau`` and pendulum disturbance ``d``."""
     th1_dd = (p.m0 * p.g * math.sin(x[0]) + d - tau) / p.I0
-    th2_dd = tau / p.i2 - th1_dd
-    return np.array([x[1], th1_dd, x[3], th2_dd])
+    return x[1], th1_dd, x[3], tau / p.i2 - th1_dd
 
 
 def rk4_step(x, tau: float, disturbance, t: float, h: float, p: LumpedParams,
@@ -88,21 +87,21 @@ def rk4_step(x, tau: float, disturbance, t: float, h: float, p: LumpedParams,
     """
     Advance eq. 28 by ``h`` with a held torque, fixed-step RK4 in ``substeps``.
 
-    ``disturbance`` is a callable of time (N m on the pendulum joint).
+    ``disturbance`` is a callable of time (N m on the pendulum joint). Scalar arithmetic:
+    this is on the critical path of every control period.
     """
-    x = np.asarray(x, dtype=float)
+    x = tuple(float(v) for v in x)
     dt = h / substeps
     for k in range(substeps):
         tk = t + k * dt
-        d0 = disturbance(tk)
         dm = disturbance(tk + 0.5 * dt)
-        d1 = disturbance(tk + dt)
-        k1 = derivatives(x, tau, d0, p)
-        k2 = derivatives(x + 0.5 * dt * k1, tau, dm, p)
-        k3 = derivatives(x + 0.5 * dt * k2, tau, dm, p)
-        k4 = derivatives(x + dt * k3, tau, d1, p)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+        k1 = derivatives(x, tau, disturbance(tk), p)
+        k2 = derivatives([a + 0.5 * dt * b for a, b in zip(x, k1)], tau, dm, p)
+        k3 = derivatives([a + 0.5 * dt * b for a, b in zip(x, k2)], tau, dm, p)
+        k4 = derivatives([a + dt * b for a, b in zip(x, k3)], tau, disturbance(tk + dt), p)
+        x = tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                  for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4))
+    return np.array(x)
 
 
 def energy(x, p: LumpedParams) -> float:

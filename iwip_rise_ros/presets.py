@@ -42,6 +42,15 @@ CONTROLLER_PRESETS = {
         'Table 2 gains read as tau = u (N m), without the e2(0) term: reproduces Table 3 '
         'closely but asks for hundreds of N m and needs a period below 2 I0/(ks+1) = 0.7 ms; '
         'meant for 0.2 ms. The 1000 N m limit is effectively none.'),
+    'table2-theta0-no-e2': ControllerPreset('rise', RiseGains(
+        alpha1=15.3, alpha2=1.5, beta=14.05, ks=125.0, torque_scale=0.0092,
+        use_initial_e2=False, torque_limit=5.0), 1e-3,
+        'Table 2 gains, tau = Theta0 u, without the e2(0) term: the initial error acts '
+        'proportionally, about 4 N m peak; close to Table 3 at 1 kHz.'),
+    'table2-tau-u-e2': ControllerPreset('rise', RiseGains(
+        alpha1=15.3, alpha2=1.5, beta=14.05, ks=125.0, torque_scale=1.0,
+        use_initial_e2=True, torque_limit=1000.0), 2e-4,
+        'Table 2 gains, tau = u with the e2(0) term of eq. 47, 0.2 ms period.'),
     'table5-theta0': ControllerPreset('rise', RiseGains(
         alpha1=7.3, alpha2=3.2, beta=14.05, ks=19.09, torque_scale=0.0092,
         use_initial_e2=True, torque_limit=5.0), 1e-3,
@@ -56,18 +65,23 @@ CONTROLLER_PRESETS = {
         surface_slope=2.0, switching_gain=1.2, boundary_layer=0.2,
         equivalent_control=True, torque_limit=5.0), 1e-3,
         'First-order SMC (law not in the paper): slow surface lambda = 2 1/s and K = 1.2 N m, '
-        'as the paper\'s SMC numbers suggest, with the nominal equivalent control.'),
+        "as the paper's SMC numbers suggest, with the nominal equivalent control."),
 }
 
 DEFAULT_PRESET = {'rise': 'table2-theta0', 'smc': 'smc-paper-like'}
 
 LEVANT_PRESETS = {
     'standard': LevantPreset(
+        1e4, (1.1, 1.5, 2.0),
+        'Levant (2003) gains for n = 2 with L = 1e4 rad/s^3: bounds the closed-loop jerk of '
+        'theta1 under the default RISE and converges fast enough from theta1_hat(0) = 0.16 '
+        '(L = 1000 lets the pendulum fall from that initial estimate error).'),
+    'low-noise': LevantPreset(
         1000.0, (1.1, 1.5, 2.0),
-        'Levant (2003) gains for n = 2 with L = 1000 rad/s^3, which bounds the closed-loop '
-        'jerk of theta1 under the default RISE (smaller L loses the transient).'),
+        'Standard gains with L = 1000: less noise in the estimate, but only for a correct '
+        'initial estimate (smaller L loses the closed-loop transient).'),
     'standard-3': LevantPreset(
-        1000.0, (1.1, 1.5, 3.0), 'The other standard n = 2 set, lambda2 = 3, L = 1000.'),
+        1e4, (1.1, 1.5, 3.0), 'The other standard n = 2 set, lambda2 = 3, L = 1e4.'),
     'table5': LevantPreset(
         1.0, (110.0, 80.0, 50.0),
         'Table 5 lambdas with L = 1: the constants absorb L; they imply no single L.'),

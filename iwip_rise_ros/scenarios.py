@@ -34,6 +34,9 @@ EXP2_MASS = AddedMass(0.5, 0.1, ((10.5, 16.5), (21.0, 26.0)))
 
 SCENARIOS = {
     'nominal': Scenario(doc='Nominal plant, no noise, 10 s.'),
+    'noisy': Scenario(noise_std=1e-3, encoder_cpr=4096,
+                      doc='Nominal plant with 1e-3 rad noise and a 4096 counts/rev encoder, '
+                          '10 s: the default of iwip experiment.'),
     'sim1-0': Scenario(doc='Simulation scenario 1, +0 % on I0 and m0.'),
     'sim1-20': Scenario(uncertainty=0.2, doc='Simulation scenario 1, +20 % on I0 and m0.'),
     'sim1-50': Scenario(uncertainty=0.5, doc='Simulation scenario 1, +50 % on I0 and m0.'),

@@ -7,7 +7,7 @@ import sys
 from .controllers import RiseController, SmcController
 from .differentiators import ESTIMATORS, make_estimator
 from .plant import Plant
-from .presets import DEFAULT_PRESET, controller_preset, levant_preset
+from .presets import controller_preset, DEFAULT_PRESET, levant_preset
 from .scenarios import scenario
 from .sensor import SensorModel
 from .simulation import CSV_COLUMNS, run_closed_loop
@@ -18,7 +18,7 @@ CONTROLLERS = {'rise': RiseController, 'smc': SmcController}
 def add_arguments(parser):
     """Declare the flags of ``iwip sim``."""
     parser.add_argument('--controller', choices=sorted(CONTROLLERS),
-                        help='default: the preset\'s kind, else rise')
+                        help="default: the preset's kind, else rise")
     parser.add_argument('--estimator', default='levant', choices=ESTIMATORS + ('true',),
                         help='velocity estimator; "true" feeds the true state (default levant)')
     parser.add_argument('--preset', help='controller preset (default: table2-theta0 for rise, '
@@ -48,26 +48,37 @@ def resolve_controller(kind, preset_name):
     return preset.kind, preset_name, preset
 
 
-def build(args):
-    """Build (plant, estimator, controller, scenario, period) from parsed flags."""
-    kind, preset_name, preset = resolve_controller(args.controller, args.preset)
-    scen = scenario(args.scenario).with_overrides(
-        theta0=args.theta0, uncertainty=args.uncertainty, noise_std=args.noise_std,
-        encoder_cpr=args.encoder_cpr, duration=args.duration)
-    period = preset.period if args.period is None else args.period
+def build_run(controller=None, preset=None, estimator='levant', levant='standard',
+              scenario_name='nominal', seed=0, period=None, **overrides):
+    """
+    Build (plant, estimator, controller, scenario, period, preset name) for one run.
+
+    ``overrides`` replace Scenario fields (theta0, uncertainty, noise_std, encoder_cpr,
+    duration); None values keep the scenario's.
+    """
+    kind, preset_name, preset_ = resolve_controller(controller, preset)
+    scen = scenario(scenario_name).with_overrides(**overrides)
+    period = preset_.period if period is None else period
     if not (math.isfinite(period) and period > 0.0):
         raise ValueError(f'--period must be > 0, got {period!r}')
-    sensor = SensorModel(scen.noise_std, scen.encoder_cpr, args.seed)
+    sensor = SensorModel(scen.noise_std, scen.encoder_cpr, seed)
     plant = Plant(scen.theta0, uncertainty=(scen.uncertainty, scen.uncertainty),
                   disturbance=scen.disturbance, added_mass=scen.added_mass, sensor=sensor,
-                  torque_limit=preset.gains.torque_limit)
-    estimator = None
-    if args.estimator != 'true':
-        lev = levant_preset(args.levant_preset)
-        estimator = make_estimator(args.estimator, lev.lipschitz, lev.lambdas)
-        estimator.reset(scen.theta1_hat0)
-    controller = CONTROLLERS[kind](preset.gains)
-    return plant, estimator, controller, scen, period, preset_name
+                  torque_limit=preset_.gains.torque_limit)
+    est = None
+    if estimator != 'true':
+        lev = levant_preset(levant)
+        est = make_estimator(estimator, lev.lipschitz, lev.lambdas)
+        est.reset(scen.theta1_hat0)
+    return plant, est, CONTROLLERS[kind](preset_.gains), scen, period, preset_name
+
+
+def simulate(**kwargs) -> dict:
+    """Run one offline closed loop (``build_run`` arguments); return its summary."""
+    plant, est, ctrl, scen, period, _ = build_run(**kwargs)
+    result = run_closed_loop(plant, est, ctrl, scen.duration, period)
+    kind = 'rise' if isinstance(ctrl, RiseController) else 'smc'
+    return summary(result, kind, kwargs.get('estimator', 'levant'), scen.duration, period)
 
 
 def summary(result, kind, estimator, duration, period) -> dict:
@@ -103,7 +114,10 @@ def format_table(summary_: dict) -> str:
 
 def run(args) -> int:
     """Run ``iwip sim``; exit code 0, or 1 if the pendulum fell."""
-    plant, estimator, controller, scen, period, _ = build(args)
+    plant, estimator, controller, scen, period, _ = build_run(
+        args.controller, args.preset, args.estimator, args.levant_preset, args.scenario,
+        args.seed, args.period, theta0=args.theta0, uncertainty=args.uncertainty,
+        noise_std=args.noise_std, encoder_cpr=args.encoder_cpr, duration=args.duration)
     kind = 'rise' if isinstance(controller, RiseController) else 'smc'
     result = run_closed_loop(plant, estimator, controller, scen.duration, period)
     out = summary(result, kind, args.estimator, scen.duration, period)

@@ -1,9 +1,6 @@
 """RISE (eqs. 37-48) and SMC in closed loop with the plant, no ROS."""
 import math
 
-import numpy as np
-import pytest
-
 from iwip_rise_ros.controllers import (
     desired_trajectory, RiseController, RiseGains, SmcController, SmcGains)
 from iwip_rise_ros.differentiators import make_estimator
@@ -12,6 +9,8 @@ from iwip_rise_ros.plant import Plant
 from iwip_rise_ros.presets import CONTROLLER_PRESETS, levant_preset
 from iwip_rise_ros.sensor import SensorModel
 from iwip_rise_ros.simulation import run_closed_loop
+import numpy as np
+import pytest
 
 CONTROLLERS = {'rise': (RiseController, 'table2-theta0'), 'smc': (SmcController, 'smc-paper-like')}
 
@@ -87,15 +86,15 @@ def test_new_gain_set_applies_whole_at_the_next_step():
     assert b.gains == RiseGains(ks=50.0, torque_scale=0.02)
 
 
-@pytest.mark.parametrize('bad', [dict(alpha1=-1.0), dict(ks=-0.1), dict(beta=math.nan),
-                                 dict(torque_limit=0.0), dict(torque_scale=math.inf)])
+@pytest.mark.parametrize('bad', [{'alpha1': -1.0}, {'ks': -0.1}, {'beta': math.nan},
+                                 {'torque_limit': 0.0}, {'torque_scale': math.inf}])
 def test_out_of_range_rise_gains_raise(bad):
     with pytest.raises(ValueError):
         RiseGains(**bad)
 
 
-@pytest.mark.parametrize('bad', [dict(surface_slope=-2.0), dict(switching_gain=math.nan),
-                                 dict(boundary_layer=0.0)])
+@pytest.mark.parametrize('bad', [{'surface_slope': -2.0}, {'switching_gain': math.nan},
+                                 {'boundary_layer': 0.0}])
 def test_out_of_range_smc_gains_raise(bad):
     with pytest.raises(ValueError):
         SmcGains(**bad)
@@ -112,4 +111,4 @@ def test_bad_input_raises_and_never_becomes_a_torque(cls, estimate, dt):
     state = dict(vars(ctrl))
     with pytest.raises(ValueError):
         ctrl.step(estimate, dt)
-    assert {k: v for k, v in vars(ctrl).items()} == state
+    assert dict(vars(ctrl)) == state

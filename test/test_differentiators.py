@@ -1,11 +1,10 @@
 """Levant differentiator (eqs. 22-26, corrected) and the finite difference."""
 import math
 
-import numpy as np
-import pytest
-
 from iwip_rise_ros.differentiators import (
     FiniteDifference, LEVANT_SCHEMES, LevantDifferentiator, make_estimator)
+import numpy as np
+import pytest
 
 
 def velocity_errors(est, h, duration=8.0, noise=0.0, seed=0, amp=1.0, omega=2.0):
@@ -76,8 +75,8 @@ def test_bad_input_raises_and_keeps_state(name, sample, dt):
     assert before[0] == pytest.approx(0.1)
 
 
-@pytest.mark.parametrize('kwargs', [dict(lipschitz=-1.0), dict(lambdas=(1.0, -1.0, 2.0)),
-                                    dict(lambdas=(1.0, 2.0)), dict(scheme='rk4')])
+@pytest.mark.parametrize('kwargs', [{'lipschitz': -1.0}, {'lambdas': (1.0, -1.0, 2.0)},
+                                    {'lambdas': (1.0, 2.0)}, {'scheme': 'rk4'}])
 def test_bad_levant_parameters_raise(kwargs):
     with pytest.raises(ValueError):
         LevantDifferentiator(**kwargs)

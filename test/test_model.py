@@ -1,14 +1,13 @@
 """Physics of the IWIP model (eqs. 27-36) and plant."""
 import math
 
-import numpy as np
-import pytest
-
 from iwip_rise_ros.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
 from iwip_rise_ros.model import (
     derivatives, energy, from_strict_feedback, IwipParams, LumpedParams, NOMINAL, rk4_step,
     to_strict_feedback)
 from iwip_rise_ros.plant import Plant
+import numpy as np
+import pytest
 
 
 def test_lumped_parameters_follow_table1():
@@ -90,7 +89,7 @@ def test_plant_detects_and_holds_a_fall():
     assert plant.fallen and abs(plant.x[0]) <= 0.8
 
 
-@pytest.mark.parametrize('bad', [dict(i2=-1.0), dict(m=math.nan)])
+@pytest.mark.parametrize('bad', [{'i2': -1.0}, {'m': math.nan}])
 def test_bad_physical_parameters_raise(bad):
     with pytest.raises(ValueError):
         IwipParams(**bad)

@@ -1,0 +1,304 @@
+"""
+``iwip experiment``: the closed loop over the ROS nodes, recorded and reported.
+
+It starts ``bag_recorder``, a controller, ``levant_differentiator`` and ``plant`` as
+separate processes (or ``composed`` plus the recorder with ``--composed``) on a private
+ROS_DOMAIN_ID, in lockstep, for the scenario's duration; then stops them cleanly, reads the
+bag and writes ``DIR/bag/``, ``DIR/metrics.json`` (the keys of ``iwip sim --json``),
+``DIR/params.yaml`` and ``DIR/figures/*.png``.
+"""
+import datetime
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from .bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
+from .differentiators import ESTIMATORS
+from .presets import levant_preset
+from .scenarios import scenario, SCENARIOS
+from .sim_command import format_table, resolve_controller
+
+NODE_MODULES = {
+    'plant': 'iwip_rise_ros.nodes.plant',
+    'levant_differentiator': 'iwip_rise_ros.nodes.differentiator',
+    'rise_controller': 'iwip_rise_ros.nodes.controller',
+    'smc_controller': 'iwip_rise_ros.nodes.controller',
+    'bag_recorder': 'iwip_rise_ros.nodes.bag_recorder',
+    'composed': 'iwip_rise_ros.nodes.composed',
+}
+STOP_GRACE = 10.0  # s: SIGINT, then SIGTERM, then SIGKILL
+
+
+class ExperimentError(RuntimeError):
+    """A node failed to start or died, or the run did not finish (exit code 1)."""
+
+
+def add_arguments(parser):
+    """Declare the flags of ``iwip experiment``."""
+    parser.add_argument('--controller', choices=('rise', 'smc'),
+                        help="default: the preset's kind, else rise")
+    parser.add_argument('--preset', help='controller preset (presets.py)')
+    parser.add_argument('--estimator', default='levant', choices=ESTIMATORS + ('true',),
+                        help='"true": an ideal pendulum rate sensor, no differentiator')
+    parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
+    parser.add_argument('--scenario', default='noisy',
+                        help=f'one of {", ".join(sorted(SCENARIOS))} (default noisy)')
+    parser.add_argument('--params-file', help='a ROS params file applied after the scenario')
+    parser.add_argument('-p', dest='overrides', action='append', default=[],
+                        metavar='NODE.NAME:=VALUE', help='override one node parameter')
+    parser.add_argument('--duration', type=float, help='sim seconds (default: scenario)')
+    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
+    parser.add_argument('--composed', action='store_true',
+                        help='plant, differentiator and controller in one process')
+    parser.add_argument('--out', help='output directory (default: a new one under runs/)')
+    parser.add_argument('--json', action='store_true', help='print metrics.json')
+
+
+def parse_override(text: str) -> tuple:
+    """Split ``node.name:=value`` into (node, name, value) with YAML-typed value."""
+    import yaml
+    if ':=' not in text or '.' not in text.split(':=', 1)[0]:
+        raise ValueError(f'override {text!r} is not NODE.NAME:=VALUE')
+    key, raw = text.split(':=', 1)
+    node, name = key.split('.', 1)
+    return node, name, yaml.safe_load(raw)
+
+
+def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_path) -> dict:
+    """Parameters of every node of the run, by node name (``ros__parameters`` content)."""
+    from .nodes.plant import scenario_parameters
+    plant = scenario_parameters(scen)
+    plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
+                 torque_limit=float(preset.gains.torque_limit),
+                 ground_truth_subscribers=1, pendulum_rate_sensor=estimator == 'true')
+    lev = levant_preset(levant)
+    differentiator = {
+        'use_sim_time': True, 'method': estimator if estimator != 'true' else 'levant',
+        'lipschitz': lev.lipschitz, 'lambda0': lev.lambdas[0], 'lambda1': lev.lambdas[1],
+        'lambda2': lev.lambdas[2], 'use_initial_estimate': scen.theta1_hat0 is not None,
+        'initial_estimate': scen.theta1_hat0 if scen.theta1_hat0 is not None else 0.0}
+    gains = {name: getattr(preset.gains, name) for name in preset.gains.__dataclass_fields__}
+    controller = {'use_sim_time': True, 'rate': 1.0 / period, **gains}
+    recorder = {'use_sim_time': True, 'bag_path': str(bag_path),
+                'topics': list(DEFAULT_TOPICS)}
+    return {'plant': plant, 'levant_differentiator': differentiator,
+            f'{kind}_controller': controller, 'bag_recorder': recorder}
+
+
+def write_params(path: Path, params: dict):
+    """Write ``params`` as a ROS 2 params file."""
+    import yaml
+
+    def plain(value):
+        return list(value) if isinstance(value, tuple) else value
+    doc = {node: {'ros__parameters': {k: plain(v) for k, v in values.items()}}
+           for node, values in params.items()}
+    path.write_text(yaml.safe_dump(doc, sort_keys=True))
+
+
+class Launch:
+    """Child node processes sharing one environment; stopped in reverse start order."""
+
+    def __init__(self, env: dict, log_dir: Path):
+        """Start nothing yet; logs go to ``log_dir``."""
+        self.env = env
+        self.log_dir = log_dir
+        self.procs = []
+
+    def start(self, label: str, module: str, args: list):
+        """Start ``python -m module args`` as ``label``."""
+        log = open(self.log_dir / f'{label}.log', 'w')
+        proc = subprocess.Popen([sys.executable, '-m', module, *args], env=self.env,
+                                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        self.procs.append((label, proc, log))
+        return proc
+
+    def dead(self) -> list:
+        """Return the labels of children that have exited, with their exit codes."""
+        return [(label, proc.returncode) for label, proc, _ in self.procs
+                if proc.poll() is not None]
+
+    def log_tail(self, label: str, lines: int = 5) -> str:
+        """Return the last lines a child wrote."""
+        text = (self.log_dir / f'{label}.log').read_text(errors='replace').strip()
+        return '\n'.join(text.splitlines()[-lines:])
+
+    def stop(self):
+        """SIGINT every child still running (recorder last), escalating on timeouts."""
+        for label, proc, log in reversed(self.procs):
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+                if proc.poll() is not None:
+                    break
+                proc.send_signal(sig)
+                try:
+                    proc.wait(STOP_GRACE)
+                except subprocess.TimeoutExpired:
+                    continue
+            log.close()
+
+
+class Monitor:
+    """An rclpy node of this process watching ``fallen`` and ``/clock`` of the run."""
+
+    def __init__(self, domain_id: int):
+        """Join ``domain_id`` in a context of its own."""
+        import rclpy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Bool
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('experiment_monitor', context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.fell = False
+        self.sim_time = 0.0
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(Bool, 'fallen', self._on_fallen, latched)
+        self.node.create_subscription(
+            Clock, '/clock', self._on_clock,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def _on_fallen(self, msg):
+        self.fell = self.fell or bool(msg.data)
+
+    def _on_clock(self, msg):
+        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def spin(self, seconds: float):
+        """Handle the messages that arrive within ``seconds``."""
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self):
+        """Leave the domain."""
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def _progress(fraction: float, width: int = 30):
+    if sys.stderr.isatty() or os.environ.get('IWIP_PROGRESS'):
+        done = int(width * min(1.0, fraction))
+        print(f'\r[{"#" * done}{"." * (width - done)}] {100 * fraction:5.1f} %', end='',
+              file=sys.stderr, flush=True)
+
+
+def run_experiment(out, controller=None, preset=None, estimator='levant', levant='standard',
+                   scenario_name='noisy', duration=None, seed=0, composed=False,
+                   params_file=None, overrides=()) -> dict:
+    """Run one recorded experiment into directory ``out``; return the summary dict."""
+    kind, preset_name, preset_ = resolve_controller(controller, preset)
+    scen = scenario(scenario_name).with_overrides(duration=duration)
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise ValueError(f'{out} exists and is not empty; choose a new --out')
+    (out / 'logs').mkdir(parents=True, exist_ok=True)
+    params = node_parameters(kind, preset_, estimator, levant, scen, preset_.period, seed,
+                             out / 'bag')
+    for text in overrides:
+        node, name, value = parse_override(text)
+        if node not in params:
+            raise ValueError(f'override {text!r}: no node {node!r} in this run')
+        params[node][name] = value
+    params_path = out / 'params.yaml'
+    write_params(params_path, params)
+    ros_args = ['--ros-args', '--params-file', str(params_path)]
+    if params_file:
+        if not Path(params_file).is_file():
+            raise ValueError(f'--params-file {params_file}: no such file')
+        ros_args += ['--params-file', str(Path(params_file).resolve())]
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    launch = Launch(env, out / 'logs')
+    monitor = Monitor(int(env['ROS_DOMAIN_ID']))
+    controller_node = f'{kind}_controller'
+    remap = []
+    if estimator == 'true':
+        remap = ['-r', f'{controller_node}:estimated_joint_states:=joint_states']
+    wall_limit = 120.0 + 20.0 * scen.duration
+    try:
+        launch.start('bag_recorder', NODE_MODULES['bag_recorder'], ros_args)
+        time.sleep(1.0)
+        if composed:
+            launch.start('composed', NODE_MODULES['composed'],
+                         ['--controller', kind] + ros_args + remap)
+            plant = launch.procs[-1][1]
+        else:
+            launch.start(controller_node, NODE_MODULES[controller_node],
+                         [kind] + ros_args + remap)
+            if estimator != 'true':
+                launch.start('levant_differentiator', NODE_MODULES['levant_differentiator'],
+                             ros_args)
+            time.sleep(0.5)
+            plant = launch.start('plant', NODE_MODULES['plant'], ros_args)
+        start = time.monotonic()
+        while plant.poll() is None:
+            dead = [d for d in launch.dead() if d[0] != 'plant']
+            if dead:
+                label, code = dead[0]
+                raise ExperimentError(f'node {label} died (exit {code}): '
+                                      f'{launch.log_tail(label, 3)}')
+            if time.monotonic() - start > wall_limit:
+                raise ExperimentError(f'the run did not finish within {wall_limit:.0f} s')
+            _progress(monitor.sim_time / scen.duration)
+            monitor.spin(0.2)
+        if plant.returncode != 0:
+            label = 'composed' if composed else 'plant'
+            raise ExperimentError(f'{label} exited with {plant.returncode}: '
+                                  f'{launch.log_tail(label, 3)}')
+        monitor.spin(0.5)
+    finally:
+        launch.stop()
+        monitor.close()
+        _progress(1.0)
+    data = read_bag(out / 'bag')
+    columns = ground_truth_columns(data)
+    metrics = bag_metrics(data)
+    fell = monitor.fell
+    period = preset_.period
+    summary = {
+        'controller': kind, 'estimator': estimator, 'duration': scen.duration,
+        'period': period, 'fell': fell, 'preset': preset_name, 'scenario': scenario_name,
+        'final': {'theta1': float(columns['theta1'][-1]),
+                  'theta1_dot': float(columns['theta1_dot'][-1]),
+                  'wheel_speed': float(columns['theta2_dot'][-1])},
+        'metrics': metrics, 'messages': data.counts,
+    }
+    (out / 'metrics.json').write_text(json.dumps(summary, indent=2))
+    from .figures import write_figures
+    write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])
+    return summary
+
+
+def _terminate(signum, frame):
+    """Turn SIGTERM into SystemExit so that the children are stopped on the way out."""
+    raise SystemExit(128 + signum)
+
+
+def run(args) -> int:
+    """Run ``iwip experiment``: 0 on success, 1 on a fall or a failed node."""
+    signal.signal(signal.SIGTERM, _terminate)
+    out = args.out or Path('runs') / datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    try:
+        summary = run_experiment(out, args.controller, args.preset, args.estimator,
+                                 args.levant_preset, args.scenario, args.duration, args.seed,
+                                 args.composed, args.params_file, args.overrides)
+    except ExperimentError as exc:
+        print(f'iwip experiment: {exc}', file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(format_table(summary))
+        print(f'written: {out}/bag, {out}/metrics.json, {out}/figures/')
+    if summary['fell']:
+        print('iwip experiment: the pendulum fell', file=sys.stderr)
+        return 1
+    return 0

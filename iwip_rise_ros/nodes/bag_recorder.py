@@ -1,0 +1,190 @@
+"""
+The ``bag_recorder`` node: record topics into a rosbag2 (metadata v9) with ``rosbags``.
+
+Its parameters:
+
+- ``bag_path`` (string): new bag directory; refused if it exists. Default
+  ``rosbag2_<YYYY_MM_DD-HH_MM_SS>`` in the working directory.
+- ``storage`` (string): ``mcap`` (default) or ``sqlite3``.
+- ``topics`` (string array): topics to record; ``name`` for one of
+  ``bags.DEFAULT_TOPICS`` (the default list), ``name:pkg/msg/Type`` for any other
+  (quote it on the command line: ``-p 'topics:=["/chatter:std_msgs/msg/String"]'``).
+- ``qos_depth`` (int, 10000): history depth of the reliable subscriptions.
+- ``flush_period`` (double, 1.0 s of steady time; 0 = never): mcap only, how often the
+  pending chunk is written to disk, bounding what a SIGKILL loses (``iwip recover``).
+
+Messages are taken as serialized CDR (raw subscriptions) and written as is. Bag
+timestamps: the header stamp of messages that begin with a std_msgs/Header (sim time);
+for the others (std_msgs/Float64), the node's ROS clock at reception, which is sim time
+from /clock when ``use_sim_time`` is true. Offered QoS profiles are those DDS discovery
+reports for the topic's publishers when it first delivers (history ``unknown``, depth 0,
+as ``ros2 bag record`` writes them), else the subscription's. SIGINT and SIGTERM close
+the bag: metadata written, all readable.
+"""
+import datetime
+import importlib
+from pathlib import Path
+import signal
+import struct
+import sys
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from .. import bags
+
+
+def message_class(msgtype: str):
+    """Import and return the Python class of ``pkg/msg/Type``; ValueError if there is none."""
+    package, kind, name = msgtype.split('/')
+    try:
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f'unknown message type {msgtype}') from None
+
+
+def parse_topics(entries) -> dict:
+    """Map ``name`` / ``name:pkg/msg/Type`` entries to {name: type}; ValueError if unknown."""
+    topics = {}
+    for entry in entries:
+        name, _, msgtype = entry.partition(':')
+        msgtype = msgtype or bags.DEFAULT_TOPICS.get(name.lstrip('/'))
+        if not msgtype or msgtype.count('/') != 2:
+            raise ValueError(f'topic {entry!r}: give its type as name:pkg/msg/Type')
+        topics[name] = msgtype
+    return topics
+
+
+def bag_qos(profile):
+    """Convert an rclpy ``QoSProfile`` to a rosbags ``Qos``."""
+    return bags.qos(profile.depth, int(profile.history), int(profile.reliability),
+                    int(profile.durability), profile.deadline.nanoseconds,
+                    profile.lifespan.nanoseconds, int(profile.liveliness),
+                    profile.liveliness_lease_duration.nanoseconds,
+                    profile.avoid_ros_namespace_conventions)
+
+
+class BagRecorder(Node):
+    """Subscribe to the topics and write every message into the bag."""
+
+    def __init__(self, **kwargs):
+        """Declare the parameters, open the bag and subscribe."""
+        super().__init__('bag_recorder', **kwargs)
+        stamp = datetime.datetime.now().strftime('%Y_%m_%d-%H_%M_%S')
+        path = self.declare_parameter('bag_path', f'rosbag2_{stamp}').value
+        storage = self.declare_parameter('storage', 'mcap').value
+        topics = parse_topics(self.declare_parameter(
+            'topics', list(bags.DEFAULT_TOPICS)).value)
+        depth = self.declare_parameter('qos_depth', 10000).value
+        flush_period = self.declare_parameter('flush_period', 1.0).value
+        if depth < 1:
+            raise ValueError(f'qos_depth must be >= 1, got {depth}')
+        self.qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                              reliability=ReliabilityPolicy.RELIABLE)
+        self.path = Path(path)
+        if self.path.exists():
+            raise bags.BagError(f'{self.path} exists already; not overwriting it')
+        self.store = bags.typestore()
+        self.types = {}
+        self.connections = {}
+        self.counts = {}
+        for name, msgtype in topics.items():
+            cls = message_class(msgtype)
+            if msgtype not in self.store.types:
+                raise ValueError(f'{msgtype} is not in the rosbags Jazzy type store')
+            fields = list(cls.get_fields_and_field_types().items())
+            has_header = bool(fields) and fields[0] == ('header', 'std_msgs/Header')
+            topic = self.resolve_topic_name(name)
+            self.types[topic] = msgtype
+            self.counts[topic] = 0
+            self.create_subscription(cls, topic, self._callback(topic, msgtype, has_header),
+                                     self.qos, raw=True)
+        if storage == 'mcap' and flush_period > 0.0:
+            self.create_timer(flush_period, self.flush,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.writer = bags.open_writer(self.path, storage)
+        self.get_logger().info(f'recording {len(topics)} topics into {self.path} ({storage})')
+
+    def _callback(self, topic: str, msgtype: str, has_header: bool):
+        def record(raw):
+            if has_header:
+                sec, nanosec = struct.unpack('<iI' if raw[1] else '>iI', raw[4:12])
+                stamp = sec * 1_000_000_000 + nanosec
+            else:
+                stamp = self.get_clock().now().nanoseconds
+            self.write(topic, msgtype, stamp, raw)
+        return record
+
+    def write(self, topic: str, msgtype: str, stamp: int, raw: bytes) -> None:
+        """Write one serialized message (registering its topic on first use)."""
+        conn = self.connections.get(topic)
+        if conn is None:
+            conn = self.connections[topic] = self._connect(topic, msgtype)
+        self.writer.write(conn, stamp, raw)
+        self.counts[topic] += 1
+
+    def _connect(self, topic: str, msgtype: str, graph: bool = True):
+        offered = [bag_qos(info.qos_profile)
+                   for info in (self.get_publishers_info_by_topic(topic) if graph else ())]
+        return bags.add_topic(self.writer, topic, msgtype, offered or [bag_qos(self.qos)],
+                              self.store)
+
+    def flush(self) -> None:
+        """Write the pending mcap chunk to disk (rosbags' McapWriter internals)."""
+        storage = self.writer.storage
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
+
+    def close(self) -> int:
+        """
+        Register topics that never delivered, write metadata, close; return the count.
+
+        Runs after shutdown too (no graph then): those topics get the subscription's QoS.
+        """
+        for topic, msgtype in self.types.items():
+            if topic not in self.connections:
+                self.connections[topic] = self._connect(topic, msgtype, graph=False)
+        self.writer.close()
+        return sum(self.counts.values())
+
+
+def main(args=None) -> int:
+    """
+    Run the recorder until SIGINT, SIGTERM or shutdown, then close the bag.
+
+    The signal handlers only raise a flag that the spin loop checks every 0.1 s: an
+    exception raised inside a write (KeyboardInterrupt) would corrupt the pending chunk.
+    """
+    stop = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, frame: stop.append(number))
+    node, code = None, 0
+    try:
+        node = BagRecorder()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop:  # spin() of this EventsExecutor busy-waits
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    except ValueError as exc:  # a bad parameter or an existing bag (bags.BagError)
+        print(f'bag_recorder: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            total = node.close()
+            print(f'bag_recorder: closed {node.path}: {total} messages', file=sys.stderr)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

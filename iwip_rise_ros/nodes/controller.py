@@ -1,0 +1,146 @@
+"""
+The ``rise_controller`` and ``smc_controller`` nodes (paper eqs. 37-48; SMC baseline).
+
+Subscribe ``estimated_joint_states``, publish ``effort`` (std_msgs/Float64, N m), one
+answer per sample, in order (``python -m iwip_rise_ros.nodes.controller [rise|smc]``
+runs one). dt comes from the stamps (``rate`` gives the first one). The
+gains are parameters; a change builds a whole new RiseGains/SmcGains and swaps it with
+``set_gains``, effective at the next sample.
+"""
+from dataclasses import fields
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from . import (
+    DATA_DEPTH, DropCounter, finite_estimate, parse_joint_state, run_nodes, SampleOrder)
+from .parameters import ParameterTable, Spec
+from ..controllers import RiseController, RiseGains, SmcController, SmcGains
+from ..model import LumpedParams, NOMINAL
+from ..presets import controller_preset, DEFAULT_PRESET
+
+GAIN_TEXT = {
+    'alpha1': ("alpha1 of e2 = e1' + alpha1 e1 (eq. 46) [1/s].", 0.0, 1e6),
+    'alpha2': ("alpha2 of v_f' = (ks+1) alpha2 e2 + beta sgn(e2) (eq. 48) [1/s].", 0.0, 1e6),
+    'beta': ('beta, the sign gain of eq. 48.', 0.0, 1e6),
+    'ks': ('ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47).', 0.0, 1e6),
+    'torque_scale': ('tau = torque_scale u (1: u is a torque; 0.0092: Theta0 of Table 2).',
+                     0.0, 1e6),
+    'use_initial_e2': ('keep the -(ks+1) e2(0) term of eq. 47.', None, None),
+    'torque_limit': ('saturation of the commanded torque [N m].', 0.0, 1e4),
+    'anti_windup': ('stop integrating v_f while saturated and e2 drives it further.',
+                    None, None),
+    'surface_slope': ("lambda of the surface s = e1' + lambda e1 [1/s].", 0.0, 1e6),
+    'switching_gain': ('K of K sat(s / phi) [N m].', 0.0, 1e4),
+    'boundary_layer': ('phi, the boundary layer width of sat(s / phi) [rad/s].', 0.0, 1e6),
+    'equivalent_control': ("add m0 g sin(theta1) + I0 (lambda e1' - theta1d'') "
+                           '(nominal equivalent control).', None, None),
+}
+KINDS = {'rise': (RiseGains, RiseController), 'smc': (SmcGains, SmcController)}
+
+
+def gain_specs(kind: str) -> list:
+    """One Spec per field of the kind's gains; defaults from its default preset."""
+    gains = controller_preset(DEFAULT_PRESET[kind]).gains
+    specs = []
+    for field in fields(KINDS[kind][0]):
+        text, low, high = GAIN_TEXT[field.name]
+        specs.append(Spec(field.name, getattr(gains, field.name), text, low, high))
+    return specs
+
+
+def controller_specs(kind: str) -> list:
+    """Gains, the nominal model the controller believes in, and timing parameters."""
+    model = [Spec(f'model_{name}', float(getattr(NOMINAL, name)),
+                  f"nominal {name} of the controller's model (eq. 28) [SI].", 1e-9, 1e3,
+                  read_only=True) for name in ('I0', 'm0', 'i2', 'g')]
+    return gain_specs(kind) + model + [
+        Spec('rate', 1000.0, 'nominal sample rate [Hz]; gives dt of the first sample only.',
+             1.0, 1e5, read_only=True),
+        Spec('input_timeout', 0.05, 'with use_sim_time: stop commanding when a sample is '
+             'older than this [s] (0: no check).', 0.0, 3600.0),
+    ]
+
+
+class ControllerNode(Node):
+    """Runs a core RiseController or SmcController on the estimated joint states."""
+
+    def __init__(self, kind: str = 'rise', name: str = None, **kwargs):
+        """Declare the parameters, build the controller, subscribe."""
+        super().__init__(name or f'{kind}_controller', **kwargs)
+        self.gains_cls, controller_cls = KINDS[kind]
+        gain_names = [f.name for f in fields(self.gains_cls)]
+
+        def build(v):
+            return (self.gains_cls(**{n: v[n] for n in gain_names}), v['input_timeout'])
+
+        self.params = ParameterTable(self, controller_specs(kind), build, self._apply)
+        v = self.params.values
+        model = LumpedParams(I0=v['model_I0'], m0=v['model_m0'], i2=v['model_i2'],
+                             g=v['model_g'])
+        gains, self.input_timeout = self.params.current
+        self.controller = controller_cls(gains, model)
+        self.first_dt = 1.0 / v['rate']
+        self.sim_time = self.get_parameter('use_sim_time').value
+        self.order = SampleOrder()
+        self.drops = DropCounter(self)
+        self.last_out = None
+        self.pub = self.create_publisher(Float64, 'effort', DATA_DEPTH)
+        self.create_subscription(JointState, 'estimated_joint_states', self._on_sample, 10)
+        self.get_logger().info(f'{kind}: {gains}')
+
+    def _apply(self, built: tuple):
+        gains, self.input_timeout = built
+        self.controller.set_gains(gains)
+
+    def _stale(self, ns: int) -> bool:
+        if not self.sim_time or self.input_timeout <= 0.0:
+            return False
+        now = self.get_clock().now().nanoseconds
+        return now > 0 and (now - ns) * 1e-9 > self.input_timeout
+
+    def _on_sample(self, msg: JointState):
+        try:
+            ns, pos, vel = parse_joint_state(msg)
+        except ValueError as exc:
+            self.drops.drop('estimated_joint_states', str(exc))
+            return
+        kind, dt = self.order.classify(ns)
+        if kind == 'backwards':
+            self.drops.drop('estimated_joint_states', 'stamp went backwards')
+            return
+        if kind == 'repeat':
+            if self.last_out is not None:
+                self.pub.publish(self.last_out)
+            return
+        if self._stale(ns):
+            self.drops.drop('estimated_joint_states',
+                            f'older than input_timeout {self.input_timeout:g} s')
+            return
+        estimate = (pos['pendulum_joint'], vel['pendulum_joint'], vel['wheel_joint'])
+        try:
+            torque = self.controller.step(estimate, dt or self.first_dt)
+            finite_estimate(torque)
+        except (ValueError, ArithmeticError) as exc:
+            self.controller.reset()      # an overflowed integral state is not kept
+            self.drops.drop('estimated_joint_states', f'controller: {exc}')
+            return
+        self.order.last_ns = ns
+        self.last_out = Float64(data=float(torque))
+        self.pub.publish(self.last_out)
+
+
+def main_rise(args=None) -> int:
+    """Run the RISE controller node (``ros2 run iwip_rise_ros rise_controller``)."""
+    return run_nodes([lambda: ControllerNode('rise')], args)
+
+
+def main_smc(args=None) -> int:
+    """Run the SMC controller node (``ros2 run iwip_rise_ros smc_controller``)."""
+    return run_nodes([lambda: ControllerNode('smc')], args)
+
+
+if __name__ == '__main__':
+    import sys
+    raise SystemExit(main_smc() if sys.argv[1:2] == ['smc'] else main_rise())

@@ -1,0 +1,103 @@
+"""
+The ``levant_differentiator`` node: estimates theta1 and theta1_dot (paper eqs. 22-26).
+
+Subscribes ``joint_states``, publishes ``estimated_joint_states`` with the same stamp; dt
+is taken from the stamps. The estimator comes from core ``differentiators.make_estimator``.
+"""
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from . import (
+    DATA_DEPTH, DropCounter, finite_estimate, JOINTS, parse_joint_state, run_nodes, SampleOrder)
+from .parameters import ParameterTable, Spec
+from ..differentiators import ESTIMATORS, LevantDifferentiator, make_estimator
+from ..presets import levant_preset
+
+_DEFAULT = levant_preset('standard')
+
+SPECS = [
+    Spec('method', 'levant', 'estimator: Levant discretisation (levant = implicit) or the '
+         "finite difference of the 'original RISE'.", read_only=True, choices=ESTIMATORS),
+    Spec('lipschitz', _DEFAULT.lipschitz, "Levant L, the bound on |theta1'''| [rad/s^3].",
+         1e-9, 1e12),
+    Spec('lambda0', _DEFAULT.lambdas[0], 'Levant lambda0 (eq. 25).', 1e-9, 1e6),
+    Spec('lambda1', _DEFAULT.lambdas[1], 'Levant lambda1 (eq. 24).', 1e-9, 1e6),
+    Spec('lambda2', _DEFAULT.lambdas[2], 'Levant lambda2 (eq. 23).', 1e-9, 1e6),
+    Spec('use_initial_estimate', False, 'start theta1_hat at initial_estimate instead of the '
+         'first sample.', read_only=True),
+    Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
+         read_only=True),
+]
+
+
+def _levant_settings(v: dict) -> tuple:
+    """(L, lambdas) after the core has validated them (ValueError if invalid)."""
+    lambdas = (v['lambda0'], v['lambda1'], v['lambda2'])
+    LevantDifferentiator(v['lipschitz'], lambdas)
+    return v['lipschitz'], lambdas
+
+
+class DifferentiatorNode(Node):
+    """Feeds the measured pendulum angle to the estimator; passes the wheel through."""
+
+    def __init__(self, name: str = 'levant_differentiator', **kwargs):
+        """Declare the parameters, build the estimator, subscribe."""
+        super().__init__(name, **kwargs)
+        self.params = ParameterTable(self, SPECS, _levant_settings, self._apply)
+        v = self.params.values
+        self.estimator = make_estimator(v['method'], *self.params.current)
+        self.estimator.reset(v['initial_estimate'] if v['use_initial_estimate'] else None)
+        self.order = SampleOrder()
+        self.drops = DropCounter(self)
+        self.last_out = None
+        self.pub = self.create_publisher(JointState, 'estimated_joint_states',
+                                         DATA_DEPTH)
+        self.create_subscription(JointState, 'joint_states', self._on_sample, 10)
+        self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
+                               f'{self.params.current[1]}')
+
+    def _apply(self, settings: tuple):
+        """Swap L and the lambdas together; the estimator keeps its state."""
+        if isinstance(self.estimator, LevantDifferentiator):
+            self.estimator.lipschitz, self.estimator.lambdas = settings
+
+    def _on_sample(self, msg: JointState):
+        try:
+            ns, pos, vel = parse_joint_state(msg, velocity_required=('wheel_joint',))
+        except ValueError as exc:
+            self.drops.drop('joint_states', str(exc))
+            return
+        kind, dt = self.order.classify(ns)
+        if kind == 'backwards':
+            self.drops.drop('joint_states', 'stamp went backwards')
+            return
+        if kind == 'repeat':
+            if self.last_out is not None:
+                self.pub.publish(self.last_out)
+            return
+        try:
+            theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'], dt or 1.0)
+            finite_estimate(theta1, theta1_dot)
+        except (ValueError, ArithmeticError) as exc:
+            # An absurd (huge) angle can overflow the estimator: restart it from the next
+            # sample rather than carry a broken state.
+            self.estimator.reset()
+            self.drops.drop('joint_states', f'estimator: {exc}')
+            return
+        self.order.last_ns = ns
+        out = JointState(name=list(JOINTS), position=[theta1, pos['wheel_joint']],
+                         velocity=[theta1_dot, vel['wheel_joint']],
+                         effort=[msg.effort[msg.name.index(j)] for j in JOINTS]
+                         if msg.effort else [])
+        out.header.stamp = msg.header.stamp
+        self.last_out = out
+        self.pub.publish(out)
+
+
+def main(args=None) -> int:
+    """Run the differentiator node (``ros2 run iwip_rise_ros levant_differentiator``)."""
+    return run_nodes([DifferentiatorNode], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

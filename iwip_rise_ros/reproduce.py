@@ -1,0 +1,301 @@
+"""
+``iwip reproduce``: the paper's Tables 3, 4, 6 and 7 re-run through the ROS nodes.
+
+Every case runs as ``iwip experiment --composed`` (plant, differentiator and controller as
+nodes on one executor, lockstep, recorded by ``bag_recorder``); metrics are read back from
+the bags. The sensitivity sweeps use the offline simulator (same core, no ROS) to stay
+within the time budget. Writes ``docs/reproduction.md`` and its figures.
+"""
+from dataclasses import dataclass, replace
+import json
+from pathlib import Path
+import shutil
+import sys
+import time
+
+from .disturbances import Sum
+from .metrics import improvement
+from .presets import CONTROLLER_PRESETS
+from .scenarios import scenario
+from .sim_command import simulate
+
+# Table 3, 4, 6, 7 of the paper, as printed.
+PAPER = {
+    'table3': {'smc': {'iae': 0.0965, 'ise': 0.0086}, 'rise': {'iae': 0.02, 'ise': 0.0014}},
+    'table4': {'smc': {'iae': 0.6228, 'ise': 0.0728}, 'rise': {'iae': 0.0533, 'ise': 0.0017}},
+    'table6': {'smc': {'rmse': 0.0051, 'ise': 0.0239, 'iae': 0.3961, 'e_tau': 189.8981},
+               'rise-fd': {'rmse': 0.0012, 'ise': 0.0098, 'iae': 0.165, 'e_tau': 163.96},
+               'rise-levant': {'rmse': 8.643e-4, 'ise': 0.0089, 'iae': 0.1548,
+                               'e_tau': 134.09}},
+    'table7': {'rise-fd': {'rmse': 9.265e-3, 'ise': 14.4905e-3, 'iae': 0.3680434,
+                           'e_tau': 218.7362},
+               'rise-levant': {'rmse': 5.853e-3, 'ise': 14.35766e-3, 'iae': 0.322133,
+                               'e_tau': 206.8575}},
+}
+
+SIM_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table2-tau-u', 'table2-tau-u-e2')
+EXP_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table5-tau-u')
+SMC_PRESETS = ('smc-paper-like', 'smc-well-tuned')
+QUICK_DURATION = {'sim1-20': 6.0, 'sim2': 14.0, 'exp1': 6.0, 'exp2': 18.0}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One recorded run: the table it feeds, its role there, and how it runs."""
+
+    table: str
+    role: str          # smc, rise, rise-fd, rise-levant
+    scenario: str
+    preset: str
+    estimator: str
+
+    @property
+    def name(self) -> str:
+        """Directory name of the run."""
+        return f'{self.table}-{self.role}-{self.preset}-{self.estimator}'
+
+
+def cases(quick: bool = False) -> list:
+    """All runs of the reproduction (``quick``: fewer readings)."""
+    smc = [p for p in SMC_PRESETS if p in CONTROLLER_PRESETS]
+    sim_readings = SIM_READINGS[:3] if quick else SIM_READINGS
+    exp_readings = EXP_READINGS[:1] if quick else EXP_READINGS
+    out = []
+    for table, scen in (('table3', 'sim1-20'), ('table4', 'sim2')):
+        out += [Case(table, 'smc', scen, p, 'true') for p in smc]
+        out += [Case(table, 'rise', scen, p, 'true') for p in sim_readings]
+    out += [Case('table6', 'smc', 'exp1', p, 'finite-difference') for p in smc]
+    for table, scen in (('table6', 'exp1'), ('table7', 'exp2')):
+        for p in exp_readings:
+            out += [Case(table, 'rise-fd', scen, p, 'finite-difference'),
+                    Case(table, 'rise-levant', scen, p, 'levant')]
+    return out
+
+
+def run_cases(selected, runs_dir: Path, quick: bool) -> dict:
+    """Run each case through the ROS nodes; return {case name: summary}."""
+    from .experiment import ExperimentError, run_experiment
+    results = {}
+    for i, case in enumerate(selected, 1):
+        out = runs_dir / case.name
+        if out.exists():
+            shutil.rmtree(out)
+        duration = QUICK_DURATION.get(case.scenario) if quick else None
+        start = time.monotonic()
+        try:
+            summary = run_experiment(out, preset=case.preset, estimator=case.estimator,
+                                     scenario_name=case.scenario, duration=duration,
+                                     composed=True)
+        except ExperimentError as exc:
+            summary = {'error': str(exc), 'fell': True}
+        results[case.name] = summary
+        print(f'[{i}/{len(selected)}] {case.name}: '
+              f'{"fell" if summary.get("fell") else "up"} '
+              f'({time.monotonic() - start:.0f} s)', file=sys.stderr)
+    return results
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return 'n/a'
+    if value != value:
+        return 'nan'
+    return f'{value:.4g}'
+
+
+def metric_of(summary: dict, key: str, error: str = 'tracking'):
+    """One index of a run summary, None if the run failed (``e_tau`` is top-level)."""
+    if not summary or 'metrics' not in summary:
+        return None
+    m = summary['metrics']
+    return m[key] if key in ('e_tau', 'peak_torque', 'torque_tv') else m[error][key]
+
+
+# Rows of each table: (label, role, preset or None for the column's reading, paper role).
+ROWS = {
+    'table3': [('SMC paper-like', 'smc', 'smc-paper-like', 'smc'),
+               ('SMC well-tuned', 'smc', 'smc-well-tuned', None),
+               ('RISE', 'rise', None, 'rise')],
+    'table6': [('SMC (finite difference)', 'smc', 'smc-paper-like', 'smc'),
+               ('original RISE (finite difference)', 'rise-fd', None, 'rise-fd'),
+               ('RISE + Levant', 'rise-levant', None, 'rise-levant')],
+    'table7': [('RISE without differentiator', 'rise-fd', None, 'rise-fd'),
+               ('RISE with differentiator', 'rise-levant', None, 'rise-levant')],
+}
+ROWS['table4'] = ROWS['table3']
+# Improvements: (label, base row index, target row index), in percent of the base.
+IMPROVEMENTS = {
+    'table3': [('RISE vs SMC paper-like %', 0, 2), ('RISE vs SMC well-tuned %', 1, 2)],
+    'table6': [('original RISE vs SMC %', 0, 1), ('RISE + Levant vs SMC %', 0, 2),
+               ('RISE + Levant vs original RISE %', 1, 2)],
+    'table7': [('with vs without differentiator %', 0, 1)],
+}
+IMPROVEMENTS['table4'] = IMPROVEMENTS['table3']
+KEYS = {'table3': ('iae', 'ise'), 'table4': ('iae', 'ise'),
+        'table6': ('rmse', 'ise', 'iae', 'e_tau'), 'table7': ('rmse', 'ise', 'iae', 'e_tau')}
+
+
+def comparison(table: str, results: dict, selected, readings) -> str:
+    """Markdown: the paper's number beside ours, one column per reading of the paper."""
+    runs = {(c.table, c.role, c.preset): results.get(c.name) for c in selected}
+    head = ['index', 'run', 'paper'] + [f'ours `{r}`' for r in readings]
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    for key in KEYS[table]:
+        values = []
+        for label, role, preset, paper_role in ROWS[table]:
+            paper = PAPER[table][paper_role][key] if paper_role else None
+            ours = [runs.get((table, role, preset or r)) for r in readings]
+            values.append((paper, ours))
+            cells = ['fell' if s and s.get('fell') else _fmt(metric_of(s, key)) for s in ours]
+            lines.append('| ' + ' | '.join([key.upper(), label, _fmt(paper)] + cells) + ' |')
+        for label, base, target in IMPROVEMENTS[table]:
+            (pb, ob), (pt, ot) = values[base], values[target]
+            paper = improvement(pb, pt) if pb is not None and pt is not None else None
+            cells = []
+            for b, t in zip(ob, ot):
+                ok = b and t and not b.get('fell') and not t.get('fell')
+                cells.append(_fmt(improvement(metric_of(b, key), metric_of(t, key)))
+                             if ok else 'n/a')
+            lines.append('| ' + ' | '.join([key.upper(), label, _fmt(paper)] + cells) + ' |')
+    return '\n'.join(lines)
+
+
+def finding(results: dict, selected, table: str, key: str, base, target) -> dict:
+    """Whether ``target`` (role, preset) beats ``base`` on ``key``, by reading."""
+    runs = {(c.table, c.role, c.preset): results.get(c.name) for c in selected}
+    b = runs.get((table,) + base)
+    t = runs.get((table,) + target)
+    if not b or not t or b.get('fell') or t.get('fell'):
+        return {'holds': False, 'base': metric_of(b, key), 'target': metric_of(t, key)}
+    vb, vt = metric_of(b, key), metric_of(t, key)
+    return {'holds': vt < vb, 'base': vb, 'target': vt}
+
+
+def sensitivity() -> str:
+    """Offline sweeps over the choices the paper leaves open; markdown tables."""
+    lines = []
+
+    def row(cells):
+        lines.append('| ' + ' | '.join(cells) + ' |')
+
+    lines += ['', '**Sensor noise and encoder** (exp1, `table2-theta0`): E_tau and torque TV of '
+              'RISE + Levant against RISE on the finite difference.', '',
+              '| noise std [rad] | encoder [counts/rev] | E_tau Levant | E_tau FD | '
+              'TV Levant | TV FD | Levant wins both |', '|---|---|---|---|---|---|---|']
+    for noise, cpr in ((0.0, 4096), (5e-4, 4096), (1e-3, 4096), (2e-3, 4096), (1e-3, 1024),
+                       (1e-3, 16384)):
+        lev = simulate(preset='table2-theta0', estimator='levant', scenario_name='exp1',
+                       noise_std=noise, encoder_cpr=cpr)
+        fd = simulate(preset='table2-theta0', estimator='finite-difference',
+                      scenario_name='exp1', noise_std=noise, encoder_cpr=cpr)
+        ml, mf = lev['metrics'], fd['metrics']
+        wins = (not lev['fell'] and ml['e_tau'] < mf['e_tau']
+                and ml['torque_tv'] < mf['torque_tv'])
+        row([_fmt(noise), str(cpr), 'fell' if lev['fell'] else _fmt(ml['e_tau']),
+             'fell' if fd['fell'] else _fmt(mf['e_tau']), _fmt(ml['torque_tv']),
+             _fmt(mf['torque_tv']), 'yes' if wins else 'no'])
+    lines += ['', '**Added mass** (exp2, `table2-theta0`): tracking IAE.', '',
+              '| mass [kg] at 0.1 m | IAE Levant | IAE FD | Levant better |', '|---|---|---|---|']
+    for mass in (0.25, 0.5, 1.0):
+        added = replace(scenario('exp2').added_mass, mass=mass)
+        res = [simulate(preset='table2-theta0', estimator=e, scenario_name='exp2',
+                        added_mass=added) for e in ('levant', 'finite-difference')]
+        vals = ['fell' if r['fell'] else _fmt(r['metrics']['tracking']['iae']) for r in res]
+        better = not any(r['fell'] for r in res) and (
+            res[0]['metrics']['tracking']['iae'] < res[1]['metrics']['tracking']['iae'])
+        row([_fmt(mass)] + vals + ['yes' if better else 'no'])
+    lines += ['', '**Sawtooth period** (sim2, true state): tracking IAE of RISE against the '
+              'paper-like SMC.', '',
+              '| period [s] | SMC paper-like | `table2-theta0` | `table2-tau-u` | RISE wins |',
+              '|---|---|---|---|---|']
+    saw, sine = scenario('sim2').disturbance.parts
+    for period in (0.5, 1.0, 3.0):
+        disturbance = Sum((replace(saw, period=period), sine))
+        res = [simulate(preset=p, estimator='true', scenario_name='sim2',
+                        disturbance=disturbance)
+               for p in ('smc-paper-like', 'table2-theta0', 'table2-tau-u')]
+        iae = [r['metrics']['tracking']['iae'] for r in res]
+        row([_fmt(period)] + [_fmt(v) for v in iae]
+            + ['yes' if min(iae[1:]) < iae[0] else 'no'])
+    return '\n'.join(lines)
+
+
+def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool,
+                 seconds: float):
+    """Write docs/reproduction.md: tables, figures, findings, sweeps and errata."""
+    from .reproduction_text import ERRATA, DISCUSSION, INTRO
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    fig_dir = doc.parent / 'figures'
+    fig_dir.mkdir(exist_ok=True)
+    parts = [INTRO.format(mode='quick (short runs, fewer readings)' if quick else 'full',
+                          minutes=seconds / 60.0)]
+    titles = {'table3': 'Table 3: scenario 1, +20 % on I0 and m0 (simulation, true state)',
+              'table4': 'Table 4: scenario 2, sawtooth and sinusoid (simulation, true state)',
+              'table6': 'Table 6: experiment-analog scenario 1 (noise, encoder, '
+                        'theta1_hat(0) = 0.16)',
+              'table7': 'Table 7: experiment-analog scenario 2 (added mass)'}
+    for table, title in titles.items():
+        readings = sorted({c.preset for c in selected if c.table == table
+                           and c.role.startswith('rise')},
+                          key=lambda p: (SIM_READINGS + EXP_READINGS).index(p))
+        parts += [f'## {title}', '', comparison(table, results, selected, readings), '']
+        for case in selected:
+            if case.table != table or not case.role.startswith('rise'):
+                continue
+            if case.preset != readings[0]:
+                continue
+            src = runs_dir / case.name / 'figures'
+            for png in sorted(src.glob('*.png')) if src.is_dir() else ():
+                target = fig_dir / f'{case.name}-{png.name}'
+                shutil.copyfile(png, target)
+                parts.append(f'![{case.name} {png.stem}](figures/{target.name})')
+        parts += ['', DISCUSSION[table], '']
+    checks = [
+        ('RISE beats the paper-like SMC on IAE, +20 %', 'table3', 'iae'),
+        ('RISE beats the paper-like SMC on ISE, +20 %', 'table3', 'ise'),
+        ('RISE beats the paper-like SMC on IAE, disturbances', 'table4', 'iae'),
+        ('RISE beats the paper-like SMC on ISE, disturbances', 'table4', 'ise'),
+    ]
+    parts += ['## Qualitative findings, by reading', '',
+              '| finding | reading | holds vs paper-like SMC | holds vs well-tuned SMC |',
+              '|---|---|---|---|']
+    for label, table, key in checks:
+        for reading in SIM_READINGS:
+            if not any(c.preset == reading and c.table == table for c in selected):
+                continue
+            a = finding(results, selected, table, key, ('smc', 'smc-paper-like'),
+                        ('rise', reading))
+            b = finding(results, selected, table, key, ('smc', 'smc-well-tuned'),
+                        ('rise', reading))
+            parts.append(f'| {label} | `{reading}` | {"yes" if a["holds"] else "NO"} | '
+                         f'{"yes" if b["holds"] else "NO"} |')
+    for key in ('e_tau', 'torque_tv'):
+        f = finding(results, selected, 'table6', key, ('rise-fd', EXP_READINGS[0]),
+                    ('rise-levant', EXP_READINGS[0]))
+        parts.append(f'| Levant beats the finite difference on {key} under noise | '
+                     f'`{EXP_READINGS[0]}` | {"yes" if f["holds"] else "NO"} | - |')
+    parts += ['', '## Sensitivity to the choices the paper leaves open', '',
+              'Offline simulator (the same core, without ROS), full-length runs.',
+              sensitivity(), '', ERRATA]
+    doc.write_text('\n'.join(parts) + '\n')
+
+
+def add_arguments(parser):
+    """Declare the flags of ``iwip reproduce``."""
+    parser.add_argument('--quick', action='store_true', help='short runs, fewer readings')
+    parser.add_argument('--runs', default='runs/reproduce', help='where the bags go')
+    parser.add_argument('--doc', default='docs/reproduction.md', help='report to write')
+    parser.add_argument('--json', help='also write all summaries to this JSON file')
+
+
+def run(args) -> int:
+    """Run the reproduction and write the report."""
+    start = time.monotonic()
+    selected = cases(args.quick)
+    results = run_cases(selected, Path(args.runs), args.quick)
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+    write_report(Path(args.doc), selected, results, Path(args.runs), args.quick,
+                 time.monotonic() - start)
+    print(f'wrote {args.doc} ({time.monotonic() - start:.0f} s)')
+    return 0

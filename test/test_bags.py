@@ -1,0 +1,246 @@
+"""Bag reading, writing and recovery without ROS: round trips, ros2-bag-record layouts."""
+from pathlib import Path
+import shutil
+
+from iwip_rise_ros import bags
+from iwip_rise_ros.controllers import RiseController
+from iwip_rise_ros.differentiators import make_estimator
+from iwip_rise_ros.disturbances import Sawtooth
+from iwip_rise_ros.plant import Plant
+from iwip_rise_ros.presets import controller_preset
+from iwip_rise_ros.simulation import run_closed_loop
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+
+
+INF = {'sec': 9223372036, 'nsec': 854775807}
+
+
+@pytest.fixture(scope='module')
+def run():
+    """Run 3 s of RISE + Levant with a sawtooth disturbance from 0.5 s (two mcap chunks)."""
+    return run_closed_loop(Plant(disturbance=Sawtooth(0.3, 0.5, 1.5, 1.0)),
+                           make_estimator('levant'),
+                           RiseController(controller_preset('table2-theta0').gains), 3.0, 1e-3)
+
+
+@pytest.fixture(scope='module')
+def source(tmp_path_factory, run):
+    """Write the run as an mcap bag with write_run_bag."""
+    return bags.write_run_bag(tmp_path_factory.mktemp('src') / 'run', run.columns)
+
+
+def assert_same_metrics(got, want):
+    """Every index equal to 1e-9 relative (NaN equal to NaN)."""
+    for group in ('theta1', 'tracking'):
+        for key in ('ise', 'iae', 'rmse'):
+            assert got[group][key] == pytest.approx(want[group][key], rel=1e-9, abs=0.0)
+    for key in ('e_tau', 'peak_torque', 'torque_tv', 'settling_time'):
+        assert got[key] == pytest.approx(want[key], rel=1e-9, abs=0.0, nan_ok=True)
+    assert got['samples'] == want['samples']
+
+
+@pytest.mark.parametrize('storage', bags.STORAGES)
+def test_round_trip(tmp_path, run, storage):
+    """write_run_bag then read_bag: all rows on all topics, columns and metrics unchanged."""
+    data = bags.read_bag(bags.write_run_bag(tmp_path / 'bag', run.columns, storage))
+    n = len(run.columns['t'])
+    assert data.storage == storage
+    assert data.counts == {topic: n for topic in bags.DEFAULT_TOPICS}
+    cols = bags.ground_truth_columns(data)
+    for name in ('theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'torque'):
+        np.testing.assert_array_equal(cols[name], run.columns[name])
+    np.testing.assert_allclose(cols['t'], run.columns['t'], rtol=0, atol=1e-12)
+    est = data.get('estimated_joint_states')
+    np.testing.assert_array_equal(est.joint('velocity', 'pendulum_joint'),
+                                  run.columns['theta1_dot_est'])
+    assert np.isnan(data.get('joint_states').joint('velocity', 'pendulum_joint')).all()
+    np.testing.assert_array_equal(data.get('disturbance').value, run.columns['disturbance'])
+    assert_same_metrics(bags.bag_metrics(data), run.metrics())
+    assert_same_metrics(bags.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
+
+
+def test_joint_lookup_by_name():
+    """Joints are found by name whatever their order; a missing one reads NaN."""
+    js = bags.JointStates(np.array([0.0]), ('wheel_joint', 'pendulum_joint'),
+                          np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]]), np.array([[5.0, 6.0]]))
+    assert js.joint('position', 'pendulum_joint')[0] == 2.0
+    assert js.joint('effort', 'wheel_joint')[0] == 5.0
+    assert np.isnan(js.joint('position', 'other_joint')).all()
+
+
+def test_joints_by_name_in_a_bag(tmp_path):
+    """Joints line up by name whatever the order; nameless messages read in JOINTS order."""
+    store = bags.typestore()
+    types = store.types
+    writer = bags.open_writer(tmp_path / 'bag', 'sqlite3')
+    try:
+        conn = bags.add_topic(writer, '/ground_truth/joint_states', bags.JOINT_STATE, store=store)
+        for ns, names, pos in ((1_000_000, ['wheel_joint', 'pendulum_joint'], [10.0, 1.0]),
+                               (3_000_000, ['pendulum_joint', 'wheel_joint'], [3.0, 30.0]),
+                               (2_000_000, [], [2.0, 20.0])):
+            msg = types[bags.JOINT_STATE](
+                header=types['std_msgs/msg/Header'](
+                    stamp=types['builtin_interfaces/msg/Time'](sec=0, nanosec=ns), frame_id=''),
+                name=names, position=np.array(pos), velocity=np.array([]),
+                effort=np.array([]))
+            writer.write(conn, ns, store.serialize_cdr(msg, bags.JOINT_STATE))
+    finally:
+        writer.close()
+    truth = bags.read_bag(tmp_path / 'bag').get('ground_truth/joint_states')
+    np.testing.assert_array_equal(truth.t, [1e-3, 2e-3, 3e-3])
+    np.testing.assert_array_equal(truth.joint('position', 'pendulum_joint'), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(truth.joint('position', 'wheel_joint'), [10.0, 20.0, 30.0])
+    assert np.isnan(truth.joint('velocity', 'wheel_joint')).all()
+
+
+def test_writer_refuses_existing_directory(tmp_path):
+    """open_writer never writes into an existing directory."""
+    (tmp_path / 'bag').mkdir()
+    with pytest.raises(bags.BagError, match='exists already'):
+        bags.open_writer(tmp_path / 'bag')
+
+
+def ros2_metadata(storage, file_name, topics, start, duration):
+    """metadata.yaml text laid out as rosbag2 (Jazzy, version 9) writes it."""
+    total = sum(n for _, _, _, n in topics)
+    qos = '\n'.join([
+        '          - history: keep_last', '            depth: 10',
+        '            reliability: reliable', '            durability: volatile',
+        *(f'            {key}:\n              sec: {INF["sec"]}\n              nsec: {INF["nsec"]}'
+          for key in ('deadline', 'lifespan')),
+        '            liveliness: automatic', '            liveliness_lease_duration:',
+        f'              sec: {INF["sec"]}', f'              nsec: {INF["nsec"]}',
+        '            avoid_ros_namespace_conventions: false'])
+    lines = ['rosbag2_bagfile_information:', '  version: 9',
+             f'  storage_identifier: {storage}', '  duration:', f'    nanoseconds: {duration}',
+             '  starting_time:', f'    nanoseconds_since_epoch: {start}',
+             f'  message_count: {total}', '  topics_with_message_count:']
+    for name, msgtype, digest, count in topics:
+        lines += ['    - topic_metadata:', f'        name: {name}', f'        type: {msgtype}',
+                  '        serialization_format: cdr', '        offered_qos_profiles:', qos,
+                  f'        type_description_hash: {digest}', f'      message_count: {count}']
+    lines += ['  compression_format: ""', '  compression_mode: ""', '  relative_file_paths:',
+              f'    - {file_name}', '  files:', f'    - path: {file_name}',
+              '      starting_time:', f'        nanoseconds_since_epoch: {start}',
+              '      duration:', f'        nanoseconds: {duration}',
+              f'      message_count: {total}', '  custom_data: ~', '  ros_distro: jazzy', '']
+    return '\n'.join(lines)
+
+
+def ros2_style_bag(source: Path, target: Path, storage: str) -> Path:
+    """
+    Rewrite ``source`` as ``ros2 bag record`` lays a bag out: rosbag2_<date>/<name>_0.<ext>.
+
+    mcap: written by the ``mcap`` library (lz4 chunks, channel metadata with QoS text and
+    type hash, as rosbag2's plugin); sqlite3: the rosbag2 schema via rosbags. Both get a
+    metadata.yaml in rosbag2's own layout (ros_distro jazzy, custom_data ~).
+    """
+    from mcap.writer import CompressionType, Writer
+    store = bags.typestore()
+    reader = Reader(source)
+    reader.open()
+    messages = list(reader.messages())
+    conns = list(reader.connections)
+    reader.close()
+    target.mkdir()
+    name = f'{target.name}_0.{"mcap" if storage == "mcap" else "db3"}'
+    qos_text = ('- history: keep_last\n  depth: 10\n  reliability: reliable\n'
+                '  durability: volatile\n'
+                '  deadline:\n    sec: 9223372036\n    nsec: 854775807\n'
+                '  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n'
+                '  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n'
+                '  avoid_ros_namespace_conventions: false')
+    if storage == 'mcap':
+        with open(target / name, 'wb') as stream:
+            writer = Writer(stream, compression=CompressionType.LZ4, chunk_size=256 * 1024)
+            writer.start(profile='ros2', library='libmcap 1.4.0')
+            schemas, channels = {}, {}
+            for conn in conns:
+                if conn.msgtype not in schemas:
+                    msgdef, _ = store.generate_msgdef(conn.msgtype, ros_version=2)
+                    schemas[conn.msgtype] = writer.register_schema(
+                        conn.msgtype, 'ros2msg', msgdef.encode())
+                channels[conn.id] = writer.register_channel(
+                    conn.topic, 'cdr', schemas[conn.msgtype],
+                    {'offered_qos_profiles': qos_text, 'topic_type_hash': conn.digest})
+            for seq, (conn, stamp, raw) in enumerate(messages):
+                writer.add_message(channels[conn.id], stamp, raw, stamp, sequence=seq)
+            writer.finish()
+    else:
+        writer = bags.open_writer(target / '.tmp', 'sqlite3')
+        try:
+            out = {c.id: bags.add_topic(writer, c.topic, c.msgtype, [bags.qos(10)], store)
+                   for c in conns}
+            for conn, stamp, raw in messages:
+                writer.write(out[conn.id], stamp, raw)
+        finally:
+            writer.close()
+        (target / '.tmp' / '.tmp.db3').rename(target / name)
+        shutil.rmtree(target / '.tmp')
+    counts = {}
+    for conn, _, _ in messages:
+        counts[conn.id] = counts.get(conn.id, 0) + 1
+    stamps = [stamp for _, stamp, _ in messages]
+    topics = [(c.topic, c.msgtype, c.digest, counts.get(c.id, 0)) for c in conns]
+    (target / 'metadata.yaml').write_text(ros2_metadata(
+        storage, name, topics, min(stamps), max(stamps) - min(stamps)))
+    return target
+
+
+@pytest.mark.parametrize('storage', bags.STORAGES)
+def test_reads_ros2_bag_record_layout(tmp_path, source, run, storage):
+    """A bag as ``ros2 bag record`` writes it (v9 metadata, <dir>_0 file) reads the same."""
+    bag = ros2_style_bag(source, tmp_path / 'rosbag2_2026_12_13-09_00_00', storage)
+    data = bags.read_bag(bag)
+    assert data.storage == storage
+    assert data.counts == {topic: len(run.columns['t']) for topic in bags.DEFAULT_TOPICS}
+    assert_same_metrics(bags.bag_metrics(data), run.metrics())
+    reader = Reader(bag)
+    reader.open()
+    qos = reader.connections[0].ext.offered_qos_profiles
+    reader.close()
+    assert qos[0].depth == 10 and qos[0].deadline.sec == INF['sec']
+
+
+def killed_copy(source: Path, target: Path, keep: float) -> Path:
+    """Make a bag directory holding only the first ``keep`` fraction of the source's mcap."""
+    target.mkdir()
+    data = next(source.glob('*.mcap')).read_bytes()
+    (target / f'{target.name}.mcap').write_bytes(data[:int(keep * len(data))])
+    return target
+
+
+def test_recover_keeps_every_complete_chunk(tmp_path, source, run):
+    """recover: a readable bag of an unbroken prefix of every topic; the original kept."""
+    bag = killed_copy(source, tmp_path / 'killed', 0.75)
+    with pytest.raises(bags.BagError, match='iwip recover'):
+        bags.read_bag(bag)
+    counts = bags.recover(bag)
+    data = bags.read_bag(bag)
+    assert data.counts == {topic.lstrip('/'): n for topic, n in counts.items()}
+    total = len(run.columns['t'])
+    truth = data.get('ground_truth/joint_states')
+    assert 1000 <= len(truth.t) < total
+    np.testing.assert_allclose(truth.t, run.columns['t'][:len(truth.t)], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(truth.joint('position', 'pendulum_joint'),
+                                  run.columns['theta1'][:len(truth.t)])
+    assert (bag / 'killed.mcap.truncated').is_file()
+    assert not (bag / '.recover').exists()
+    with pytest.raises(bags.BagError, match='nothing to recover'):
+        bags.recover(bag)
+
+
+def test_recover_refusals(tmp_path, source, run):
+    """Nothing to recover: no directory, no complete chunk, a killed sqlite3 recording."""
+    with pytest.raises(bags.BagError, match='no such bag directory'):
+        bags.recover(tmp_path / 'missing')
+    bag = killed_copy(source, tmp_path / 'early', 0.05)
+    with pytest.raises(bags.BagError, match='no complete chunk'):
+        bags.recover(bag)
+    assert sorted(p.name for p in bag.iterdir()) == ['early.mcap']
+    (tmp_path / 'sql').mkdir()
+    (tmp_path / 'sql' / 'sql.db3').write_bytes(b'')
+    with pytest.raises(bags.BagError, match='sqlite3'):
+        bags.recover(tmp_path / 'sql')

@@ -1,0 +1,517 @@
+"""
+The ROS 2 nodes as separate OS processes over DDS (issue 3, part 6).
+
+Each node runs as ``python -m iwip_rise_ros.nodes.<module>`` on the session's private
+ROS_DOMAIN_ID (test/conftest.py); a monitor node in this process watches the topics and
+calls the parameter services. Closed-loop runs use lockstep, so they are deterministic
+and faster than real time; nothing here asserts a speed (see benchmarks/).
+"""
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from iwip_rise_ros.controllers import RiseController, RiseGains
+from iwip_rise_ros.presets import controller_preset
+import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+REPO = Path(__file__).resolve().parent.parent
+
+MODULES = {
+    'plant': ['iwip_rise_ros.nodes.plant'],
+    'levant_differentiator': ['iwip_rise_ros.nodes.differentiator'],
+    'rise_controller': ['iwip_rise_ros.nodes.controller', 'rise'],
+    'smc_controller': ['iwip_rise_ros.nodes.controller', 'smc'],
+    'composed': ['iwip_rise_ros.nodes.composed'],
+}
+SIM = ['-p', 'use_sim_time:=true']
+LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true',
+            '-p', 'ground_truth_subscribers:=1']      # the monitor
+JOINTS = ['pendulum_joint', 'wheel_joint']
+UPRIGHT = 1e-3      # rad: |theta1| bound of the closed-loop tests
+SETTLE = 6.0        # s of sim time from 0.2 rad
+
+
+def _shm_mapped() -> set:
+    """Shared-memory files mapped by any live process."""
+    mapped = set()
+    for maps in Path('/proc').glob('[0-9]*/maps'):
+        try:
+            mapped.update(line.split()[-1] for line in maps.read_text().splitlines()
+                          if '/dev/shm/fastrtps_' in line)
+        except OSError:
+            continue
+    return mapped
+
+
+class Children:
+    """Node processes of one test, logged to files; stopped by SIGINT at the end."""
+
+    def __init__(self, log_dir: Path):
+        """Start nothing yet."""
+        self.log_dir = log_dir
+        self.procs = {}
+        self.shm_before = set(Path('/dev/shm').glob('fastrtps_*'))
+        self.env = dict(os.environ)
+        self.env['PYTHONPATH'] = os.pathsep.join(
+            [str(REPO)] + [p for p in self.env.get('PYTHONPATH', '').split(os.pathsep) if p])
+
+    def start(self, label: str, node: str, *ros_args, extra=()):
+        """Start ``node``'s module as ``label`` with ``--ros-args ros_args``."""
+        log = open(self.log_dir / f'{label}.log', 'w')
+        cmd = [sys.executable, '-m', *MODULES[node], *extra, '--ros-args', *ros_args]
+        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        self.procs[label] = proc
+        return proc
+
+    def log(self, label: str) -> str:
+        """Return what ``label`` wrote so far."""
+        return (self.log_dir / f'{label}.log').read_text(errors='replace')
+
+    def wait_log(self, label: str, text: str, monitor=None, timeout: float = 30.0):
+        """Wait until ``label``'s log contains ``text`` (spinning ``monitor`` meanwhile)."""
+        end = time.monotonic() + timeout
+        while text not in self.log(label):
+            assert self.procs[label].poll() is None, self.log(label)
+            assert time.monotonic() < end, f'{label} never logged {text!r}:\n{self.log(label)}'
+            if monitor is not None:
+                monitor.spin(0.05)
+            else:
+                time.sleep(0.05)
+
+    def stop(self, label: str, sig=signal.SIGINT, timeout: float = 10.0) -> int:
+        """Signal ``label`` and wait for it; SIGKILL (and fail) if it hangs."""
+        proc = self.procs[label]
+        if proc.poll() is None:
+            proc.send_signal(sig)
+        try:
+            return proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            raise AssertionError(f'{label} did not exit within {timeout} s of {sig!r}')
+
+    def stop_all(self):
+        """SIGINT everything still running, SIGKILL stragglers, clean their shm segments."""
+        killed = False
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+                killed = True
+        if killed:
+            mapped = _shm_mapped()
+            for path in set(Path('/dev/shm').glob('fastrtps_*')) - self.shm_before:
+                if str(path) not in mapped:
+                    path.unlink(missing_ok=True)
+
+
+class Monitor:
+    """A node in the test process: records the plant's topics, publishes test input."""
+
+    def __init__(self, context):
+        """Subscribe to the plant's outputs and the effort; create test publishers."""
+        self.node = rclpy.create_node('test_monitor', context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        deep = QoSProfile(depth=1000)
+        self.reset()
+        self.node.create_subscription(JointState, 'ground_truth/joint_states',
+                                      self._on_truth, deep)
+        self.node.create_subscription(JointState, 'joint_states', self._on_measured, deep)
+        self.node.create_subscription(Float64, 'effort', self._on_effort, deep)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(Bool, 'fallen', self._on_fallen, latched)
+        self.js_pub = self.node.create_publisher(JointState, 'joint_states', 10)
+        self.est_pub = self.node.create_publisher(JointState, 'estimated_joint_states', 10)
+        self.effort_pub = self.node.create_publisher(Float64, 'effort', 10)
+
+    def reset(self):
+        """Forget what was recorded."""
+        self.truth = []        # (t, theta1)
+        self.applied = []      # wheel torque the plant reports as applied
+        self.efforts = []
+        self.fallen = None
+
+    def _on_truth(self, msg):
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.truth.append((t, msg.position[0]))
+
+    def _on_measured(self, msg):
+        if len(msg.effort) == 2 and list(msg.name) == JOINTS:
+            self.applied.append(msg.effort[1])
+
+    def _on_effort(self, msg):
+        self.efforts.append(msg.data)
+
+    def _on_fallen(self, msg):
+        self.fallen = msg.data
+
+    def spin(self, seconds: float):
+        """Process callbacks for ``seconds``."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def spin_until(self, predicate, timeout: float, what: str):
+        """Spin until ``predicate()``; fail after ``timeout`` seconds."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            assert time.monotonic() < end, f'timed out waiting for {what}'
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def call(self, srv_type, name: str, request, timeout: float = 20.0):
+        """Call service ``name`` and return the response."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=timeout), f'no service {name}'
+            future = client.call_async(request)
+            self.spin_until(future.done, timeout, name)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_params(self, node: str, params, atomically: bool = False):
+        """Set ``params`` (rclpy Parameters) on ``node``; return the SetParametersResult(s)."""
+        msgs = [p.to_parameter_msg() for p in params]
+        if atomically:
+            request = SetParametersAtomically.Request(parameters=msgs)
+            return self.call(SetParametersAtomically, f'/{node}/set_parameters_atomically',
+                             request).result
+        request = SetParameters.Request(parameters=msgs)
+        return self.call(SetParameters, f'/{node}/set_parameters', request).results
+
+    def get_params(self, node: str, names) -> dict:
+        """Values of ``names`` on ``node``."""
+        response = self.call(GetParameters, f'/{node}/get_parameters',
+                             GetParameters.Request(names=list(names)))
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, response.values)}
+
+
+@pytest.fixture(scope='module')
+def monitor():
+    """One monitor node for the module, on its own rclpy context."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    mon = Monitor(context)
+    yield mon
+    mon.node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def children(tmp_path):
+    """Child node processes, stopped after the test."""
+    kids = Children(tmp_path)
+    yield kids
+    kids.stop_all()
+
+
+def _run_lockstep(children, monitor, controller='rise', duration=7.0, composed=False,
+                  plant_args=()):
+    """Run a lockstep loop until the plant is done; return the plant's log."""
+    monitor.reset()
+    plant_params = LOCKSTEP + ['-p', f'duration:={duration}', *plant_args]
+    if composed:
+        label = 'composed'
+        children.start(label, 'composed', *SIM, *plant_params, extra=['--controller', controller])
+    else:
+        children.start('levant_differentiator', 'levant_differentiator', *SIM)
+        children.start(controller, f'{controller}_controller', *SIM)
+        label = 'plant'
+        children.start(label, 'plant', *plant_params)
+    plant = children.procs[label]
+    monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
+    monitor.spin(0.5)
+    assert plant.returncode == 0, children.log(label)
+    return children.log(label)
+
+
+def _assert_upright(monitor, log, duration):
+    """Ground truth started tilted, ended within UPRIGHT from SETTLE s on, never fell."""
+    assert f'done: {int(round(duration * 1000))} cycles' in log, log
+    assert 'fallen False' in log and monitor.fallen is False
+    early = [abs(th) for t, th in monitor.truth if t < 0.5]
+    late = [abs(th) for t, th in monitor.truth if t >= SETTLE]
+    assert early and max(early) > 0.1, 'the run did not start from 0.2 rad'
+    assert len(late) > 0.9 * (duration - SETTLE) * 1000, 'too few samples after SETTLE s'
+    assert max(late) < UPRIGHT, f'max |theta1| after {SETTLE} s: {max(late):.2e} rad'
+
+
+@pytest.mark.parametrize('controller', ['rise', 'smc'])
+def test_lockstep_three_processes_bring_the_pendulum_upright(children, monitor, controller):
+    """Three processes (plant, differentiator, controller): 0.2 rad to < 1e-3 rad in 6 s."""
+    log = _run_lockstep(children, monitor, controller)
+    assert 'lockstep timeouts 0' in log, log
+    _assert_upright(monitor, log, 7.0)
+
+
+def test_composed_brings_the_pendulum_upright(children, monitor):
+    """The composed executable (one process, one executor) does the same."""
+    log = _run_lockstep(children, monitor, 'rise', composed=True)
+    _assert_upright(monitor, log, 7.0)
+
+
+def test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up(children, monitor):
+    """rise_controller is stopped at 2 s of sim time and smc_controller started."""
+    monitor.reset()
+    children.start('levant_differentiator', 'levant_differentiator', *SIM)
+    children.start('rise', 'rise_controller', *SIM)
+    plant = children.start('plant', 'plant', *LOCKSTEP, '-p', 'duration:=8.0',
+                           '-p', 'lockstep_timeout:=0.2')
+    monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 2.0, 120.0,
+                       '2 s of sim time')
+    assert children.stop('rise', signal.SIGTERM) == 0
+    swapped_at = monitor.truth[-1][0]
+    children.start('smc', 'smc_controller', *SIM)
+    monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
+    monitor.spin(0.5)
+    log = children.log('plant')
+    assert 'lockstep timeouts 0' not in log, 'the swap left no gap?'
+    assert 'smc' in children.log('smc') and swapped_at < 3.0
+    assert monitor.fallen is False and 'fallen False' in log
+    after = [abs(th) for t, th in monitor.truth if t > swapped_at]
+    assert max(after) < 0.05, 'the pendulum swung away during the swap'
+    assert max(abs(th) for t, th in monitor.truth if t >= 7.0) < UPRIGHT
+
+
+def _estimate(k: int, theta1=0.05, theta1_dot=0.0, wheel_speed=0.0) -> JointState:
+    msg = JointState(name=JOINTS, position=[theta1, 0.0], velocity=[theta1_dot, wheel_speed],
+                     effort=[0.0, 0.0])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+    return msg
+
+
+def _answer(monitor, k: int) -> float:
+    """Publish estimate sample k to the controller and return its effort."""
+    count = len(monitor.efforts)
+    monitor.est_pub.publish(_estimate(k))
+    monitor.spin_until(lambda: len(monitor.efforts) > count, 20.0, f'the effort for {k}')
+    return monitor.efforts[-1]
+
+
+def test_controller_parameters_through_the_service(children, monitor):
+    """Gains set atomically change the torque at the next sample; bad values are rejected."""
+    monitor.reset()
+    children.start('rise', 'rise_controller')
+    children.wait_log('rise', 'rise:', monitor)
+    monitor.spin_until(lambda: monitor.node.count_subscribers('estimated_joint_states') > 0,
+                       20.0, 'the controller subscription')
+    # The first sample is repeated until answered (discovery), as the plant does.
+    for _ in range(200):
+        monitor.est_pub.publish(_estimate(0))
+        monitor.spin(0.1)
+        if monitor.efforts:
+            break
+    monitor.spin(0.5)
+    assert monitor.efforts and len(set(monitor.efforts)) == 1, 'repeats answered differently'
+    torques = [monitor.efforts[0]]
+    monitor.efforts.clear()
+    torques += [_answer(monitor, k) for k in range(1, 10)]
+
+    base = controller_preset('table2-theta0').gains
+    new = RiseGains(**{**base.__dict__, 'torque_scale': 0.0184, 'alpha1': 20.0})
+    result = monitor.set_params('rise_controller', [
+        Parameter('torque_scale', value=0.0184), Parameter('alpha1', value=20.0)],
+        atomically=True)
+    assert result.successful, result.reason
+
+    rejected = {
+        'out of range': [Parameter('alpha1', value=-1.0)],
+        'must be > 0': [Parameter('alpha2', value=0.0)],
+        'read-only': [Parameter('model_I0', value=1.0)],
+        'give it as 100.0': [Parameter('ks', value=100)],
+    }
+    for reason, params in rejected.items():
+        (res,) = monitor.set_params('rise_controller', params)
+        assert not res.successful and reason in res.reason, (reason, res.reason)
+    res = monitor.set_params('rise_controller', [Parameter('alpha1', value=30.0),
+                                                 Parameter('beta', value=-1.0)],
+                             atomically=True)
+    assert not res.successful and 'beta' in res.reason
+    values = monitor.get_params('rise_controller',
+                                ['alpha1', 'alpha2', 'ks', 'beta', 'torque_scale'])
+    assert values == {'alpha1': 20.0, 'alpha2': base.alpha2, 'ks': base.ks,
+                      'beta': base.beta, 'torque_scale': 0.0184}
+    torques += [_answer(monitor, k) for k in range(10, 20)]
+
+    expected_ctrl = RiseController(base)
+    expected = []
+    for k in range(20):
+        if k == 10:
+            expected_ctrl.set_gains(new)
+        expected.append(expected_ctrl.step((0.05, 0.0, 0.0), 1e-3))
+    assert torques == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert torques[10] > 1.5 * expected[9] > 0.0     # the change shows at the next sample
+
+    (res,) = monitor.set_params('rise_controller', [Parameter('torque_scale', value=0.0092)])
+    assert res.successful, res.reason          # the `ros2 param set` path
+    expected_ctrl.set_gains(RiseGains(**{**new.__dict__, 'torque_scale': 0.0092}))
+    assert _answer(monitor, 20) == pytest.approx(expected_ctrl.step((0.05, 0.0, 0.0), 1e-3),
+                                                 rel=1e-12)
+
+
+def test_params_files_load(children, monitor, tmp_path):
+    """Preset and default files load with --params-file; an integer for a double is refused."""
+    custom = tmp_path / 'custom.yaml'
+    custom.write_text('rise_controller:\n  ros__parameters:\n    ks: 50.0\n'
+                      '    input_timeout: 0.2\n')
+    children.start('rise', 'rise_controller', '--params-file',
+                   str(REPO / 'config' / 'preset-table2-theta0-no-e2.yaml'),
+                   '--params-file', str(custom))
+    children.start('smc', 'smc_controller', '--params-file',
+                   str(REPO / 'config' / 'preset-smc-paper-like.yaml'))
+    children.start('plant', 'plant', '--params-file', str(REPO / 'config' / 'plant.yaml'),
+                   '-p', 'theta0:=0.1', '-p', 'mode:=lockstep')
+    children.start('diff', 'levant_differentiator', '--params-file',
+                   str(REPO / 'config' / 'levant-table5.yaml'))
+    assert monitor.get_params('rise_controller', ['ks', 'use_initial_e2', 'input_timeout']) \
+        == {'ks': 50.0, 'use_initial_e2': False, 'input_timeout': 0.2}
+    smc = controller_preset('smc-paper-like').gains
+    assert monitor.get_params('smc_controller', ['boundary_layer', 'surface_slope']) == \
+        {'boundary_layer': smc.boundary_layer, 'surface_slope': smc.surface_slope}
+    assert monitor.get_params('plant', ['theta0', 'mode', 'added_mass_intervals']) == \
+        {'theta0': 0.1, 'mode': 'lockstep', 'added_mass_intervals': [10.5, 16.5, 21.0, 26.0]}
+    assert monitor.get_params('levant_differentiator', ['lipschitz', 'lambda0']) == \
+        {'lipschitz': 1.0, 'lambda0': 110.0}
+
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('rise_controller:\n  ros__parameters:\n    ks: 50\n')
+    proc = children.start('bad', 'rise_controller', '--params-file', str(bad))
+    assert proc.wait(30) == 2
+    log = children.log('bad')
+    assert "'ks'" in log and 'a double' in log, log
+
+
+def _malformed() -> list:
+    """Return messages that break the JointState contract in each way nodes must survive."""
+    def sample(**fields):
+        msg = JointState(name=JOINTS, position=[0.1, 0.0], velocity=[math.nan, 0.0],
+                         effort=[0.0, 0.0])
+        msg.header.stamp.sec = 10 ** 6
+        for key, value in fields.items():
+            setattr(msg, key, value)
+        return msg
+    backwards = sample()
+    backwards.header.stamp.sec = 0
+    return [sample(position=[math.nan, 0.0]), sample(position=[math.inf, 0.0]),
+            sample(velocity=[0.0, math.nan]), sample(name=['a', 'b']),
+            sample(name=['pendulum_joint']), sample(position=[0.1]),
+            sample(effort=[math.nan, 0.0]), sample(name=JOINTS + ['extra_joint']), backwards]
+
+
+def test_malformed_input_is_dropped_and_nothing_crashes(children, monitor):
+    """Malformed JointStates and NaN efforts mid-run: all nodes live, torques stay finite."""
+    monitor.reset()
+    children.start('levant_differentiator', 'levant_differentiator', *SIM)
+    children.start('rise', 'rise_controller', *SIM)
+    plant = children.start('plant', 'plant', *LOCKSTEP, '-p', 'duration:=8.0')
+    monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 0.5, 120.0,
+                       '0.5 s of sim time')
+    # Writers matched: joint_states and effort by the monitor itself and by their node.
+    monitor.spin_until(lambda: monitor.js_pub.get_subscription_count() >= 2
+                       and monitor.est_pub.get_subscription_count() >= 1
+                       and monitor.effort_pub.get_subscription_count() >= 2, 20.0,
+                       'the test inputs to be matched')
+    logs = ('levant_differentiator', 'rise', 'plant')
+    for _ in range(20):       # repeat until every node has seen (and dropped) some
+        for msg in _malformed():
+            monitor.js_pub.publish(msg)
+            monitor.est_pub.publish(msg)
+        for value in (math.nan, math.inf, -math.inf):
+            monitor.effort_pub.publish(Float64(data=value))
+        monitor.spin(0.2)
+        if all('dropped' in children.log(label) for label in logs):
+            break
+    monitor.effort_pub.publish(Float64(data=1e30))
+    monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
+    monitor.spin(0.5)
+    assert plant.returncode == 0, children.log('plant')
+    for label in ('levant_differentiator', 'rise'):
+        assert children.procs[label].poll() is None, children.log(label)
+        assert 'dropped' in children.log(label), children.log(label)
+    assert 'dropped effort' in children.log('plant')
+    assert monitor.applied and all(math.isfinite(v) and abs(v) <= 5.0
+                                   for v in monitor.applied)
+    assert 5.0 in monitor.applied, 'the 1e30 effort was not clamped to the limit'
+    assert monitor.fallen is False
+
+
+def test_stale_effort_and_stale_input_stop_the_torque(children, monitor):
+    """
+    Plant: zero torque once the effort is older than command_timeout; controller: no answer.
+
+    The plant (lockstep, 10 ms timeout) gets one effort of 1 N m and then none; the
+    controller (sim time) gets a sample 9 s older than its clock.
+    """
+    monitor.reset()
+    plant = children.start('plant', 'plant', *LOCKSTEP, '-p', 'duration:=0.2',
+                           '-p', 'lockstep_timeout:=0.01', '-p', 'command_timeout:=0.005')
+    monitor.spin_until(lambda: monitor.effort_pub.get_subscription_count() >= 2, 20.0,
+                       'the plant effort subscription')
+    for _ in range(100):
+        monitor.effort_pub.publish(Float64(data=1.0))
+        monitor.spin(0.2)
+        if 1.0 in monitor.applied:
+            break
+    monitor.spin_until(lambda: plant.poll() is not None, 60.0, 'the plant to finish')
+    monitor.spin(0.3)
+    assert 'lockstep timeouts' in children.log('plant')
+    held = monitor.applied.index(1.0)
+    assert 1.0 in monitor.applied[held:held + 6] and set(monitor.applied[held + 10:]) == {0.0}
+
+    clock_pub = monitor.node.create_publisher(ClockMsg, '/clock', 10)
+    children.start('rise', 'rise_controller', *SIM)
+    monitor.spin_until(lambda: monitor.est_pub.get_subscription_count() >= 1, 20.0,
+                       'the controller subscription')
+    monitor.efforts.clear()
+    for _ in range(100):                       # a fresh sample is answered
+        clock_pub.publish(ClockMsg(clock=_estimate(10_000).header.stamp))
+        monitor.spin(0.1)
+        monitor.est_pub.publish(_estimate(10_000))
+        monitor.spin(0.1)
+        if monitor.efforts:
+            break
+    assert monitor.efforts
+    clock_pub.publish(ClockMsg(clock=_estimate(20_000).header.stamp))
+    monitor.spin(0.5)
+    count = len(monitor.efforts)
+    monitor.est_pub.publish(_estimate(11_000))
+    children.wait_log('rise', 'older than input_timeout', monitor)
+    monitor.spin(0.3)
+    assert len(monitor.efforts) == count
+    monitor.node.destroy_publisher(clock_pub)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
+    """Each node process exits with status 0 soon after SIGINT or SIGTERM."""
+    ready = {'plant': 'realtime at', 'levant_differentiator': 'levant with',
+             'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:'}
+    for node in ready:
+        # composed in its own namespace, so that its plant does not feed the other nodes
+        extra = ['-r', '__ns:=/composed_test'] if node == 'composed' else []
+        children.start(node, node, '-p', 'duration:=0.5', *extra)
+    for node, text in ready.items():
+        children.wait_log(node, text)
+    for node in ready:
+        assert children.stop(node, sig) == 0, children.log(node)
