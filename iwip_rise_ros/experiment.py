@@ -31,6 +31,7 @@ NODE_MODULES = {
     'composed': 'iwip_rise_ros.nodes.composed',
 }
 STOP_GRACE = 10.0  # s: SIGINT, then SIGTERM, then SIGKILL
+GRAPH_SETTLE = 1.0  # s between seeing the nodes in the graph and starting the plant
 
 
 class ExperimentError(RuntimeError):
@@ -175,6 +176,17 @@ class Monitor:
         """Handle the messages that arrive within ``seconds``."""
         self.executor.spin_once(timeout_sec=seconds)
 
+    def wait_for_graph(self, topics, seconds: float) -> bool:
+        """Wait until every topic shows a publisher and a bag_recorder subscription."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.spin(0.1)
+            if all(self.node.count_publishers(t) and any(
+                    i.node_name == 'bag_recorder'
+                    for i in self.node.get_subscriptions_info_by_topic(t)) for t in topics):
+                return True
+        return False
+
     def close(self):
         """Leave the domain."""
         self.node.destroy_node()
@@ -236,7 +248,12 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
             if estimator != 'true':
                 launch.start('levant_differentiator', NODE_MODULES['levant_differentiator'],
                              ros_args)
-            time.sleep(0.5)
+            # The plant holds sample 0 until the recorder has matched its ground truth; the
+            # controller's and differentiator's outputs must reach the recorder from sample 0.
+            outputs = ['/effort'] + (['/estimated_joint_states'] if estimator != 'true' else [])
+            if not monitor.wait_for_graph(outputs, 30.0):
+                raise ExperimentError('the controller or differentiator did not come up')
+            time.sleep(GRAPH_SETTLE)
             plant = launch.start('plant', NODE_MODULES['plant'], ros_args)
         start = time.monotonic()
         while plant.poll() is None:

@@ -161,11 +161,17 @@ def comparison(table: str, results: dict, selected, readings) -> str:
 
 
 def finding(results: dict, selected, table: str, key: str, base, target) -> dict:
-    """Whether ``target`` (role, preset) beats ``base`` on ``key``, by reading."""
+    """
+    Whether ``target`` (role, preset) beats ``base`` on ``key``.
+
+    ``holds`` is None when either run is not part of the reproduction, False when either fell.
+    """
     runs = {(c.table, c.role, c.preset): results.get(c.name) for c in selected}
     b = runs.get((table,) + base)
     t = runs.get((table,) + target)
-    if not b or not t or b.get('fell') or t.get('fell'):
+    if b is None or t is None:
+        return {'holds': None, 'base': metric_of(b, key), 'target': metric_of(t, key)}
+    if b.get('fell') or t.get('fell'):
         return {'holds': False, 'base': metric_of(b, key), 'target': metric_of(t, key)}
     vb, vt = metric_of(b, key), metric_of(t, key)
     return {'holds': vt < vb, 'base': vb, 'target': vt}
@@ -267,17 +273,20 @@ def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool
                         ('rise', reading))
             b = finding(results, selected, table, key, ('smc', 'smc-well-tuned'),
                         ('rise', reading))
-            parts.append(f'| {label} | `{reading}` | {"yes" if a["holds"] else "NO"} | '
-                         f'{"yes" if b["holds"] else "NO"} |')
+            parts.append(f'| {label} | `{reading}` | {_verdict(a)} | {_verdict(b)} |')
     for key in ('e_tau', 'torque_tv'):
         f = finding(results, selected, 'table6', key, ('rise-fd', EXP_READINGS[0]),
                     ('rise-levant', EXP_READINGS[0]))
         parts.append(f'| Levant beats the finite difference on {key} under noise | '
-                     f'`{EXP_READINGS[0]}` | {"yes" if f["holds"] else "NO"} | - |')
+                     f'`{EXP_READINGS[0]}` | {_verdict(f)} | - |')
     parts += ['', '## Sensitivity to the choices the paper leaves open', '',
               'Offline simulator (the same core, without ROS), full-length runs.',
               sensitivity(), '', ERRATA]
     doc.write_text('\n'.join(parts) + '\n')
+
+
+def _verdict(result: dict) -> str:
+    return {True: 'yes', False: 'NO', None: 'not run'}[result['holds']]
 
 
 def add_arguments(parser):

@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+from iwip_rise_ros.bags import read_bag
 import pytest
 
 
@@ -13,21 +14,29 @@ def experiment(tmp_path, *args, name='run'):
     return proc, out
 
 
-def test_recorded_run_is_upright_and_complete(tmp_path):
-    proc, out = experiment(tmp_path, '--duration', '7', '--json')
+@pytest.mark.parametrize('mode', [[], ['--composed']])
+def test_recorded_run_is_upright_and_complete(tmp_path, mode):
+    proc, out = experiment(tmp_path, '--duration', '7', '--json', *mode)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     assert summary == json.loads((out / 'metrics.json').read_text())
     assert summary['fell'] is False
     assert abs(summary['final']['theta1']) < 1e-2
-    assert summary['messages']['ground_truth/joint_states'] >= 7000
-    for png in ('theta1', 'wheel', 'torque'):
-        assert any(png in p.name for p in (out / 'figures').glob('*.png'))
+    counts = summary['messages']
+    for topic in ('ground_truth/joint_states', 'disturbance'):
+        assert counts[topic] == 7001, counts
+    # joint_states also holds the repeats of sample 0 sent until the loop answered it.
+    stamps = read_bag(out / 'bag').get('joint_states').t
+    assert len(set(stamps.tolist())) == 7001 and stamps[-1] == pytest.approx(7.0)
+    for topic in ('estimated_joint_states', 'effort'):
+        assert counts[topic] >= 7000, counts
+    assert sorted(p.name for p in (out / 'figures').glob('*.png')) == [
+        'states.png', 'theta1.png', 'torque.png', 'wheel_speed.png']
     assert (out / 'bag' / 'metadata.yaml').is_file()
     report = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'report', str(out / 'bag'),
                              '--json'], capture_output=True, text=True, timeout=120)
     assert report.returncode == 0, report.stderr
-    assert json.dumps(summary['metrics']['tracking']['iae'])[:8] in report.stdout
+    assert json.loads(report.stdout)['runs'][0]['metrics'] == summary['metrics']
 
 
 def test_a_fall_exits_nonzero_with_a_message(tmp_path):

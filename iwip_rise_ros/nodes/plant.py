@@ -176,7 +176,7 @@ class PlantNode(Node):
         self.fallen_pub.publish(Bool(data=False))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.started_at = time.monotonic()
-        self._publish_measured()
+        self.sample = None            # (clock, joint_states) of the last sample published
         self.timer = self.create_timer(min(HANDSHAKE_PERIOD, self.timeouts['lockstep'] / 4),
                                        self._on_wait_timer, clock=self.steady)
         self.tick_timer = None
@@ -212,7 +212,8 @@ class PlantNode(Node):
     def _try_start(self):
         """Start time once sample 0 is answered and the ground truth has its subscribers."""
         wanted = self.params.values['ground_truth_subscribers']
-        if self.torque_k is None or self.truth_pub.get_subscription_count() < wanted:
+        if self.sample is None or self.torque_k is None or \
+                self.truth_pub.get_subscription_count() < wanted:
             return
         self.started = True
         self.started_at = time.monotonic()
@@ -245,6 +246,12 @@ class PlantNode(Node):
         if self.done or self.published_at is None and self.started:
             return
         if not self.started:
+            if self.sample is None:
+                # Sample 0 goes out once the ground truth's recorders are there.
+                if self.truth_pub.get_subscription_count() >= \
+                        self.params.values['ground_truth_subscribers']:
+                    self._publish_measured()
+                return
             self._try_start()
         if not self.started:
             # Handshake: repeat sample 0 (the same messages) until the loop answers it.

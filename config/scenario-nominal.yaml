@@ -1,0 +1,8 @@
+# Scenario nominal (scenarios.py): Nominal plant, no noise, 10 s.
+plant:
+  ros__parameters:
+    theta0: 0.2
+    uncertainty: 0.0
+    noise_std: 0.0
+    encoder_cpr: 0
+    duration: 10.0

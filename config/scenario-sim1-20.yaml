@@ -1,0 +1,8 @@
+# Scenario sim1-20 (scenarios.py): Simulation scenario 1, +20 % on I0 and m0.
+plant:
+  ros__parameters:
+    theta0: 0.2
+    uncertainty: 0.2
+    noise_std: 0.0
+    encoder_cpr: 0
+    duration: 10.0
