@@ -6,6 +6,22 @@ session talks only to the others of this session.
 """
 import os
 
+from iwip_rise_ros.controllers import RiseController
+from iwip_rise_ros.differentiators import make_estimator
+from iwip_rise_ros.disturbances import Sawtooth
+from iwip_rise_ros.plant import Plant
+from iwip_rise_ros.presets import controller_preset
+from iwip_rise_ros.simulation import run_closed_loop
+import pytest
+
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+
+
+@pytest.fixture(scope='session')
+def run():
+    """Run 3 s of RISE + Levant offline with a 0.3 N m sawtooth from 0.5 s (two mcap chunks)."""
+    return run_closed_loop(Plant(disturbance=Sawtooth(0.3, 0.5, 2.5, 1.0)),
+                           make_estimator('levant'),
+                           RiseController(controller_preset('table2-theta0').gains), 3.0, 1e-3)

@@ -3,26 +3,12 @@ from pathlib import Path
 import shutil
 
 from iwip_rise_ros import bags
-from iwip_rise_ros.controllers import RiseController
-from iwip_rise_ros.differentiators import make_estimator
-from iwip_rise_ros.disturbances import Sawtooth
-from iwip_rise_ros.plant import Plant
-from iwip_rise_ros.presets import controller_preset
-from iwip_rise_ros.simulation import run_closed_loop
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 
 
 INF = {'sec': 9223372036, 'nsec': 854775807}
-
-
-@pytest.fixture(scope='module')
-def run():
-    """Run 3 s of RISE + Levant with a sawtooth disturbance from 0.5 s (two mcap chunks)."""
-    return run_closed_loop(Plant(disturbance=Sawtooth(0.3, 0.5, 1.5, 1.0)),
-                           make_estimator('levant'),
-                           RiseController(controller_preset('table2-theta0').gains), 3.0, 1e-3)
 
 
 @pytest.fixture(scope='module')

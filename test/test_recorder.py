@@ -7,12 +7,6 @@ import sys
 import time
 
 from iwip_rise_ros import bags
-from iwip_rise_ros.controllers import RiseController
-from iwip_rise_ros.differentiators import make_estimator
-from iwip_rise_ros.disturbances import Sawtooth
-from iwip_rise_ros.plant import Plant
-from iwip_rise_ros.presets import controller_preset
-from iwip_rise_ros.simulation import run_closed_loop
 import numpy as np
 import pytest
 import rclpy
@@ -32,14 +26,6 @@ ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_ID = 101 + os.getpid() % 131
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                  reliability=ReliabilityPolicy.RELIABLE, deadline=Duration(seconds=100))
-
-
-@pytest.fixture(scope='module')
-def run():
-    """Run 3 s of RISE + Levant with a 0.3 N m sawtooth disturbance from 0.5 s."""
-    return run_closed_loop(Plant(disturbance=Sawtooth(0.3, 0.5, 2.5, 1.0)),
-                           make_estimator('levant'),
-                           RiseController(controller_preset('table2-theta0').gains), 3.0, 1e-3)
 
 
 @pytest.fixture(scope='module')

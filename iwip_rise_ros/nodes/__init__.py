@@ -162,6 +162,51 @@ class SampleOrder:
         return 'new', (ns - self.last_ns) * 1e-9
 
 
+class SampleInput:
+    """
+    Admits the JointState samples of a node that answers each sample once, in order.
+
+    Malformed and backwards samples are dropped (counted, warned); a repeated sample gets the
+    last answer again without a second update.
+    """
+
+    def __init__(self, node, topic: str, publisher, velocity_required=JOINTS):
+        """Read ``topic``; answers go out on ``publisher``."""
+        self.topic = topic
+        self.publisher = publisher
+        self.velocity_required = velocity_required
+        self.order = SampleOrder()
+        self.drops = DropCounter(node)
+        self.last_out = None
+
+    def admit(self, msg):
+        """Return (stamp_ns, positions, velocities, dt) of a new sample, else None."""
+        try:
+            ns, pos, vel = parse_joint_state(msg, self.velocity_required)
+        except ValueError as exc:
+            self.drop(str(exc))
+            return None
+        kind, dt = self.order.classify(ns)
+        if kind == 'backwards':
+            self.drop('stamp went backwards')
+            return None
+        if kind == 'repeat':
+            if self.last_out is not None:
+                self.publisher.publish(self.last_out)
+            return None
+        return ns, pos, vel, dt
+
+    def drop(self, reason: str):
+        """Count and warn about one dropped sample."""
+        self.drops.drop(self.topic, reason)
+
+    def answer(self, ns: int, out):
+        """Publish the answer to sample ``ns`` and remember it for repeats."""
+        self.order.last_ns = ns
+        self.last_out = out
+        self.publisher.publish(out)
+
+
 def make_executor():
     """Return an EventsExecutor (2-4x the SingleThreadedExecutor here), else single-threaded."""
     try:

@@ -13,8 +13,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from . import (
-    DATA_DEPTH, DropCounter, finite_estimate, parse_joint_state, run_nodes, SampleOrder)
+from . import DATA_DEPTH, finite_estimate, run_nodes, SampleInput
 from .parameters import ParameterTable, Spec
 from ..controllers import RiseController, RiseGains, SmcController, SmcGains
 from ..model import LumpedParams, NOMINAL
@@ -83,10 +82,8 @@ class ControllerNode(Node):
         self.controller = controller_cls(gains, model)
         self.first_dt = 1.0 / v['rate']
         self.sim_time = self.get_parameter('use_sim_time').value
-        self.order = SampleOrder()
-        self.drops = DropCounter(self)
-        self.last_out = None
-        self.pub = self.create_publisher(Float64, 'effort', DATA_DEPTH)
+        self.input = SampleInput(self, 'estimated_joint_states',
+                                 self.create_publisher(Float64, 'effort', DATA_DEPTH))
         self.create_subscription(JointState, 'estimated_joint_states', self._on_sample, 10)
         self.get_logger().info(f'{kind}: {gains}')
 
@@ -101,22 +98,12 @@ class ControllerNode(Node):
         return now > 0 and (now - ns) * 1e-9 > self.input_timeout
 
     def _on_sample(self, msg: JointState):
-        try:
-            ns, pos, vel = parse_joint_state(msg)
-        except ValueError as exc:
-            self.drops.drop('estimated_joint_states', str(exc))
+        sample = self.input.admit(msg)
+        if sample is None:
             return
-        kind, dt = self.order.classify(ns)
-        if kind == 'backwards':
-            self.drops.drop('estimated_joint_states', 'stamp went backwards')
-            return
-        if kind == 'repeat':
-            if self.last_out is not None:
-                self.pub.publish(self.last_out)
-            return
+        ns, pos, vel, dt = sample
         if self._stale(ns):
-            self.drops.drop('estimated_joint_states',
-                            f'older than input_timeout {self.input_timeout:g} s')
+            self.input.drop(f'older than input_timeout {self.input_timeout:g} s')
             return
         estimate = (pos['pendulum_joint'], vel['pendulum_joint'], vel['wheel_joint'])
         try:
@@ -124,11 +111,9 @@ class ControllerNode(Node):
             finite_estimate(torque)
         except (ValueError, ArithmeticError) as exc:
             self.controller.reset()      # an overflowed integral state is not kept
-            self.drops.drop('estimated_joint_states', f'controller: {exc}')
+            self.input.drop(f'controller: {exc}')
             return
-        self.order.last_ns = ns
-        self.last_out = Float64(data=float(torque))
-        self.pub.publish(self.last_out)
+        self.input.answer(ns, Float64(data=float(torque)))
 
 
 def main_rise(args=None) -> int:

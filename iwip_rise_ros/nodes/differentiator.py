@@ -7,8 +7,7 @@ is taken from the stamps. The estimator comes from core ``differentiators.make_e
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from . import (
-    DATA_DEPTH, DropCounter, finite_estimate, JOINTS, parse_joint_state, run_nodes, SampleOrder)
+from . import DATA_DEPTH, finite_estimate, JOINTS, run_nodes, SampleInput
 from .parameters import ParameterTable, Spec
 from ..differentiators import ESTIMATORS, LevantDifferentiator, make_estimator
 from ..presets import levant_preset
@@ -47,11 +46,10 @@ class DifferentiatorNode(Node):
         v = self.params.values
         self.estimator = make_estimator(v['method'], *self.params.current)
         self.estimator.reset(v['initial_estimate'] if v['use_initial_estimate'] else None)
-        self.order = SampleOrder()
-        self.drops = DropCounter(self)
-        self.last_out = None
-        self.pub = self.create_publisher(JointState, 'estimated_joint_states',
-                                         DATA_DEPTH)
+        self.input = SampleInput(
+            self, 'joint_states',
+            self.create_publisher(JointState, 'estimated_joint_states', DATA_DEPTH),
+            velocity_required=('wheel_joint',))
         self.create_subscription(JointState, 'joint_states', self._on_sample, 10)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
                                f'{self.params.current[1]}')
@@ -62,19 +60,10 @@ class DifferentiatorNode(Node):
             self.estimator.lipschitz, self.estimator.lambdas = settings
 
     def _on_sample(self, msg: JointState):
-        try:
-            ns, pos, vel = parse_joint_state(msg, velocity_required=('wheel_joint',))
-        except ValueError as exc:
-            self.drops.drop('joint_states', str(exc))
+        sample = self.input.admit(msg)
+        if sample is None:
             return
-        kind, dt = self.order.classify(ns)
-        if kind == 'backwards':
-            self.drops.drop('joint_states', 'stamp went backwards')
-            return
-        if kind == 'repeat':
-            if self.last_out is not None:
-                self.pub.publish(self.last_out)
-            return
+        ns, pos, vel, dt = sample
         try:
             theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'], dt or 1.0)
             finite_estimate(theta1, theta1_dot)
@@ -82,16 +71,14 @@ class DifferentiatorNode(Node):
             # An absurd (huge) angle can overflow the estimator: restart it from the next
             # sample rather than carry a broken state.
             self.estimator.reset()
-            self.drops.drop('joint_states', f'estimator: {exc}')
+            self.input.drop(f'estimator: {exc}')
             return
-        self.order.last_ns = ns
         out = JointState(name=list(JOINTS), position=[theta1, pos['wheel_joint']],
                          velocity=[theta1_dot, vel['wheel_joint']],
                          effort=[msg.effort[msg.name.index(j)] for j in JOINTS]
                          if msg.effort else [])
         out.header.stamp = msg.header.stamp
-        self.last_out = out
-        self.pub.publish(out)
+        self.input.answer(ns, out)
 
 
 def main(args=None) -> int:
