@@ -66,6 +66,18 @@ CONTROLLER_PRESETS = {
         equivalent_control=True, torque_limit=5.0), 1e-3,
         'First-order SMC (law not in the paper): slow surface lambda = 2 1/s and K = 1.2 N m, '
         "as the paper's SMC numbers suggest, with the nominal equivalent control."),
+    'smc-well-tuned': ControllerPreset('smc', SmcGains(
+        surface_slope=29.3584, switching_gain=10.6743, boundary_layer=0.170353,
+        equivalent_control=True, torque_limit=5.0), 1e-3,
+        'The best tracking IAE on sim1-20 that `iwip tune --controller smc --scenarios sim1-20 '
+        '--budget 300` found under the same 5 N m limit as the RISE: in effect a saturated PD '
+        'with the nominal equivalent control. Chatters at the limit under sensor noise.'),
+    'rise-tuned': ControllerPreset('rise', RiseGains(
+        alpha1=19.6166, alpha2=0.0100107, beta=3.90756, ks=156.031, torque_scale=0.0470549,
+        use_initial_e2=False, torque_limit=5.0), 1e-3,
+        'RISE tuned by `iwip tune --controller rise --preset table2-theta0-no-e2 --scenarios '
+        'sim1-0,sim1-20,sim1-50 --search-duration 6 --budget 300` (automatic gain tuning, the '
+        "paper's future work), 5 N m limit."),
 }
 
 DEFAULT_PRESET = {'rise': 'table2-theta0', 'smc': 'smc-paper-like'}

@@ -33,7 +33,8 @@ PAPER = {
                                'e_tau': 206.8575}},
 }
 
-SIM_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table2-tau-u', 'table2-tau-u-e2')
+SIM_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table2-tau-u', 'table2-tau-u-e2',
+                'rise-tuned')
 EXP_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table5-tau-u')
 SMC_PRESETS = ('smc-paper-like', 'smc-well-tuned')
 QUICK_DURATION = {'sim1-20': 6.0, 'sim2': 14.0, 'exp1': 6.0, 'exp2': 18.0}

@@ -21,6 +21,8 @@ window). E_tau is a sum over 1 kHz samples (eq. 76), so it scales with the run l
 - `table2-tau-u`: Table 2 gains, tau = u in N m, no e2(0) term, 0.2 ms period (ks = 125 needs
   a period below 2 I0/(ks+1) = 0.7 ms), no effective torque limit.
 - `table2-tau-u-e2`: tau = u with the e2(0) term.
+- `rise-tuned`: not a reading but the paper's future work: RISE gains found by `iwip tune`
+  on sim1-0/20/50 under the 5 N m limit (simulation tables only).
 - `table5-tau-u`: the experiment's Table 5 gains, tau = u saturated at 2 N m.
   (`table5-theta0` falls within a second in every scenario and is left out of the tables.)
 
@@ -42,13 +44,18 @@ ISE within tens of percent of Table 3), at the price of a peak torque of several
 no inertia wheel motor delivers; tau = Theta0 u without the e2(0) term gets near with about 4 N m.
 With the e2(0) term that eq. 47 prints, RISE is slower than the paper-like SMC, whatever the
 scaling: the term cancels the proportional action at t = 0 and leaves the integral v_f to do the
-work. Against a well-tuned SMC under the same torque limit the RISE advantage shrinks or reverses;
-the table says which.""",
+work. The paper-like SMC lands near the paper's SMC row. **Against the well-tuned SMC, RISE does
+not win**: under the same 5 N m limit the tuned SMC (in effect a saturated PD with the nominal
+equivalent control) matches the unlimited tau = u RISE and beats every RISE reading that
+respects the limit, including the automatically tuned `rise-tuned`. The paper's 79 % / 83 %
+improvement is an improvement over a slow SMC, not over the best SMC.""",
     'table4': """**Discussion.** Under the sawtooth and the sinusoid every RISE reading beats the
 paper-like SMC on tracking IAE and ISE, as in Table 4, because the integral of the sign term
 builds up the disturbance torque that the boundary-layer SMC only meets with a finite gain; the
-margins are smaller than the paper's 91 % / 98 % with the scaled readings. The paper gives no
-sawtooth period; the sweep below shows the ordering does not depend on it.""",
+margins are smaller than the paper's 91 % / 98 % with the scaled readings. **The well-tuned SMC
+beats every RISE reading here too**: its high surface slope and switching gain reject the
+disturbances faster than the RISE integral builds up. The paper gives no sawtooth period; the
+sweep below shows the ordering against the paper-like SMC does not depend on it.""",
     'table6': """**Discussion.** With noise and encoder quantisation, the finite difference
 amplifies the noise into the command: RISE on it saturates the 5 N m actuator at the sample
 rate, and E_tau and the torque total variation are an order of magnitude above RISE on the

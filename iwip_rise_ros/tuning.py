@@ -1,0 +1,436 @@
+"""
+Automatic gain tuning on the offline simulator (the paper's future work); no ROS.
+
+A bounded Nelder-Mead search in log-gain space picks some fields of RiseGains or
+SmcGains to minimise one metric summed over runs, each a scenario with the estimator
+it feeds the controller (``sim1-20`` on the true state, ``exp1:levant``). The torque
+limit is not tuned: it stays the preset's (5 N m for the RISE and SMC presets), so the
+peak torque is bounded by saturation. A fall costs ``FALL_PENALTY`` (more the earlier it falls) and
+``tv_weight`` optionally charges the torque total variation (chattering). The search
+may run shorter and coarser than the real runs; the start and best gains are then
+re-checked at each scenario's full duration and the preset's control period.
+"""
+import dataclasses
+import json
+import math
+import sys
+
+import numpy as np
+
+from .controllers import gains_from_dict
+from .differentiators import ESTIMATORS
+from .presets import levant_preset
+from .scenarios import scenario
+from .sim_command import build_run, resolve_controller
+from .simulation import run_closed_loop
+
+METRICS = {
+    'tracking-iae': ('tracking', 'iae'), 'tracking-ise': ('tracking', 'ise'),
+    'theta1-iae': ('theta1', 'iae'), 'theta1-ise': ('theta1', 'ise'), 'e-tau': ('e_tau',),
+}
+
+TUNABLE = {
+    'rise': {'alpha1': (0.5, 200.0), 'alpha2': (0.01, 100.0), 'beta': (0.01, 500.0),
+             'ks': (0.1, 2000.0), 'torque_scale': (1e-4, 10.0)},
+    'smc': {'surface_slope': (0.1, 200.0), 'switching_gain': (0.01, 20.0),
+            'boundary_layer': (1e-4, 10.0)},
+}
+
+FALL_PENALTY = 1e6
+
+
+def _require(cond: bool, message: str):
+    if not cond:
+        raise ValueError(message)
+
+
+class _Exhausted(Exception):
+    """The evaluation budget is spent."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Search:
+    """Outcome of :func:`minimize_box`: best point, its value, all values in order."""
+
+    x: tuple
+    value: float
+    history: tuple
+
+
+def _rotation(rng, n: int) -> np.ndarray:
+    q, r = np.linalg.qr(rng.standard_normal((n, n)))
+    return q * np.sign(np.diag(r))
+
+
+def _nelder_mead(simplex: np.ndarray, values: np.ndarray, f, tol: float):
+    """Run Nelder-Mead steps until the simplex is smaller than ``tol``."""
+    n = simplex.shape[1]
+    while True:
+        order = np.argsort(values, kind='stable')
+        simplex, values = simplex[order], values[order]
+        if np.max(np.abs(simplex[1:] - simplex[0])) < tol:
+            return
+        centroid = simplex[:-1].mean(axis=0)
+        xr, fr = f(2.0 * centroid - simplex[-1])
+        if fr < values[0]:
+            xe, fe = f(3.0 * centroid - 2.0 * simplex[-1])
+            simplex[-1], values[-1] = (xe, fe) if fe < fr else (xr, fr)
+        elif fr < values[-2]:
+            simplex[-1], values[-1] = xr, fr
+        else:
+            toward = simplex[-1] if fr >= values[-1] else xr
+            xc, fc = f(0.5 * (centroid + toward))
+            if fc < min(fr, values[-1]):
+                simplex[-1], values[-1] = xc, fc
+            else:
+                for i in range(1, n + 1):
+                    simplex[i], values[i] = f(0.5 * (simplex[0] + simplex[i]))
+
+
+def minimize_box(objective, start, lower, upper, budget: int, seed: int = 0,
+                 step: float = 0.1, tol: float = 1e-3) -> Search:
+    """
+    Minimise ``objective(x)`` over the positive box [lower, upper] in log space.
+
+    Coordinates are scaled so that each log-range is [0, 1]; candidates are clipped to the
+    box. The simplex (edge ``step``) is oriented by a rotation drawn from ``seed``; when it
+    shrinks below ``tol`` the search restarts around the best point, with half the edge if
+    the last restart found nothing better. It stops after ``budget`` distinct evaluations
+    (the start point first) or when the edge falls below ``tol``. Non-finite values count
+    as inf.
+    """
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    x0 = np.asarray(start, dtype=float)
+    _require(lower.shape == upper.shape == x0.shape and x0.ndim == 1 and x0.size > 0,
+             'start, lower and upper must be 1-D of one length')
+    _require(bool(np.all(np.isfinite(upper)) and np.all(lower > 0.0) and np.all(upper > lower)),
+             'bounds must be finite with 0 < lower < upper')
+    _require(bool(np.all((x0 >= lower) & (x0 <= upper))),
+             'start must lie within the bounds')
+    _require(int(budget) == budget and budget >= 1,
+             f'budget must be an integer >= 1, got {budget!r}')
+    lo = np.log(lower)
+    span = np.log(upper) - lo
+    rng = np.random.default_rng(seed)
+    cache = {}
+    history = []
+
+    def to_x(u):
+        return np.clip(np.exp(lo + u * span), lower, upper)
+
+    def f(u):
+        u = np.clip(u, 0.0, 1.0)
+        key = tuple(np.round(u, 12))
+        if key not in cache:
+            if len(history) >= budget:
+                raise _Exhausted
+            value = float(objective(to_x(u)))
+            cache[key] = value if math.isfinite(value) else math.inf
+            history.append(cache[key])
+        return u, cache[key]
+
+    best = np.clip((np.log(x0) - lo) / span, 0.0, 1.0)
+    n = best.size
+    try:
+        best = f(best)[0]
+        while step >= tol:
+            value = min(cache.values())
+            simplex = [best]
+            for direction in _rotation(rng, n).T * step:
+                ahead = np.clip(best + direction, 0.0, 1.0)
+                behind = np.clip(best - direction, 0.0, 1.0)
+                far = np.linalg.norm(ahead - best) >= np.linalg.norm(behind - best)
+                simplex.append(ahead if far else behind)
+            points = [f(u) for u in simplex]
+            _nelder_mead(np.array([p[0] for p in points]), np.array([p[1] for p in points]),
+                         f, tol)
+            best = np.array(min(cache, key=cache.get))
+            step = step if cache[tuple(best)] < value else 0.5 * step
+    except _Exhausted:
+        pass
+    key = min(cache, key=cache.get)
+    return Search(tuple(float(v) for v in to_x(np.array(key))), cache[key], tuple(history))
+
+
+def simulate(preset: str, gains, name: str, estimator: str = 'true',
+             levant: str = 'standard', duration: float = None, period: float = None,
+             seed: int = 0):
+    """Run ``preset``'s loop with ``gains`` on scenario ``name`` as ``iwip sim``; a RunResult."""
+    plant, est, ctrl, scen, period, _ = build_run(
+        preset=preset, estimator=estimator, levant=levant, scenario_name=name, seed=seed,
+        period=period, duration=duration)
+    _require(gains.torque_limit == plant.torque_limit,
+             f'gains must keep the torque limit of {preset!r}, {plant.torque_limit} N m')
+    ctrl.set_gains(gains)
+    return run_closed_loop(plant, est, ctrl, scen.duration, period)
+
+
+def score(result, metric: str, duration: float, tv_weight: float = 0.0) -> dict:
+    """Return the objective term of one run with its metrics (falls are penalised)."""
+    m = result.metrics()
+    value = m
+    for key in METRICS[metric]:
+        value = value[key]
+    value += tv_weight * m['torque_tv']
+    if result.fell:
+        value = FALL_PENALTY * (2.0 - result.columns['t'][-1] / duration)
+    return {'value': float(value), 'fell': bool(result.fell), 'metrics': m}
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """What to tune: gains, bounds, (scenario, estimator) runs, metric, search settings."""
+
+    kind: str
+    preset: str
+    start: object
+    names: tuple
+    bounds: tuple
+    runs: tuple = (('sim1-20', 'true'),)
+    metric: str = 'tracking-iae'
+    levant: str = 'standard'
+    tv_weight: float = 0.0
+    search_duration: float = None
+    search_period: float = None
+    period: float = 1e-3
+    changes: tuple = ()
+
+    def gains(self, x):
+        """Return the start gains with the tuned fields set to ``x``."""
+        return dataclasses.replace(self.start, **{n: float(v) for n, v in zip(self.names, x)})
+
+    def evaluate(self, gains, runs=None, search=False) -> dict:
+        """Score ``gains`` on each run (search settings, or full runs at the period)."""
+        out = {}
+        for name, estimator in runs or self.runs:
+            duration = scenario(name).duration
+            period = self.period
+            if search:
+                duration = min(duration, self.search_duration or duration)
+                period = self.search_period or period
+            result = simulate(self.preset, gains, name, estimator, self.levant, duration,
+                              period)
+            out[f'{name}/{estimator}'] = score(result, self.metric, duration, self.tv_weight)
+        return out
+
+    def objective(self, x) -> float:
+        """Sum of the scenario scores of the search runs for tuned values ``x``."""
+        return sum(s['value'] for s in self.evaluate(self.gains(x), search=True).values())
+
+
+def make_problem(kind: str = None, preset: str = None, scenarios=('sim1-20',), names=None,
+                 metric: str = 'tracking-iae', estimator: str = 'true',
+                 levant: str = 'standard', bounds: dict = None, tv_weight: float = 0.0,
+                 search_duration: float = None, search_period: float = None,
+                 changes: dict = None) -> Problem:
+    """
+    Check every input and build a :class:`Problem`; bad input raises ValueError.
+
+    ``changes`` sets fields of the preset's gains before the search (its start), all
+    but ``torque_limit``, which is the constraint.
+    """
+    kind, preset, p = resolve_controller(kind, preset)
+    changes = dict(changes or {})
+    _require('torque_limit' not in changes,
+             'torque_limit is the constraint, not a choice; pick a preset with another limit')
+    start = gains_from_dict(type(p.gains), {**dataclasses.asdict(p.gains), **changes})
+    tunable = TUNABLE[kind]
+    names = tuple(names or tunable)
+    unknown = [n for n in names if n not in tunable]
+    _require(not unknown, f'unknown {kind} gain(s) {unknown}; tunable: {sorted(tunable)}')
+    _require(len(set(names)) == len(names), f'gain names repeat: {list(names)}')
+    given = dict(bounds or {})
+    _require(set(given) <= set(names),
+             f'bounds for gains not tuned: {sorted(set(given) - set(names))}')
+    box = []
+    for n in names:
+        lo, hi = (float(v) for v in given.get(n, tunable[n]))
+        _require(math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi,
+                 f'bounds of {n} must be finite with 0 < low < high, got {lo!r}:{hi!r}')
+        value = getattr(start, n)
+        _require(lo <= value <= hi, f'start {n} = {value!r} lies outside {lo!r}:{hi!r}')
+        box.append((lo, hi))
+    _require(metric in METRICS, f'unknown metric {metric!r}; choose one of {sorted(METRICS)}')
+    runs = parse_runs(scenarios, estimator)
+    _require(len(runs) > 0, 'at least one scenario is needed')
+    levant_preset(levant)
+    _require(math.isfinite(tv_weight) and tv_weight >= 0.0,
+             f'tv_weight must be finite and >= 0, got {tv_weight!r}')
+    for label, value in (('search duration', search_duration),
+                         ('search period', search_period)):
+        _require(value is None or (math.isfinite(value) and value > 0.0),
+                 f'{label} must be > 0, got {value!r}')
+    return Problem(kind, preset, start, names, tuple(box), runs, metric, levant,
+                   float(tv_weight), search_duration, search_period, p.period,
+                   tuple(changes.items()))
+
+
+@dataclasses.dataclass(frozen=True)
+class TuningResult:
+    """Start and best gains, the search's objective values and the full-run re-checks."""
+
+    problem: Problem
+    best: object
+    objective_start: float
+    objective_best: float
+    history: tuple
+    before: dict
+    after: dict
+
+
+def tune(problem: Problem, budget: int = 60, seed: int = 0, checks=()) -> TuningResult:
+    """
+    Search ``problem`` with ``budget`` evaluations, then re-check at full runs.
+
+    ``checks`` lists extra (scenario, estimator) runs re-checked but not tuned on;
+    ``before``/``after`` map 'scenario/estimator' to the scores of the start and best gains.
+    """
+    x0 = [getattr(problem.start, n) for n in problem.names]
+    lower, upper = zip(*problem.bounds)
+    search = minimize_box(problem.objective, x0, lower, upper, budget, seed)
+    best = problem.gains(search.x)
+    runs = problem.runs + tuple(checks)
+    before = problem.evaluate(problem.start, runs)
+    after = problem.evaluate(best, runs)
+    return TuningResult(problem, best, search.history[0], search.value, search.history,
+                        before, after)
+
+
+def _split(text: str) -> list:
+    return [item.strip() for item in text.split(',') if item.strip()]
+
+
+def parse_bounds(text: str) -> dict:
+    """Parse 'name=low:high,...' into {name: (low, high)}."""
+    out = {}
+    for item in _split(text or ''):
+        name, sep, rest = item.partition('=')
+        low, sep2, high = rest.partition(':')
+        _require(sep and sep2, f'bounds must read name=low:high, got {item!r}')
+        try:
+            out[name.strip()] = (float(low), float(high))
+        except ValueError:
+            raise ValueError(f'bounds must be numbers, got {item!r}') from None
+    return out
+
+
+def parse_changes(text: str, kind: str = None, preset: str = None) -> dict:
+    """Parse 'name=value,...' (true/false for switches) against the preset's gain fields."""
+    gains = resolve_controller(kind, preset)[2].gains
+    out = {}
+    for item in _split(text or ''):
+        name, sep, value = (part.strip() for part in item.partition('='))
+        _require(sep and hasattr(gains, name), f'--set wants field=value of '
+                                               f'{type(gains).__name__}, got {item!r}')
+        if isinstance(getattr(gains, name), bool):
+            _require(value in ('true', 'false'), f'{name} must be true or false, got {value!r}')
+            out[name] = value == 'true'
+        else:
+            try:
+                out[name] = float(value)
+            except ValueError:
+                raise ValueError(f'{name} must be a number, got {value!r}') from None
+    return out
+
+
+def parse_runs(items, estimator: str = 'true') -> tuple:
+    """Turn 'scenario[:estimator]' items into (scenario, estimator) pairs, checking both."""
+    out = []
+    for item in items:
+        name, _, chosen = item.partition(':')
+        chosen = chosen or estimator
+        scenario(name)
+        _require(chosen == 'true' or chosen in ESTIMATORS,
+                 f'unknown estimator {chosen!r}; choose one of {ESTIMATORS + ("true",)}')
+        out.append((name, chosen))
+    return tuple(out)
+
+
+def add_arguments(parser):
+    """Declare the flags of ``iwip tune``."""
+    parser.add_argument('--controller', choices=sorted(TUNABLE),
+                        help="default: the preset's kind, else rise")
+    parser.add_argument('--preset', help='start preset (default: table2-theta0 for rise, '
+                                         'smc-paper-like for smc)')
+    parser.add_argument('--scenarios', default='sim1-20',
+                        help='comma-separated scenario[:estimator] runs whose scores are '
+                             'summed (estimator default: --estimator)')
+    parser.add_argument('--gains', help='comma-separated fields to tune (default: all of '
+                                        + '; '.join(f'{k}: {", ".join(v)}'
+                                                    for k, v in TUNABLE.items()) + ')')
+    parser.add_argument('--set', help='field=value,... of the start gains (not torque_limit), '
+                                      'e.g. anti_windup=true')
+    parser.add_argument('--bounds', help='name=low:high,... overriding the default ranges')
+    parser.add_argument('--metric', default='tracking-iae',
+                        help=f'one of {", ".join(METRICS)} (default tracking-iae)')
+    parser.add_argument('--budget', type=int, default=60, help='simulations in the search')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the simplex rotations')
+    parser.add_argument('--estimator', default='true',
+                        help='"true" (default) or one of ' + ', '.join(ESTIMATORS))
+    parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
+    parser.add_argument('--tv-weight', type=float, default=0.0,
+                        help='objective += weight * torque total variation (default 0)')
+    parser.add_argument('--search-duration', type=float,
+                        help="cap on the search runs' length [s] (default: scenario)")
+    parser.add_argument('--search-period', type=float,
+                        help='control period of the search runs [s] (default: preset)')
+    parser.add_argument('--check', help='extra scenario[:estimator] runs, re-checked '
+                                        'only, e.g. sim2,exp1:levant')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+def _labels(runs) -> list:
+    return [f'{name}/{estimator}' for name, estimator in runs]
+
+
+def _tuned_values(result: TuningResult) -> dict:
+    return {n: getattr(result.best, n) for n in result.problem.names}
+
+
+def format_result(result: TuningResult) -> str:
+    """Format the best gains as a YAML block and the before/after metrics as comments."""
+    p = result.problem
+    runs = ','.join(_labels(p.runs))
+    start = p.preset + ''.join(f', {n}={v}' for n, v in p.changes)
+    lines = [f'# iwip tune: {p.kind} from {start}, {p.metric} over {runs}, '
+             f'{len(result.history)} evaluations',
+             f'# search objective {result.objective_start:.6g} -> {result.objective_best:.6g}',
+             f'kind: {p.kind}', 'gains:']
+    for name, value in dataclasses.asdict(result.best).items():
+        text = str(value).lower() if isinstance(value, bool) else f'{value:.6g}'
+        mark = '  # tuned' if name in p.names else ''
+        lines.append(f'  {name}: {text}{mark}')
+    lines.append(f"# {'run':<22}{'':>7}{'trk IAE':>10}{'trk ISE':>10}{'th1 IAE':>10}"
+                 f"{'E_tau':>9}{'peak':>7}{'TV':>9}  fell")
+    for label in result.before:
+        for tag, s in (('before', result.before[label]), ('after', result.after[label])):
+            m = s['metrics']
+            lines.append(f"# {label:<22}{tag:>7}{m['tracking']['iae']:>10.5f}"
+                         f"{m['tracking']['ise']:>10.6f}{m['theta1']['iae']:>10.5f}"
+                         f"{m['e_tau']:>9.1f}{m['peak_torque']:>7.3f}{m['torque_tv']:>9.2f}"
+                         f"  {s['fell']}")
+    return '\n'.join(lines)
+
+
+def run(args) -> int:
+    """Run ``iwip tune``; exit code 0, or 1 if the best gains fall in a re-check."""
+    problem = make_problem(args.controller, args.preset, _split(args.scenarios),
+                           _split(args.gains) if args.gains else None, args.metric,
+                           args.estimator, args.levant_preset, parse_bounds(args.bounds),
+                           args.tv_weight, args.search_duration, args.search_period,
+                           parse_changes(args.set, args.controller, args.preset))
+    checks = parse_runs(_split(args.check or ''), args.estimator)
+    result = tune(problem, args.budget, args.seed, checks)
+    if args.json:
+        json.dump({'controller': problem.kind, 'preset': problem.preset,
+                   'changes': dict(problem.changes), 'metric': problem.metric,
+                   'runs': _labels(problem.runs),
+                   'evaluations': len(result.history), 'objective_start': result.objective_start,
+                   'objective_best': result.objective_best, 'tuned': _tuned_values(result),
+                   'gains': dataclasses.asdict(result.best), 'before': result.before,
+                   'after': result.after}, sys.stdout)
+        print()
+    else:
+        print(format_result(result))
+    return 1 if any(s['fell'] for s in result.after.values()) else 0
