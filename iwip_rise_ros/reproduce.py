@@ -117,9 +117,10 @@ ROWS = {
     'table3': [('SMC paper-like', 'smc', 'smc-paper-like', 'smc'),
                ('SMC well-tuned', 'smc', 'smc-well-tuned', None),
                ('RISE', 'rise', None, 'rise')],
-    'table6': [('SMC (finite difference)', 'smc', 'smc-paper-like', 'smc'),
+    'table6': [('SMC paper-like (finite difference)', 'smc', 'smc-paper-like', 'smc'),
                ('original RISE (finite difference)', 'rise-fd', None, 'rise-fd'),
-               ('RISE + Levant', 'rise-levant', None, 'rise-levant')],
+               ('RISE + Levant', 'rise-levant', None, 'rise-levant'),
+               ('SMC well-tuned (finite difference)', 'smc', 'smc-well-tuned', None)],
     'table7': [('RISE without differentiator', 'rise-fd', None, 'rise-fd'),
                ('RISE with differentiator', 'rise-levant', None, 'rise-levant')],
 }
@@ -127,8 +128,10 @@ ROWS['table4'] = ROWS['table3']
 # Improvements: (label, base row index, target row index), in percent of the base.
 IMPROVEMENTS = {
     'table3': [('RISE vs SMC paper-like %', 0, 2), ('RISE vs SMC well-tuned %', 1, 2)],
-    'table6': [('original RISE vs SMC %', 0, 1), ('RISE + Levant vs SMC %', 0, 2),
-               ('RISE + Levant vs original RISE %', 1, 2)],
+    'table6': [('original RISE vs SMC paper-like %', 0, 1),
+               ('RISE + Levant vs SMC paper-like %', 0, 2),
+               ('RISE + Levant vs original RISE %', 1, 2),
+               ('RISE + Levant vs SMC well-tuned %', 3, 2)],
     'table7': [('with vs without differentiator %', 0, 1)],
 }
 IMPROVEMENTS['table4'] = IMPROVEMENTS['table3']
@@ -227,6 +230,33 @@ def sensitivity() -> str:
     return '\n'.join(lines)
 
 
+FIGURE_OF = {'table3': 'Figure 3', 'table4': 'Figure 4', 'table6': 'Figures 6 and 7',
+             'table7': 'Figure 9'}
+ZOOM = {'table3': None, 'table4': (9.0, 14.0), 'table6': (6.0, 7.0), 'table7': (10.0, 17.0)}
+
+
+def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading) -> str:
+    """Overlay the SMC runs and the first reading's RISE runs of ``table``; markdown links."""
+    from .bags import read_bag
+    from .figures import write_figures
+    chosen = [c for c in selected if c.table == table and (c.role == 'smc' or
+                                                           c.preset == reading)]
+    chosen = [c for c in chosen if (runs_dir / c.name / 'bag').is_dir()
+              and not results.get(c.name, {}).get('error')]
+    if not chosen:
+        return ''
+    labels = [f'{c.role} {c.preset}' + (f' ({c.estimator})' if c.estimator != 'true' else '')
+              for c in chosen]
+    out = fig_dir / table
+    if out.exists():
+        shutil.rmtree(out)
+    paths = write_figures([read_bag(runs_dir / c.name / 'bag') for c in chosen], out,
+                          labels=labels, zoom=ZOOM[table])
+    lines = [f'Analogues of the paper\'s {FIGURE_OF[table]} (runs of `{reading}` and the SMC):', '']
+    lines += [f'![{table} {p.stem}](figures/{table}/{p.name})' for p in paths]
+    return '\n'.join(lines)
+
+
 def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool,
                  seconds: float):
     """Write docs/reproduction.md: tables, figures, findings, sweeps and errata."""
@@ -245,23 +275,14 @@ def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool
         readings = sorted({c.preset for c in selected if c.table == table
                            and c.role.startswith('rise')},
                           key=lambda p: (SIM_READINGS + EXP_READINGS).index(p))
-        parts += [f'## {title}', '', comparison(table, results, selected, readings), '']
-        for case in selected:
-            if case.table != table or not case.role.startswith('rise'):
-                continue
-            if case.preset != readings[0]:
-                continue
-            src = runs_dir / case.name / 'figures'
-            for png in sorted(src.glob('*.png')) if src.is_dir() else ():
-                target = fig_dir / f'{case.name}-{png.name}'
-                shutil.copyfile(png, target)
-                parts.append(f'![{case.name} {png.stem}](figures/{target.name})')
-        parts += ['', DISCUSSION[table], '']
+        parts += [f'## {title}', '', comparison(table, results, selected, readings), '',
+                  figures_of(table, selected, results, runs_dir, fig_dir, readings[0]), '',
+                  DISCUSSION[table], '']
     checks = [
-        ('RISE beats the paper-like SMC on IAE, +20 %', 'table3', 'iae'),
-        ('RISE beats the paper-like SMC on ISE, +20 %', 'table3', 'ise'),
-        ('RISE beats the paper-like SMC on IAE, disturbances', 'table4', 'iae'),
-        ('RISE beats the paper-like SMC on ISE, disturbances', 'table4', 'ise'),
+        ('RISE beats the SMC on IAE, +20 %', 'table3', 'iae'),
+        ('RISE beats the SMC on ISE, +20 %', 'table3', 'ise'),
+        ('RISE beats the SMC on IAE, disturbances', 'table4', 'iae'),
+        ('RISE beats the SMC on ISE, disturbances', 'table4', 'ise'),
     ]
     parts += ['## Qualitative findings, by reading', '',
               '| finding | reading | holds vs paper-like SMC | holds vs well-tuned SMC |',
@@ -296,16 +317,24 @@ def add_arguments(parser):
     parser.add_argument('--runs', default='runs/reproduce', help='where the bags go')
     parser.add_argument('--doc', default='docs/reproduction.md', help='report to write')
     parser.add_argument('--json', help='also write all summaries to this JSON file')
+    parser.add_argument('--reuse', action='store_true',
+                        help='rewrite the report from the --json file of an earlier run')
 
 
 def run(args) -> int:
     """Run the reproduction and write the report."""
     start = time.monotonic()
     selected = cases(args.quick)
-    results = run_cases(selected, Path(args.runs), args.quick)
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=1))
-    write_report(Path(args.doc), selected, results, Path(args.runs), args.quick,
-                 time.monotonic() - start)
+    if args.reuse:
+        if not args.json or not Path(args.json).is_file():
+            raise ValueError('--reuse needs the --json file of an earlier run')
+        saved = json.loads(Path(args.json).read_text())
+        results, seconds = saved['runs'], saved['seconds']
+    else:
+        results = run_cases(selected, Path(args.runs), args.quick)
+        seconds = time.monotonic() - start
+    if args.json and not args.reuse:
+        Path(args.json).write_text(json.dumps({'seconds': seconds, 'runs': results}, indent=1))
+    write_report(Path(args.doc), selected, results, Path(args.runs), args.quick, seconds)
     print(f'wrote {args.doc} ({time.monotonic() - start:.0f} s)')
     return 0

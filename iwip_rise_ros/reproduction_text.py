@@ -56,20 +56,29 @@ margins are smaller than the paper's 91 % / 98 % with the scaled readings. **The
 beats every RISE reading here too**: its high surface slope and switching gain reject the
 disturbances faster than the RISE integral builds up. The paper gives no sawtooth period; the
 sweep below shows the ordering against the paper-like SMC does not depend on it.""",
-    'table6': """**Discussion.** With noise and encoder quantisation, the finite difference
-amplifies the noise into the command: RISE on it saturates the 5 N m actuator at the sample
-rate, and E_tau and the torque total variation are an order of magnitude above RISE on the
-Levant estimate. So the paper's direction (Levant lowers E_tau) is reproduced and much
-stronger here: the paper reports 18 %, we find well over 50 %. Tracking errors with the
-differentiator are of the same order as with the finite difference, not clearly better; the
-paper's RMSE of 8.6e-4 rad is below our noise level. Table 5's own gains read as
-tau = u with saturation (`table5-tau-u`) settle into a limit cycle rather than converging,
-so the real experiment must have scaled or saturated its command in a way the paper does not
-state. The paper's RMSE and ISE columns cannot come from the same window (paper-notes.md).""",
+    'table6': """**Discussion.** With noise and encoder quantisation the finite difference turns the
+noise into the command: the original RISE (ks + 1 = 126 times a noisy e2) rides the 5 N m limit
+and spends about twice the E_tau of the paper-like SMC, the opposite of Table 6, where the
+original RISE uses 14 % less than the SMC. On the Levant estimate, E_tau and the torque total
+variation fall by about 87 % against the finite difference (the paper: 18 %), so the paper's main
+experimental point, that the differentiator makes the command cheaper and smoother, is reproduced
+and stronger here. Tracking depends on the reading: with the e2(0) term all three controllers are
+within about 10 % of each other; without it, RISE beats the paper-like SMC by about 60 % in IAE,
+close to the paper's 58-61 %, while the Levant estimate does not improve the tracking over the
+finite difference (IAE within about 10 % either way). The paper's RMSE of 8.6e-4 rad is below
+our 1e-3 rad noise. Table 5's own gains read as tau = u with saturation (`table5-tau-u`) settle
+into a limit cycle with the finite difference, so the real experiment must have scaled or
+saturated its command in a way the paper does not state. **Under noise the well-tuned SMC
+loses**: on the finite difference it chatters at the torque limit (E_tau five times the
+paper-like SMC's) and its IAE is 2.5 times worse; RISE + Levant beats it by 56-84 % in IAE and
+by about 94 % in E_tau. The gains that win the noise-free Table 3 are not the ones to run on
+hardware. The paper's RMSE and ISE columns cannot come from the
+same window (paper-notes.md).""",
     'table7': """**Discussion.** The added mass (ours: 0.5 kg at 0.1 m, +22 % on m0 and +11 % on
 I0 while it is on) is a persistent disturbance that both RISE variants reject. As in Table 6,
-the differentiator's gain shows in E_tau and in the smoothness of the command rather than in
-the tracking indices. The paper's ISE improvement of 0.92 % against an RMSE improvement of
+the differentiator's gain shows in E_tau (about 87 % lower) and in the smoothness of the
+command rather than in the tracking indices (ISE lower, IAE slightly higher with the Levant
+estimate). The paper's ISE improvement of 0.92 % against an RMSE improvement of
 36.8 % again points to different windows for the two indices.""",
 }
 

@@ -15,7 +15,7 @@ def reproduction(tmp_path_factory):
                            '--runs', str(tmp / 'runs'), '--doc', str(doc), '--json',
                            str(results)], capture_output=True, text=True, timeout=1500)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    return doc.read_text(), json.loads(results.read_text()), cases(quick=True)
+    return doc.read_text(), json.loads(results.read_text())['runs'], cases(quick=True)
 
 
 @pytest.mark.parametrize('table', ['table3', 'table4'])
