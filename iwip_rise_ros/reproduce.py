@@ -252,7 +252,7 @@ def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading)
         shutil.rmtree(out)
     paths = write_figures([read_bag(runs_dir / c.name / 'bag') for c in chosen], out,
                           labels=labels, zoom=ZOOM[table])
-    lines = [f'Analogues of the paper\'s {FIGURE_OF[table]} (runs of `{reading}` and the SMC):', '']
+    lines = [f"Analogues of the paper's {FIGURE_OF[table]} (`{reading}` and the SMC):", '']
     lines += [f'![{table} {p.stem}](figures/{table}/{p.name})' for p in paths]
     return '\n'.join(lines)
 

@@ -56,8 +56,8 @@ margins are smaller than the paper's 91 % / 98 % with the scaled readings. **The
 beats every RISE reading here too**: its high surface slope and switching gain reject the
 disturbances faster than the RISE integral builds up. The paper gives no sawtooth period; the
 sweep below shows the ordering against the paper-like SMC does not depend on it.""",
-    'table6': """**Discussion.** With noise and encoder quantisation the finite difference turns the
-noise into the command: the original RISE (ks + 1 = 126 times a noisy e2) rides the 5 N m limit
+    'table6': """**Discussion.** With noise and encoder quantisation the finite difference turns
+the noise into the command: the original RISE (ks + 1 = 126 times a noisy e2) rides the 5 N m limit
 and spends about twice the E_tau of the paper-like SMC, the opposite of Table 6, where the
 original RISE uses 14 % less than the SMC. On the Levant estimate, E_tau and the torque total
 variation fall by about 87 % against the finite difference (the paper: 18 %), so the paper's main
