@@ -227,6 +227,11 @@ def sensitivity() -> str:
         iae = [r['metrics']['tracking']['iae'] for r in res]
         row([_fmt(period)] + [_fmt(v) for v in iae]
             + ['yes' if min(iae[1:]) < iae[0] else 'no'])
+    lines += ['', 'The Levant-over-finite-difference saving in E_tau and torque variation, and '
+              'RISE over the paper-like SMC under the disturbances, hold over every value '
+              'swept. Tracking with the Levant estimate against the finite difference under '
+              'the added mass is a tie that tips either way with the mass: no conclusion is '
+              'drawn from it.']
     return '\n'.join(lines)
 
 
