@@ -58,7 +58,7 @@ class LevantDifferentiator:
       Acary 2021); chattering-free even with an overestimated L.
     """
 
-    def __init__(self, lipschitz: float = 1000.0, lambdas=(1.1, 1.5, 2.0),
+    def __init__(self, lipschitz: float = 1e4, lambdas=(1.1, 1.5, 2.0),
                  scheme: str = 'implicit'):
         """Set L, (lambda0, lambda1, lambda2) and the discretisation scheme."""
         if scheme not in LEVANT_SCHEMES:
@@ -154,7 +154,7 @@ class FiniteDifference:
 ESTIMATORS = ('levant', 'levant-euler', 'levant-taylor', 'levant-implicit', 'finite-difference')
 
 
-def make_estimator(name: str, lipschitz: float = 1000.0, lambdas=(1.1, 1.5, 2.0)):
+def make_estimator(name: str, lipschitz: float = 1e4, lambdas=(1.1, 1.5, 2.0)):
     """Build an estimator by CLI name; ``levant`` means the implicit scheme."""
     if name == 'finite-difference':
         return FiniteDifference()

@@ -9,6 +9,7 @@ bag and writes ``DIR/bag/``, ``DIR/metrics.json`` (the keys of ``iwip sim --json
 """
 import datetime
 import json
+import math
 import os
 from pathlib import Path
 import signal
@@ -20,7 +21,7 @@ from .bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
 from .differentiators import ESTIMATORS
 from .presets import levant_preset
 from .scenarios import scenario, SCENARIOS
-from .sim_command import format_table, resolve_controller
+from .sim_command import format_table, json_ready, resolve_controller
 
 NODE_MODULES = {
     'plant': 'iwip_rise_ros.nodes.plant',
@@ -206,6 +207,8 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
     """Run one recorded experiment into directory ``out``; return the summary dict."""
     kind, preset_name, preset_ = resolve_controller(controller, preset)
     scen = scenario(scenario_name).with_overrides(duration=duration)
+    if not (math.isfinite(scen.duration) and scen.duration > 0.0):
+        raise ValueError(f'--duration must be > 0, got {scen.duration!r}')
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'{out} exists and is not empty; choose a new --out')
@@ -288,7 +291,7 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
                   'wheel_speed': float(columns['theta2_dot'][-1])},
         'metrics': metrics, 'messages': data.counts,
     }
-    (out / 'metrics.json').write_text(json.dumps(summary, indent=2))
+    (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
     from .figures import write_figures
     write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])
     return summary
@@ -311,7 +314,7 @@ def run(args) -> int:
         print(f'iwip experiment: {exc}', file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(json_ready(summary)))
     else:
         print(format_table(summary))
         print(f'written: {out}/bag, {out}/metrics.json, {out}/figures/')

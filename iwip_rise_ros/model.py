@@ -63,6 +63,8 @@ class LumpedParams:
 
     def scaled(self, d_inertia: float, d_gravity: float) -> 'LumpedParams':
         """Scale I0 by (1 + d_inertia) and m0 by (1 + d_gravity) (scenario 1)."""
+        if not (math.isfinite(d_inertia) and math.isfinite(d_gravity)):
+            raise ValueError(f'uncertainty must be finite, got {d_inertia!r}, {d_gravity!r}')
         params = replace(self, I0=self.I0 * (1.0 + d_inertia), m0=self.m0 * (1.0 + d_gravity))
         if params.I0 <= 0.0 or params.m0 <= 0.0:
             raise ValueError('uncertainty leaves a non-positive I0 or m0')

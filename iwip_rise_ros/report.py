@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .bags import bag_metrics, read_bag
 from .metrics import improvement
+from .sim_command import json_ready
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
 INDICES = (('rmse', 'RMSE'), ('ise', 'ISE'), ('iae', 'IAE'))
@@ -141,20 +142,9 @@ def format_report(report: dict) -> str:
     return '\n'.join(lines)
 
 
-def _plain(value):
-    """JSON-safe: NaN and infinities become null."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def report_json(report: dict) -> str:
     """Dump the report as one JSON object (NaN written as null)."""
-    return json.dumps(_plain({k: v for k, v in report.items() if k != 'data'}))
+    return json.dumps(json_ready({k: v for k, v in report.items() if k != 'data'}))
 
 
 def write_csv(report: dict, path) -> None:

@@ -8,6 +8,7 @@ within the time budget. Writes ``docs/reproduction.md`` and its figures.
 """
 from dataclasses import dataclass, replace
 import json
+import math
 from pathlib import Path
 import shutil
 import sys
@@ -224,9 +225,9 @@ def sensitivity() -> str:
         res = [simulate(preset=p, estimator='true', scenario_name='sim2',
                         disturbance=disturbance)
                for p in ('smc-paper-like', 'table2-theta0', 'table2-tau-u')]
-        iae = [r['metrics']['tracking']['iae'] for r in res]
-        row([_fmt(period)] + [_fmt(v) for v in iae]
-            + ['yes' if min(iae[1:]) < iae[0] else 'no'])
+        iae = [math.inf if r['fell'] else r['metrics']['tracking']['iae'] for r in res]
+        row([_fmt(period)] + ['fell' if r['fell'] else _fmt(v) for r, v in zip(res, iae)]
+            + ['yes' if iae[0] < math.inf and min(iae[1:]) < iae[0] else 'no'])
     lines += ['', 'The Levant-over-finite-difference saving in E_tau and torque variation, and '
               'RISE over the paper-like SMC under the disturbances, hold over every value '
               'swept. Tracking with the Levant estimate against the finite difference under '

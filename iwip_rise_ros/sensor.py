@@ -6,9 +6,9 @@ import numpy as np
 
 class SensorModel:
     """
-    Measures the plant: noisy, quantised pendulum angle; wheel angle and speed as measured.
+    Measures the plant: noisy, quantised angles (pendulum and wheel); the wheel speed as is.
 
-    ``noise_std`` [rad] is Gaussian noise on the angles, ``encoder_cpr`` counts per revolution
+    ``noise_std`` [rad] is Gaussian noise on both angles, ``encoder_cpr`` counts per revolution
     (0 disables quantisation). The wheel speed is measured directly (tachometer), unquantised.
     """
 

@@ -112,8 +112,25 @@ def format_table(summary_: dict) -> str:
     return '\n'.join(lines)
 
 
+def json_ready(value):
+    """Return ``value`` with NaN and infinities as None, so that it dumps as valid JSON."""
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def run(args) -> int:
     """Run ``iwip sim``; exit code 0, or 1 if the pendulum fell."""
+    csv_file = None
+    if args.csv:
+        try:
+            csv_file = open(args.csv, 'w', newline='')
+        except OSError as exc:
+            raise ValueError(f'--csv {args.csv}: {exc.strerror}') from None
     plant, estimator, controller, scen, period, _ = build_run(
         args.controller, args.preset, args.estimator, args.levant_preset, args.scenario,
         args.seed, args.period, theta0=args.theta0, uncertainty=args.uncertainty,
@@ -121,14 +138,14 @@ def run(args) -> int:
     kind = 'rise' if isinstance(controller, RiseController) else 'smc'
     result = run_closed_loop(plant, estimator, controller, scen.duration, period)
     out = summary(result, kind, args.estimator, scen.duration, period)
-    if args.csv:
-        with open(args.csv, 'w', newline='') as handle:
+    if csv_file:
+        with csv_file as handle:
             writer = csv.writer(handle)
             writer.writerow(CSV_COLUMNS)
             rows = zip(*(result.columns[name] for name in CSV_COLUMNS))
             writer.writerows([f'{v:.10g}' for v in row] for row in rows)
     if args.json:
-        json.dump(out, sys.stdout)
+        json.dump(json_ready(out), sys.stdout)
         print()
     else:
         print(format_table(out))

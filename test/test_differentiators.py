@@ -67,12 +67,13 @@ def test_initial_estimate_is_honoured():
 @pytest.mark.parametrize('sample,dt', [(math.nan, 1e-3), (math.inf, 1e-3), (0.1, 0.0),
                                        (0.1, -1e-3), (0.1, math.nan)])
 def test_bad_input_raises_and_keeps_state(name, sample, dt):
-    est = make_estimator(name)
-    before = est.update(0.1, 1e-3)
+    est, twin = make_estimator(name), make_estimator(name)
+    for k in range(5):
+        est.update(0.1 * k, 1e-3)
+        twin.update(0.1 * k, 1e-3)
     with pytest.raises(ValueError):
         est.update(sample, dt)
-    assert all(math.isfinite(v) for v in est.update(0.1, 1e-3))
-    assert before[0] == pytest.approx(0.1)
+    assert est.update(0.55, 1e-3) == twin.update(0.55, 1e-3)
 
 
 @pytest.mark.parametrize('kwargs', [{'lipschitz': -1.0}, {'lambdas': (1.0, -1.0, 2.0)},

@@ -53,7 +53,7 @@ def test_a_node_that_fails_to_start_exits_nonzero(tmp_path):
 
 
 @pytest.mark.parametrize('args', [['--scenario', 'nonsense'], ['-p', 'plant-theta0=1'],
-                                  ['--preset', 'nonsense']])
+                                  ['--preset', 'nonsense'], ['--duration', '0']])
 def test_bad_arguments_exit_two(tmp_path, args):
     proc, _ = experiment(tmp_path, *args)
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr

@@ -46,7 +46,8 @@ def test_a_fall_exits_one():
     ['sim', '--preset', 'nonsense'], ['sim', '--scenario', 'nonsense'],
     ['sim', '--estimator', 'nonsense'], ['sim', '--period', '-1'],
     ['sim', '--duration', 'nan'], ['sim', '--noise-std', '-1'],
-    ['sim', '--controller', 'smc', '--preset', 'table2-theta0'], ['nonsense']])
+    ['sim', '--controller', 'smc', '--preset', 'table2-theta0'], ['nonsense'],
+    ['sim', '--uncertainty', 'nan'], ['sim', '--csv', '/nonexistent/dir/run.csv']])
 def test_bad_names_and_values_exit_two_with_one_line(args):
     proc = run_cli(*args)
     assert proc.returncode == 2

@@ -70,6 +70,7 @@ import sys
 
 from builtin_interfaces.msg import Time
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
 JOINTS = ('pendulum_joint', 'wheel_joint')
@@ -167,11 +168,18 @@ class SampleInput:
     Admits the JointState samples of a node that answers each sample once, in order.
 
     Malformed and backwards samples are dropped (counted, warned); a repeated sample gets the
-    last answer again without a second update.
+    last answer again without a second update. ``RESTART_AFTER`` backwards samples in a row
+    mean the source restarted (a new plant, a replayed bag): ``restart()`` is called and the
+    stamps start over.
     """
 
-    def __init__(self, node, topic: str, publisher, velocity_required=JOINTS):
-        """Read ``topic``; answers go out on ``publisher``."""
+    RESTART_AFTER = 10
+
+    def __init__(self, node, topic: str, publisher, restart, velocity_required=JOINTS):
+        """Read ``topic``; answers go out on ``publisher``; ``restart`` resets the algorithm."""
+        self.node = node
+        self.restart = restart
+        self.backwards = 0
         self.topic = topic
         self.publisher = publisher
         self.velocity_required = velocity_required
@@ -188,8 +196,18 @@ class SampleInput:
             return None
         kind, dt = self.order.classify(ns)
         if kind == 'backwards':
-            self.drop('stamp went backwards')
-            return None
+            self.backwards += 1
+            if self.backwards < self.RESTART_AFTER:
+                self.drop('stamp went backwards')
+                return None
+            self.node.get_logger().warning(
+                f'{self.topic}: {self.backwards} samples in a row went backwards; '
+                'taking it for a restart of the source')
+            self.restart()
+            self.order = SampleOrder()
+            self.last_out = None
+            kind, dt = self.order.classify(ns)
+        self.backwards = 0
         if kind == 'repeat':
             if self.last_out is not None:
                 self.publisher.publish(self.last_out)
@@ -249,7 +267,7 @@ def run_nodes(factories, args=None) -> int:
                 # failed): that is the end of the run, not an error.
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
+    except (ValueError, ParameterException) as exc:
         print(f'error: {exc}', file=sys.stderr)
         code = 2
     finally:

@@ -20,19 +20,19 @@ from ..model import LumpedParams, NOMINAL
 from ..presets import controller_preset, DEFAULT_PRESET
 
 GAIN_TEXT = {
-    'alpha1': ("alpha1 of e2 = e1' + alpha1 e1 (eq. 46) [1/s].", 0.0, 1e6),
-    'alpha2': ("alpha2 of v_f' = (ks+1) alpha2 e2 + beta sgn(e2) (eq. 48) [1/s].", 0.0, 1e6),
+    'alpha1': ("alpha1 of e2 = e1' + alpha1 e1 (eq. 46) [1/s].", 1e-9, 1e6),
+    'alpha2': ("alpha2 of v_f' = (ks+1) alpha2 e2 + beta sgn(e2) (eq. 48) [1/s].", 1e-9, 1e6),
     'beta': ('beta, the sign gain of eq. 48.', 0.0, 1e6),
     'ks': ('ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47).', 0.0, 1e6),
     'torque_scale': ('tau = torque_scale u (1: u is a torque; 0.0092: Theta0 of Table 2).',
-                     0.0, 1e6),
+                     1e-9, 1e6),
     'use_initial_e2': ('keep the -(ks+1) e2(0) term of eq. 47.', None, None),
-    'torque_limit': ('saturation of the commanded torque [N m].', 0.0, 1e4),
+    'torque_limit': ('saturation of the commanded torque [N m].', 1e-9, 1e4),
     'anti_windup': ('stop integrating v_f while saturated and e2 drives it further.',
                     None, None),
-    'surface_slope': ("lambda of the surface s = e1' + lambda e1 [1/s].", 0.0, 1e6),
-    'switching_gain': ('K of K sat(s / phi) [N m].', 0.0, 1e4),
-    'boundary_layer': ('phi, the boundary layer width of sat(s / phi) [rad/s].', 0.0, 1e6),
+    'surface_slope': ("lambda of the surface s = e1' + lambda e1 [1/s].", 1e-9, 1e6),
+    'switching_gain': ('K of K sat(s / phi) [N m].', 1e-9, 1e4),
+    'boundary_layer': ('phi, the boundary layer width of sat(s / phi) [rad/s].', 1e-9, 1e6),
     'equivalent_control': ("add m0 g sin(theta1) + I0 (lambda e1' - theta1d'') "
                            '(nominal equivalent control).', None, None),
 }
@@ -83,7 +83,8 @@ class ControllerNode(Node):
         self.first_dt = 1.0 / v['rate']
         self.sim_time = self.get_parameter('use_sim_time').value
         self.input = SampleInput(self, 'estimated_joint_states',
-                                 self.create_publisher(Float64, 'effort', DATA_DEPTH))
+                                 self.create_publisher(Float64, 'effort', DATA_DEPTH),
+                                 restart=self.controller.reset)
         self.create_subscription(JointState, 'estimated_joint_states', self._on_sample, 10)
         self.get_logger().info(f'{kind}: {gains}')
 

@@ -45,14 +45,19 @@ class DifferentiatorNode(Node):
         self.params = ParameterTable(self, SPECS, _levant_settings, self._apply)
         v = self.params.values
         self.estimator = make_estimator(v['method'], *self.params.current)
-        self.estimator.reset(v['initial_estimate'] if v['use_initial_estimate'] else None)
+        self.initial = v['initial_estimate'] if v['use_initial_estimate'] else None
+        self._restart()
         self.input = SampleInput(
             self, 'joint_states',
             self.create_publisher(JointState, 'estimated_joint_states', DATA_DEPTH),
-            velocity_required=('wheel_joint',))
+            restart=self._restart, velocity_required=('wheel_joint',))
         self.create_subscription(JointState, 'joint_states', self._on_sample, 10)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
                                f'{self.params.current[1]}')
+
+    def _restart(self):
+        """Start the estimate afresh, from theta1_hat(0) if one is set."""
+        self.estimator.reset(self.initial)
 
     def _apply(self, settings: tuple):
         """Swap L and the lambdas together; the estimator keeps its state."""
