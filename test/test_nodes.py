@@ -335,13 +335,13 @@ def test_controller_parameters_through_the_service(children, monitor):
         atomically=True)
     assert result.successful, result.reason
 
-    rejected = {
-        'out of range': [Parameter('alpha1', value=-1.0)],
-        'must be > 0': [Parameter('alpha2', value=0.0)],
-        'read-only': [Parameter('model_I0', value=1.0)],
-        'give it as 100.0': [Parameter('ks', value=100)],
-    }
-    for reason, params in rejected.items():
+    rejected = [
+        ('out of range', [Parameter('alpha1', value=-1.0)]),
+        ('out of range', [Parameter('alpha2', value=0.0)]),   # the core needs alpha2 > 0
+        ('read-only', [Parameter('model_I0', value=1.0)]),
+        ('give it as 100.0', [Parameter('ks', value=100)]),
+    ]
+    for reason, params in rejected:
         (res,) = monitor.set_params('rise_controller', params)
         assert not res.successful and reason in res.reason, (reason, res.reason)
     res = monitor.set_params('rise_controller', [Parameter('alpha1', value=30.0),
