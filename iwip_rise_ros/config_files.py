@@ -5,7 +5,7 @@ Each is one ``<node>: ros__parameters:`` section, loadable with ``--ros-args --p
 Regenerate them after changing a node's parameters, presets.py or scenarios.py with
 ``python -m iwip_rise_ros.config_files``; a test checks they are current.
 """
-from dataclasses import fields
+from dataclasses import asdict
 from pathlib import Path
 import textwrap
 
@@ -18,16 +18,33 @@ from .scenarios import SCENARIOS
 CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
 
 
+def ros_parameters(values: dict) -> dict:
+    """Return ``{'ros__parameters': values}`` with tuples as lists, as a params file holds it."""
+    return {'ros__parameters': {k: list(v) if isinstance(v, tuple) else v
+                                for k, v in values.items()}}
+
+
+def gain_parameters(gains) -> dict:
+    """Return the controller parameters of a RiseGains or SmcGains."""
+    return asdict(gains)
+
+
+def levant_parameters(preset) -> dict:
+    """Return the differentiator parameters of a Levant preset: L and the lambdas."""
+    values = {'lipschitz': float(preset.lipschitz)}
+    values.update({f'lambda{i}': float(v) for i, v in enumerate(preset.lambdas)})
+    return values
+
+
 def _defaults(specs, **extra) -> dict:
     values = dict(extra)
-    values.update({s.name: list(s.default) if isinstance(s.default, tuple) else s.default
-                   for s in specs})
+    values.update({s.name: s.default for s in specs})
     return values
 
 
 def _file(node: str, values: dict, comment: str) -> str:
     lines = ''.join(f'# {line}\n' for line in textwrap.wrap(comment, 88))
-    return lines + yaml.safe_dump({node: {'ros__parameters': values}}, sort_keys=False,
+    return lines + yaml.safe_dump({node: ros_parameters(values)}, sort_keys=False,
                                   default_flow_style=False, width=88)
 
 
@@ -49,20 +66,15 @@ def expected_config_files() -> dict:
             f'Defaults of the {kind}_controller node (preset '
             f'{controller.DEFAULT_PRESET[kind]}), sim time from the plant.')
     for name, preset in CONTROLLER_PRESETS.items():
-        gains = {f.name: getattr(preset.gains, f.name) for f in fields(preset.gains)}
         files[f'preset-{name}.yaml'] = _file(
-            f'{preset.kind}_controller', gains,
+            f'{preset.kind}_controller', gain_parameters(preset.gains),
             f'Controller preset {name} (presets.py), for a {preset.period * 1e3:g} ms '
             f'period (plant and controller rate {1.0 / preset.period:g} Hz): {preset.doc}')
     for name, scen in SCENARIOS.items():
-        values = plant.scenario_parameters(scen)
-        values = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
-        files[f'scenario-{name}.yaml'] = _file('plant', values,
+        files[f'scenario-{name}.yaml'] = _file('plant', plant.scenario_parameters(scen),
                                                f'Scenario {name} (scenarios.py): {scen.doc}')
     for name, preset in LEVANT_PRESETS.items():
-        values = {'lipschitz': float(preset.lipschitz)}
-        values.update({f'lambda{i}': float(v) for i, v in enumerate(preset.lambdas)})
-        files[f'levant-{name}.yaml'] = _file('levant_differentiator', values,
+        files[f'levant-{name}.yaml'] = _file('levant_differentiator', levant_parameters(preset),
                                              f'Levant preset {name} (presets.py): {preset.doc}')
     return files
 

@@ -18,10 +18,11 @@ import sys
 import time
 
 from .bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
+from .config_files import gain_parameters, levant_parameters, ros_parameters
 from .differentiators import ESTIMATORS
 from .presets import levant_preset
 from .scenarios import scenario, SCENARIOS
-from .sim_command import format_table, json_ready, resolve_controller
+from .sim_command import format_table, json_ready, resolve_controller, run_summary
 
 NODE_MODULES = {
     'plant': 'iwip_rise_ros.nodes.plant',
@@ -77,14 +78,12 @@ def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_pat
     plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
                  torque_limit=float(preset.gains.torque_limit),
                  ground_truth_subscribers=1, pendulum_rate_sensor=estimator == 'true')
-    lev = levant_preset(levant)
     differentiator = {
         'use_sim_time': True, 'method': estimator if estimator != 'true' else 'levant',
-        'lipschitz': lev.lipschitz, 'lambda0': lev.lambdas[0], 'lambda1': lev.lambdas[1],
-        'lambda2': lev.lambdas[2], 'use_initial_estimate': scen.theta1_hat0 is not None,
+        **levant_parameters(levant_preset(levant)),
+        'use_initial_estimate': scen.theta1_hat0 is not None,
         'initial_estimate': scen.theta1_hat0 if scen.theta1_hat0 is not None else 0.0}
-    gains = {name: getattr(preset.gains, name) for name in preset.gains.__dataclass_fields__}
-    controller = {'use_sim_time': True, 'rate': 1.0 / period, **gains}
+    controller = {'use_sim_time': True, 'rate': 1.0 / period, **gain_parameters(preset.gains)}
     recorder = {'use_sim_time': True, 'bag_path': str(bag_path),
                 'topics': list(DEFAULT_TOPICS)}
     return {'plant': plant, 'levant_differentiator': differentiator,
@@ -94,11 +93,7 @@ def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_pat
 def write_params(path: Path, params: dict):
     """Write ``params`` as a ROS 2 params file."""
     import yaml
-
-    def plain(value):
-        return list(value) if isinstance(value, tuple) else value
-    doc = {node: {'ros__parameters': {k: plain(v) for k, v in values.items()}}
-           for node, values in params.items()}
+    doc = {node: ros_parameters(values) for node, values in params.items()}
     path.write_text(yaml.safe_dump(doc, sort_keys=True))
 
 
@@ -279,18 +274,9 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
         monitor.close()
         _progress(1.0)
     data = read_bag(out / 'bag')
-    columns = ground_truth_columns(data)
-    metrics = bag_metrics(data)
-    fell = monitor.fell
-    period = preset_.period
-    summary = {
-        'controller': kind, 'estimator': estimator, 'duration': scen.duration,
-        'period': period, 'fell': fell, 'preset': preset_name, 'scenario': scenario_name,
-        'final': {'theta1': float(columns['theta1'][-1]),
-                  'theta1_dot': float(columns['theta1_dot'][-1]),
-                  'wheel_speed': float(columns['theta2_dot'][-1])},
-        'metrics': metrics, 'messages': data.counts,
-    }
+    summary = run_summary(ground_truth_columns(data), bag_metrics(data), monitor.fell, kind,
+                          estimator, scen.duration, preset_.period)
+    summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts)
     (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
     from .figures import write_figures
     write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])

@@ -140,9 +140,13 @@ KEYS = {'table3': ('iae', 'ise'), 'table4': ('iae', 'ise'),
         'table6': ('rmse', 'ise', 'iae', 'e_tau'), 'table7': ('rmse', 'ise', 'iae', 'e_tau')}
 
 
+def _by_key(results: dict, selected) -> dict:
+    return {(c.table, c.role, c.preset): results.get(c.name) for c in selected}
+
+
 def comparison(table: str, results: dict, selected, readings) -> str:
     """Markdown: the paper's number beside ours, one column per reading of the paper."""
-    runs = {(c.table, c.role, c.preset): results.get(c.name) for c in selected}
+    runs = _by_key(results, selected)
     head = ['index', 'run', 'paper'] + [f'ours `{r}`' for r in readings]
     lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     for key in KEYS[table]:
@@ -171,7 +175,7 @@ def finding(results: dict, selected, table: str, key: str, base, target) -> dict
 
     ``holds`` is None when either run is not part of the reproduction, False when either fell.
     """
-    runs = {(c.table, c.role, c.preset): results.get(c.name) for c in selected}
+    runs = _by_key(results, selected)
     b = runs.get((table,) + base)
     t = runs.get((table,) + target)
     if b is None or t is None:

@@ -78,19 +78,23 @@ def simulate(**kwargs) -> dict:
     plant, est, ctrl, scen, period, _ = build_run(**kwargs)
     result = run_closed_loop(plant, est, ctrl, scen.duration, period)
     kind = 'rise' if isinstance(ctrl, RiseController) else 'smc'
-    return summary(result, kind, kwargs.get('estimator', 'levant'), scen.duration, period)
+    return run_summary(result.columns, result.metrics(), result.fell, kind,
+                       kwargs.get('estimator', 'levant'), scen.duration, period)
 
 
-def summary(result, kind, estimator, duration, period) -> dict:
-    """Return the JSON summary of a run (``iwip experiment`` writes the same keys)."""
-    c = result.columns
-    m = result.metrics()
+def run_summary(columns, metrics, fell, kind, estimator, duration, period) -> dict:
+    """
+    Return the JSON summary of a run: ``iwip sim --json`` and ``metrics.json``.
+
+    ``columns`` hold theta1, theta1_dot and theta2_dot of the true state (simulation or bag).
+    """
     return {
         'controller': kind, 'estimator': estimator, 'duration': duration, 'period': period,
-        'fell': bool(result.fell),
-        'final': {'theta1': float(c['theta1'][-1]), 'theta1_dot': float(c['theta1_dot'][-1]),
-                  'wheel_speed': float(c['theta2_dot'][-1])},
-        'metrics': m,
+        'fell': bool(fell),
+        'final': {'theta1': float(columns['theta1'][-1]),
+                  'theta1_dot': float(columns['theta1_dot'][-1]),
+                  'wheel_speed': float(columns['theta2_dot'][-1])},
+        'metrics': metrics,
     }
 
 
@@ -137,7 +141,8 @@ def run(args) -> int:
         noise_std=args.noise_std, encoder_cpr=args.encoder_cpr, duration=args.duration)
     kind = 'rise' if isinstance(controller, RiseController) else 'smc'
     result = run_closed_loop(plant, estimator, controller, scen.duration, period)
-    out = summary(result, kind, args.estimator, scen.duration, period)
+    out = run_summary(result.columns, result.metrics(), result.fell, kind, args.estimator,
+                      scen.duration, period)
     if csv_file:
         with csv_file as handle:
             writer = csv.writer(handle)
