@@ -29,7 +29,7 @@ setup(
             'smc_controller = iwip_rise_ros.nodes.controller:main_smc',
             'composed = iwip_rise_ros.nodes.composed:main',
             'bag_recorder = iwip_rise_ros.nodes.bag_recorder:main',
-            'iwip = iwip_rise_ros.cli:main',
+            'iwip = iwip_rise_ros.tools.cli:main',
         ],
     },
 )

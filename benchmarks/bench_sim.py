@@ -8,7 +8,7 @@ import io
 import statistics
 import time
 
-from iwip_rise_ros.cli import main
+from iwip_rise_ros.tools.cli import main
 
 
 def main_bench(repeats: int = 5):

@@ -6,12 +6,12 @@ session talks only to the others of this session.
 """
 import os
 
-from iwip_rise_ros.controllers import RiseController
-from iwip_rise_ros.differentiators import make_estimator
-from iwip_rise_ros.disturbances import Sawtooth
-from iwip_rise_ros.plant import Plant
-from iwip_rise_ros.presets import controller_preset
-from iwip_rise_ros.simulation import run_closed_loop
+from iwip_rise_ros.core.controllers import RiseController
+from iwip_rise_ros.core.differentiators import make_estimator
+from iwip_rise_ros.core.disturbances import Sawtooth
+from iwip_rise_ros.core.plant import Plant
+from iwip_rise_ros.core.presets import controller_preset
+from iwip_rise_ros.core.simulation import run_closed_loop
 import pytest
 
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))

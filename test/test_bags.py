@@ -2,7 +2,7 @@
 from pathlib import Path
 import shutil
 
-from iwip_rise_ros import bags
+from iwip_rise_ros.recording import bags
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader

@@ -1,14 +1,14 @@
 """RISE (eqs. 37-48) and SMC in closed loop with the plant, no ROS."""
 import math
 
-from iwip_rise_ros.controllers import (
+from iwip_rise_ros.core.controllers import (
     desired_trajectory, RiseController, RiseGains, SmcController, SmcGains)
-from iwip_rise_ros.differentiators import make_estimator
-from iwip_rise_ros.model import NOMINAL
-from iwip_rise_ros.plant import Plant
-from iwip_rise_ros.presets import CONTROLLER_PRESETS, levant_preset
-from iwip_rise_ros.sensor import SensorModel
-from iwip_rise_ros.simulation import run_closed_loop
+from iwip_rise_ros.core.differentiators import make_estimator
+from iwip_rise_ros.core.model import NOMINAL
+from iwip_rise_ros.core.plant import Plant
+from iwip_rise_ros.core.presets import CONTROLLER_PRESETS, levant_preset
+from iwip_rise_ros.core.sensor import SensorModel
+from iwip_rise_ros.core.simulation import run_closed_loop
 import numpy as np
 import pytest
 

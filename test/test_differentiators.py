@@ -1,7 +1,7 @@
 """Levant differentiator (eqs. 22-26, corrected) and the finite difference."""
 import math
 
-from iwip_rise_ros.differentiators import (
+from iwip_rise_ros.core.differentiators import (
     FiniteDifference, LEVANT_SCHEMES, LevantDifferentiator, make_estimator)
 import numpy as np
 import pytest

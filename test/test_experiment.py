@@ -3,7 +3,7 @@ import json
 import subprocess
 import sys
 
-from iwip_rise_ros.bags import read_bag
+from iwip_rise_ros.recording.bags import read_bag
 import pytest
 
 

@@ -1,11 +1,11 @@
 """Physics of the IWIP model (eqs. 27-36) and plant."""
 import math
 
-from iwip_rise_ros.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
-from iwip_rise_ros.model import (
+from iwip_rise_ros.core.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
+from iwip_rise_ros.core.model import (
     derivatives, energy, from_strict_feedback, IwipParams, LumpedParams, NOMINAL, rk4_step,
     to_strict_feedback)
-from iwip_rise_ros.plant import Plant
+from iwip_rise_ros.core.plant import Plant
 import numpy as np
 import pytest
 

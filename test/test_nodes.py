@@ -14,8 +14,8 @@ import subprocess
 import sys
 import time
 
-from iwip_rise_ros.controllers import RiseController, RiseGains
-from iwip_rise_ros.presets import controller_preset
+from iwip_rise_ros.core.controllers import RiseController, RiseGains
+from iwip_rise_ros.core.presets import controller_preset
 import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 import rclpy

@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-from iwip_rise_ros import bags
+from iwip_rise_ros.recording import bags
 import numpy as np
 import pytest
 import rclpy

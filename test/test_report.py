@@ -4,12 +4,12 @@ import json
 import shutil
 import struct
 
-from iwip_rise_ros import bags, cli
-from iwip_rise_ros.figures import write_figures
-from iwip_rise_ros.metrics import improvement
-from iwip_rise_ros.report import flat
-from iwip_rise_ros.sim_command import build_run
-from iwip_rise_ros.simulation import run_closed_loop
+from iwip_rise_ros.core.metrics import improvement
+from iwip_rise_ros.core.simulation import build_run, run_closed_loop
+from iwip_rise_ros.recording import bags
+from iwip_rise_ros.recording.figures import write_figures
+from iwip_rise_ros.tools import cli
+from iwip_rise_ros.tools.report import flat
 import pytest
 
 

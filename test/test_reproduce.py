@@ -3,7 +3,7 @@ import json
 import subprocess
 import sys
 
-from iwip_rise_ros.reproduce import cases, finding
+from iwip_rise_ros.tools.reproduce import cases, finding
 import pytest
 
 

@@ -1,5 +1,6 @@
 """SampleInput, the sample admission shared by the differentiator and the controllers."""
-from iwip_rise_ros.nodes import JOINTS, SampleInput
+from iwip_rise_ros.contract.topics import JOINTS
+from iwip_rise_ros.nodes.messages import SampleInput
 import rclpy.logging
 from sensor_msgs.msg import JointState
 

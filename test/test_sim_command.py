@@ -4,8 +4,8 @@ import json
 import subprocess
 import sys
 
-from iwip_rise_ros.cli import main
-from iwip_rise_ros.simulation import CSV_COLUMNS
+from iwip_rise_ros.core.simulation import CSV_COLUMNS
+from iwip_rise_ros.tools.cli import main
 import pytest
 
 

@@ -1,10 +1,11 @@
 """Automatic gain tuning: the optimizer, the simulated objective and ``iwip tune``."""
 import json
 
-from iwip_rise_ros import controllers
-from iwip_rise_ros.cli import main
-from iwip_rise_ros.presets import controller_preset
-from iwip_rise_ros.tuning import FALL_PENALTY, make_problem, minimize_box, score, simulate, tune
+from iwip_rise_ros.core import controllers
+from iwip_rise_ros.core.presets import controller_preset
+from iwip_rise_ros.core.tuning import (FALL_PENALTY, make_problem, minimize_box, score, simulate,
+                                       tune)
+from iwip_rise_ros.tools.cli import main
 
 import numpy as np
 

@@ -36,7 +36,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from .. import bags
+from ..recording import bags
 
 
 def message_class(msgtype: str):

@@ -10,10 +10,10 @@ import sys
 
 from rclpy.utilities import remove_ros_args
 
-from . import run_nodes
 from .controller import ControllerNode, KINDS
 from .differentiator import DifferentiatorNode
 from .plant import PlantNode
+from .runtime import run_nodes
 
 
 def main(args=None) -> int:

@@ -13,11 +13,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from . import DATA_DEPTH, finite_estimate, run_nodes, SampleInput
+from .messages import finite_estimate, SampleInput
 from .parameters import ParameterTable, Spec
-from ..controllers import RiseController, RiseGains, SmcController, SmcGains
-from ..model import LumpedParams, NOMINAL
-from ..presets import controller_preset, DEFAULT_PRESET
+from .runtime import run_nodes
+from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, SUBSCRIPTION_DEPTH
+from ..core.controllers import RiseController, RiseGains, SmcController, SmcGains
+from ..core.model import LumpedParams, NOMINAL
+from ..core.presets import controller_preset, DEFAULT_PRESET
 
 GAIN_TEXT = {
     'alpha1': ("alpha1 of e2 = e1' + alpha1 e1 (eq. 46) [1/s].", 1e-9, 1e6),
@@ -82,10 +84,11 @@ class ControllerNode(Node):
         self.controller = controller_cls(gains, model)
         self.first_dt = 1.0 / v['rate']
         self.sim_time = self.get_parameter('use_sim_time').value
-        self.input = SampleInput(self, 'estimated_joint_states',
-                                 self.create_publisher(Float64, 'effort', DATA_DEPTH),
+        self.input = SampleInput(self, ESTIMATED_JOINT_STATES.name,
+                                 self.create_publisher(Float64, EFFORT.name, EFFORT.depth),
                                  restart=self.controller.reset)
-        self.create_subscription(JointState, 'estimated_joint_states', self._on_sample, 10)
+        self.create_subscription(JointState, ESTIMATED_JOINT_STATES.name, self._on_sample,
+                                 SUBSCRIPTION_DEPTH)
         self.get_logger().info(f'{kind}: {gains}')
 
     def _apply(self, built: tuple):

@@ -7,10 +7,12 @@ is taken from the stamps. The estimator comes from core ``differentiators.make_e
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from . import DATA_DEPTH, finite_estimate, JOINTS, run_nodes, SampleInput
+from .messages import finite_estimate, SampleInput
 from .parameters import ParameterTable, Spec
-from ..differentiators import ESTIMATORS, LevantDifferentiator, make_estimator
-from ..presets import levant_preset
+from .runtime import run_nodes
+from ..contract.topics import ESTIMATED_JOINT_STATES, JOINT_STATES, JOINTS, SUBSCRIPTION_DEPTH
+from ..core.differentiators import ESTIMATORS, LevantDifferentiator, make_estimator
+from ..core.presets import levant_preset
 
 _DEFAULT = levant_preset('standard')
 
@@ -48,10 +50,12 @@ class DifferentiatorNode(Node):
         self.initial = v['initial_estimate'] if v['use_initial_estimate'] else None
         self._restart()
         self.input = SampleInput(
-            self, 'joint_states',
-            self.create_publisher(JointState, 'estimated_joint_states', DATA_DEPTH),
+            self, JOINT_STATES.name,
+            self.create_publisher(JointState, ESTIMATED_JOINT_STATES.name,
+                                  ESTIMATED_JOINT_STATES.depth),
             restart=self._restart, velocity_required=('wheel_joint',))
-        self.create_subscription(JointState, 'joint_states', self._on_sample, 10)
+        self.create_subscription(JointState, JOINT_STATES.name, self._on_sample,
+                                 SUBSCRIPTION_DEPTH)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
                                f'{self.params.current[1]}')
 

@@ -5,7 +5,7 @@ Time starts once the loop answers sample 0 (repeated until then). Modes (paramet
 ``mode``): ``realtime`` then steps the plant on a steady wall timer at ``rate``;
 ``lockstep`` steps it when the effort answering the last sample arrives, or after
 ``lockstep_timeout`` wall seconds holding the last torque. The topic contract is in
-:mod:`iwip_rise_ros.nodes`.
+:mod:`iwip_rise_ros.contract.topics`.
 """
 import math
 import time
@@ -17,13 +17,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
-from . import DATA_DEPTH, DropCounter, JOINTS, run_nodes, to_stamp
+from .messages import DropCounter, to_stamp
 from .parameters import ParameterTable, Spec
-from ..disturbances import AddedMass, BiasedSine, Sawtooth, Sum
-from ..model import IwipParams, LumpedParams
-from ..plant import Plant
-from ..scenarios import Scenario
-from ..sensor import SensorModel
+from .runtime import run_nodes
+from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
+                               JOINTS, SUBSCRIPTION_DEPTH)
+from ..core.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
+from ..core.model import IwipParams, LumpedParams
+from ..core.plant import Plant
+from ..core.scenarios import Scenario
+from ..core.sensor import SensorModel
 
 MODES = ('realtime', 'lockstep')
 HANDSHAKE_PERIOD = 0.1   # s (wall): sample 0 is repeated this often until it is answered
@@ -166,13 +169,13 @@ class PlantNode(Node):
         self.missed = 0
         self.timeouts_hit = 0
         self.reported_fall = False
-        self.clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
-        self.js_pub = self.create_publisher(JointState, 'joint_states', DATA_DEPTH)
-        self.truth_pub = self.create_publisher(JointState, 'ground_truth/joint_states', DATA_DEPTH)
-        self.dist_pub = self.create_publisher(Float64, 'disturbance', DATA_DEPTH)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.fallen_pub = self.create_publisher(Bool, 'fallen', latched)
-        self.create_subscription(Float64, 'effort', self._on_effort, 10)
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK.name, CLOCK.depth)
+        self.js_pub = self.create_publisher(JointState, JOINT_STATES.name, JOINT_STATES.depth)
+        self.truth_pub = self.create_publisher(JointState, GROUND_TRUTH.name, GROUND_TRUTH.depth)
+        self.dist_pub = self.create_publisher(Float64, DISTURBANCE.name, DISTURBANCE.depth)
+        latched = QoSProfile(depth=FALLEN.depth, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.fallen_pub = self.create_publisher(Bool, FALLEN.name, latched)
+        self.create_subscription(Float64, EFFORT.name, self._on_effort, SUBSCRIPTION_DEPTH)
         self.fallen_pub.publish(Bool(data=False))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.started_at = time.monotonic()

@@ -14,11 +14,11 @@ import shutil
 import sys
 import time
 
-from .disturbances import Sum
-from .metrics import improvement
-from .presets import CONTROLLER_PRESETS
-from .scenarios import scenario
-from .sim_command import simulate
+from ..core.disturbances import Sum
+from ..core.metrics import improvement
+from ..core.presets import CONTROLLER_PRESETS
+from ..core.scenarios import scenario
+from ..core.simulation import simulate
 
 # Table 3, 4, 6, 7 of the paper, as printed.
 PAPER = {
@@ -247,8 +247,8 @@ ZOOM = {'table3': None, 'table4': (9.0, 14.0), 'table6': (6.0, 7.0), 'table7': (
 
 def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading) -> str:
     """Overlay the SMC runs and the first reading's RISE runs of ``table``; markdown links."""
-    from .bags import read_bag
-    from .figures import write_figures
+    from ..recording.bags import read_bag
+    from ..recording.figures import write_figures
     chosen = [c for c in selected if c.table == table and (c.role == 'smc' or
                                                            c.preset == reading)]
     chosen = [c for c in chosen if (runs_dir / c.name / 'bag').is_dir()

@@ -13,9 +13,9 @@ import json
 import math
 from pathlib import Path
 
-from .bags import bag_metrics, read_bag
-from .metrics import improvement
-from .sim_command import json_ready
+from .summary import json_ready
+from ..core.metrics import improvement
+from ..recording.bags import bag_metrics, read_bag
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
 INDICES = (('rmse', 'RMSE'), ('ise', 'ISE'), ('iae', 'IAE'))
@@ -171,7 +171,7 @@ def run(args) -> int:
             write_csv(report, args.csv)
         written = []
         if args.figures:
-            from .figures import write_figures
+            from ..recording.figures import write_figures
             written = write_figures(report['data'], args.figures,
                                     [r['label'] for r in report['runs']], zoom)
     except OSError as exc:

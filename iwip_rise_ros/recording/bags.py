@@ -10,8 +10,8 @@ Times: JointState series use their header stamps (sim time); std_msgs/Float64 ha
 so its series use the bag timestamp, which the recorder takes from its ROS clock (sim time
 from /clock when ``use_sim_time`` is true).
 
-The ``recover`` subcommand rebuilds a readable bag (mcap file and metadata.yaml) from the
-mcap file a killed recorder leaves behind.
+``recover`` rebuilds a readable bag (mcap file and metadata.yaml) from the mcap file a
+killed recorder leaves behind (the ``iwip recover`` command).
 """
 from dataclasses import dataclass
 import math
@@ -20,19 +20,13 @@ import shutil
 
 import numpy as np
 
-from .metrics import compute_metrics, tracking_reference
-from .model import NOMINAL
+from ..contract.topics import EFFORT, JOINT_STATES, JOINTS, RECORDED
+from ..core.metrics import compute_metrics, tracking_reference
+from ..core.model import NOMINAL
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
-FLOAT64 = 'std_msgs/msg/Float64'
-DEFAULT_TOPICS = {
-    'joint_states': JOINT_STATE,
-    'estimated_joint_states': JOINT_STATE,
-    'effort': FLOAT64,
-    'ground_truth/joint_states': JOINT_STATE,
-    'disturbance': FLOAT64,
-}
-JOINTS = ('pendulum_joint', 'wheel_joint')
+JOINT_STATE = JOINT_STATES.msg_type
+FLOAT64 = EFFORT.msg_type
+DEFAULT_TOPICS = {topic.name: topic.msg_type for topic in RECORDED}
 STORAGES = ('mcap', 'sqlite3')
 
 
@@ -398,17 +392,3 @@ def _recovered_connection(writer, channel, schemas, store, parse_qos):
         channel.topic, msgtype, msgdef=schema.data.decode(), rihs01=rihs01,
         serialization_format=channel.message_encoding,
         offered_qos_profiles=parse_qos(channel.metadata.get('offered_qos_profiles', '')))
-
-
-def add_arguments(parser) -> None:
-    """Arguments of ``iwip recover``."""
-    parser.add_argument('bag', help='bag directory of a killed mcap recording')
-
-
-def run(args) -> int:
-    """``iwip recover BAG``: rebuild the bag, print what it holds."""
-    counts = recover(args.bag)
-    total = sum(counts.values())
-    listing = ', '.join(f'{topic.lstrip("/")} {n}' for topic, n in sorted(counts.items()))
-    print(f'recovered {total} messages into {args.bag} ({listing})')
-    return 0

@@ -3,7 +3,7 @@ The params files of config/: node defaults, controller, Levant and scenario pres
 
 Each is one ``<node>: ros__parameters:`` section, loadable with ``--ros-args --params-file``.
 Regenerate them after changing a node's parameters, presets.py or scenarios.py with
-``python -m iwip_rise_ros.config_files``; a test checks they are current.
+``python -m iwip_rise_ros.tools.config_files``; a test checks they are current.
 """
 from dataclasses import asdict
 from pathlib import Path
@@ -11,9 +11,9 @@ import textwrap
 
 import yaml
 
-from .nodes import controller, differentiator, plant
-from .presets import CONTROLLER_PRESETS, LEVANT_PRESETS
-from .scenarios import SCENARIOS
+from ..core.presets import CONTROLLER_PRESETS, LEVANT_PRESETS
+from ..core.scenarios import SCENARIOS
+from ..nodes import controller, differentiator, plant
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
 

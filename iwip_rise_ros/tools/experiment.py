@@ -17,12 +17,13 @@ import subprocess
 import sys
 import time
 
-from .bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
 from .config_files import gain_parameters, levant_parameters, ros_parameters
-from .differentiators import ESTIMATORS
-from .presets import levant_preset
-from .scenarios import scenario, SCENARIOS
-from .sim_command import format_table, json_ready, resolve_controller, run_summary
+from .summary import format_table, json_ready
+from ..core.differentiators import ESTIMATORS
+from ..core.presets import levant_preset
+from ..core.scenarios import scenario, SCENARIOS
+from ..core.simulation import resolve_controller, run_summary
+from ..recording.bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
 
 NODE_MODULES = {
     'plant': 'iwip_rise_ros.nodes.plant',
@@ -73,7 +74,7 @@ def parse_override(text: str) -> tuple:
 
 def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_path) -> dict:
     """Parameters of every node of the run, by node name (``ros__parameters`` content)."""
-    from .nodes.plant import scenario_parameters
+    from ..nodes.plant import scenario_parameters
     plant = scenario_parameters(scen)
     plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
                  torque_limit=float(preset.gains.torque_limit),
@@ -278,7 +279,7 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
                           estimator, scen.duration, preset_.period)
     summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts)
     (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
-    from .figures import write_figures
+    from ..recording.figures import write_figures
     write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])
     return summary
 

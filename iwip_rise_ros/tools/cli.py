@@ -9,12 +9,12 @@ import importlib
 import sys
 
 COMMANDS = {
-    'sim': ('iwip_rise_ros.sim_command', 'closed loop in one process, no ROS'),
-    'experiment': ('iwip_rise_ros.experiment', 'closed loop over the ROS nodes, recorded'),
-    'report': ('iwip_rise_ros.report', 'metrics, tables and figures from bags'),
-    'recover': ('iwip_rise_ros.bags', 'rebuild a readable bag from a killed recording'),
-    'reproduce': ('iwip_rise_ros.reproduce', "reproduce the paper's tables and figures"),
-    'tune': ('iwip_rise_ros.tuning', 'automatic gain tuning on the offline simulator'),
+    'sim': ('iwip_rise_ros.tools.sim', 'closed loop in one process, no ROS'),
+    'experiment': ('iwip_rise_ros.tools.experiment', 'closed loop over the ROS nodes, recorded'),
+    'report': ('iwip_rise_ros.tools.report', 'metrics, tables and figures from bags'),
+    'recover': ('iwip_rise_ros.tools.recover', 'rebuild a readable bag from a killed recording'),
+    'reproduce': ('iwip_rise_ros.tools.reproduce', "reproduce the paper's tables and figures"),
+    'tune': ('iwip_rise_ros.tools.tune', 'automatic gain tuning on the offline simulator'),
 }
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bags import JOINTS
+from ..contract.topics import JOINTS
 
 STYLE = {'font.family': 'serif', 'font.size': 9, 'axes.grid': True, 'grid.alpha': 0.4,
          'lines.linewidth': 1.0, 'legend.fontsize': 8}

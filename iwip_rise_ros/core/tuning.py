@@ -11,9 +11,7 @@ may run shorter and coarser than the real runs; the start and best gains are the
 re-checked at each scenario's full duration and the preset's control period.
 """
 import dataclasses
-import json
 import math
-import sys
 
 import numpy as np
 
@@ -21,7 +19,7 @@ from .controllers import gains_from_dict
 from .differentiators import ESTIMATORS
 from .presets import levant_preset
 from .scenarios import scenario
-from .sim_command import build_run, resolve_controller
+from .simulation import build_run, resolve_controller
 from .simulation import run_closed_loop
 
 METRICS = {
@@ -297,14 +295,15 @@ def tune(problem: Problem, budget: int = 60, seed: int = 0, checks=()) -> Tuning
                         before, after)
 
 
-def _split(text: str) -> list:
+def split_list(text: str) -> list:
+    """Split a comma-separated list, dropping blanks."""
     return [item.strip() for item in text.split(',') if item.strip()]
 
 
 def parse_bounds(text: str) -> dict:
     """Parse 'name=low:high,...' into {name: (low, high)}."""
     out = {}
-    for item in _split(text or ''):
+    for item in split_list(text or ''):
         name, sep, rest = item.partition('=')
         low, sep2, high = rest.partition(':')
         _require(sep and sep2, f'bounds must read name=low:high, got {item!r}')
@@ -319,7 +318,7 @@ def parse_changes(text: str, kind: str = None, preset: str = None) -> dict:
     """Parse 'name=value,...' (true/false for switches) against the preset's gain fields."""
     gains = resolve_controller(kind, preset)[2].gains
     out = {}
-    for item in _split(text or ''):
+    for item in split_list(text or ''):
         name, sep, value = (part.strip() for part in item.partition('='))
         _require(sep and hasattr(gains, name), f'--set wants field=value of '
                                                f'{type(gains).__name__}, got {item!r}')
@@ -345,92 +344,3 @@ def parse_runs(items, estimator: str = 'true') -> tuple:
                  f'unknown estimator {chosen!r}; choose one of {ESTIMATORS + ("true",)}')
         out.append((name, chosen))
     return tuple(out)
-
-
-def add_arguments(parser):
-    """Declare the flags of ``iwip tune``."""
-    parser.add_argument('--controller', choices=sorted(TUNABLE),
-                        help="default: the preset's kind, else rise")
-    parser.add_argument('--preset', help='start preset (default: table2-theta0 for rise, '
-                                         'smc-paper-like for smc)')
-    parser.add_argument('--scenarios', default='sim1-20',
-                        help='comma-separated scenario[:estimator] runs whose scores are '
-                             'summed (estimator default: --estimator)')
-    parser.add_argument('--gains', help='comma-separated fields to tune (default: all of '
-                                        + '; '.join(f'{k}: {", ".join(v)}'
-                                                    for k, v in TUNABLE.items()) + ')')
-    parser.add_argument('--set', help='field=value,... of the start gains (not torque_limit), '
-                                      'e.g. anti_windup=true')
-    parser.add_argument('--bounds', help='name=low:high,... overriding the default ranges')
-    parser.add_argument('--metric', default='tracking-iae',
-                        help=f'one of {", ".join(METRICS)} (default tracking-iae)')
-    parser.add_argument('--budget', type=int, default=60, help='simulations in the search')
-    parser.add_argument('--seed', type=int, default=0, help='seed of the simplex rotations')
-    parser.add_argument('--estimator', default='true',
-                        help='"true" (default) or one of ' + ', '.join(ESTIMATORS))
-    parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
-    parser.add_argument('--tv-weight', type=float, default=0.0,
-                        help='objective += weight * torque total variation (default 0)')
-    parser.add_argument('--search-duration', type=float,
-                        help="cap on the search runs' length [s] (default: scenario)")
-    parser.add_argument('--search-period', type=float,
-                        help='control period of the search runs [s] (default: preset)')
-    parser.add_argument('--check', help='extra scenario[:estimator] runs, re-checked '
-                                        'only, e.g. sim2,exp1:levant')
-    parser.add_argument('--json', action='store_true', help='print one JSON object')
-
-
-def _labels(runs) -> list:
-    return [f'{name}/{estimator}' for name, estimator in runs]
-
-
-def _tuned_values(result: TuningResult) -> dict:
-    return {n: getattr(result.best, n) for n in result.problem.names}
-
-
-def format_result(result: TuningResult) -> str:
-    """Format the best gains as a YAML block and the before/after metrics as comments."""
-    p = result.problem
-    runs = ','.join(_labels(p.runs))
-    start = p.preset + ''.join(f', {n}={v}' for n, v in p.changes)
-    lines = [f'# iwip tune: {p.kind} from {start}, {p.metric} over {runs}, '
-             f'{len(result.history)} evaluations',
-             f'# search objective {result.objective_start:.6g} -> {result.objective_best:.6g}',
-             f'kind: {p.kind}', 'gains:']
-    for name, value in dataclasses.asdict(result.best).items():
-        text = str(value).lower() if isinstance(value, bool) else f'{value:.6g}'
-        mark = '  # tuned' if name in p.names else ''
-        lines.append(f'  {name}: {text}{mark}')
-    lines.append(f"# {'run':<22}{'':>7}{'trk IAE':>10}{'trk ISE':>10}{'th1 IAE':>10}"
-                 f"{'E_tau':>9}{'peak':>7}{'TV':>9}  fell")
-    for label in result.before:
-        for tag, s in (('before', result.before[label]), ('after', result.after[label])):
-            m = s['metrics']
-            lines.append(f"# {label:<22}{tag:>7}{m['tracking']['iae']:>10.5f}"
-                         f"{m['tracking']['ise']:>10.6f}{m['theta1']['iae']:>10.5f}"
-                         f"{m['e_tau']:>9.1f}{m['peak_torque']:>7.3f}{m['torque_tv']:>9.2f}"
-                         f"  {s['fell']}")
-    return '\n'.join(lines)
-
-
-def run(args) -> int:
-    """Run ``iwip tune``; exit code 0, or 1 if the best gains fall in a re-check."""
-    problem = make_problem(args.controller, args.preset, _split(args.scenarios),
-                           _split(args.gains) if args.gains else None, args.metric,
-                           args.estimator, args.levant_preset, parse_bounds(args.bounds),
-                           args.tv_weight, args.search_duration, args.search_period,
-                           parse_changes(args.set, args.controller, args.preset))
-    checks = parse_runs(_split(args.check or ''), args.estimator)
-    result = tune(problem, args.budget, args.seed, checks)
-    if args.json:
-        json.dump({'controller': problem.kind, 'preset': problem.preset,
-                   'changes': dict(problem.changes), 'metric': problem.metric,
-                   'runs': _labels(problem.runs),
-                   'evaluations': len(result.history), 'objective_start': result.objective_start,
-                   'objective_best': result.objective_best, 'tuned': _tuned_values(result),
-                   'gains': dataclasses.asdict(result.best), 'before': result.before,
-                   'after': result.after}, sys.stdout)
-        print()
-    else:
-        print(format_result(result))
-    return 1 if any(s['fell'] for s in result.after.values()) else 0

@@ -1,0 +1,1 @@
+"""The ``iwip`` command line: one module a command, and the helpers they share."""
