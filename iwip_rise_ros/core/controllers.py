@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 import math
 
 from .model import LumpedParams, NOMINAL
+from ..contract.parameters import check_fields, RISE_GAINS, SMC_GAINS
 
 
 def _require(cond: bool, message: str):
@@ -74,23 +75,18 @@ class RiseGains:
     integration of v_f while the command is saturated and e2 would drive it further.
     """
 
-    alpha1: float = 15.3
-    alpha2: float = 1.5
-    beta: float = 14.05
-    ks: float = 125.0
-    torque_scale: float = 0.0092
-    use_initial_e2: bool = True
-    torque_limit: float = 5.0
-    anti_windup: bool = False
+    alpha1: float = RISE_GAINS['alpha1'].default
+    alpha2: float = RISE_GAINS['alpha2'].default
+    beta: float = RISE_GAINS['beta'].default
+    ks: float = RISE_GAINS['ks'].default
+    torque_scale: float = RISE_GAINS['torque_scale'].default
+    use_initial_e2: bool = RISE_GAINS['use_initial_e2'].default
+    torque_limit: float = RISE_GAINS['torque_limit'].default
+    anti_windup: bool = RISE_GAINS['anti_windup'].default
 
     def __post_init__(self):
-        """Check every gain's range."""
-        for name in ('alpha1', 'alpha2', 'torque_scale', 'torque_limit'):
-            value = _finite(name, getattr(self, name))
-            _require(value > 0.0, f'RISE gain {name} must be > 0, got {value!r}')
-        for name in ('beta', 'ks'):
-            value = _finite(name, getattr(self, name))
-            _require(value >= 0.0, f'RISE gain {name} must be >= 0, got {value!r}')
+        """Check every gain against its row of contract.parameters.RISE_GAINS."""
+        check_fields(self, RISE_GAINS)
 
 
 class RiseController:
@@ -150,17 +146,15 @@ class SmcGains:
     + switching_gain sat(s / boundary_layer); the bracket only with ``equivalent_control``.
     """
 
-    surface_slope: float = 2.0
-    switching_gain: float = 1.2
-    boundary_layer: float = 0.2
-    equivalent_control: bool = True
-    torque_limit: float = 5.0
+    surface_slope: float = SMC_GAINS['surface_slope'].default
+    switching_gain: float = SMC_GAINS['switching_gain'].default
+    boundary_layer: float = SMC_GAINS['boundary_layer'].default
+    equivalent_control: bool = SMC_GAINS['equivalent_control'].default
+    torque_limit: float = SMC_GAINS['torque_limit'].default
 
     def __post_init__(self):
-        """Check every gain's range."""
-        for name in ('surface_slope', 'switching_gain', 'boundary_layer', 'torque_limit'):
-            value = _finite(name, getattr(self, name))
-            _require(value > 0.0, f'SMC gain {name} must be > 0, got {value!r}')
+        """Check every gain against its row of contract.parameters.SMC_GAINS."""
+        check_fields(self, SMC_GAINS)
 
 
 class SmcController:

@@ -7,7 +7,10 @@ Every estimator has ``reset(initial=None)`` and ``update(sample, dt)`` returning
 """
 import math
 
+from ..contract.parameters import ESTIMATORS, LEVANT
+
 LEVANT_SCHEMES = ('euler', 'taylor', 'implicit')
+DEFAULT_LAMBDAS = tuple(LEVANT[f'lambda{i}'].default for i in range(3))
 
 
 def _check_input(sample: float, dt: float):
@@ -58,8 +61,8 @@ class LevantDifferentiator:
       Acary 2021); chattering-free even with an overestimated L.
     """
 
-    def __init__(self, lipschitz: float = 1e4, lambdas=(1.1, 1.5, 2.0),
-                 scheme: str = 'implicit'):
+    def __init__(self, lipschitz: float = LEVANT['lipschitz'].default,
+                 lambdas=DEFAULT_LAMBDAS, scheme: str = 'implicit'):
         """Set L, (lambda0, lambda1, lambda2) and the discretisation scheme."""
         if scheme not in LEVANT_SCHEMES:
             raise ValueError(f'unknown Levant scheme {scheme!r}; choose one of {LEVANT_SCHEMES}')
@@ -151,10 +154,8 @@ class FiniteDifference:
         return sample, v, a
 
 
-ESTIMATORS = ('levant', 'levant-euler', 'levant-taylor', 'levant-implicit', 'finite-difference')
-
-
-def make_estimator(name: str, lipschitz: float = 1e4, lambdas=(1.1, 1.5, 2.0)):
+def make_estimator(name: str, lipschitz: float = LEVANT['lipschitz'].default,
+                   lambdas=DEFAULT_LAMBDAS):
     """Build an estimator by CLI name; ``levant`` means the implicit scheme."""
     if name == 'finite-difference':
         return FiniteDifference()

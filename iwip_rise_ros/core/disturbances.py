@@ -7,6 +7,8 @@ They compose by summation with :class:`Sum`.
 from dataclasses import dataclass
 import math
 
+from ..contract.parameters import PLANT
+
 
 def _check(name, value, minimum=0.0):
     if not math.isfinite(value) or value < minimum:
@@ -30,10 +32,10 @@ class Sawtooth:
     Simulation scenario 2: 0.3 N m from t = 4 s for 3 s; the paper gives no period.
     """
 
-    amplitude: float = 0.3
-    start: float = 4.0
-    duration: float = 3.0
-    period: float = 1.0
+    amplitude: float = PLANT['sawtooth_amplitude'].default
+    start: float = PLANT['sawtooth_start'].default
+    duration: float = PLANT['sawtooth_duration'].default
+    period: float = PLANT['sawtooth_period'].default
 
     def __post_init__(self):
         """Validate the shape."""
@@ -56,11 +58,11 @@ class Sawtooth:
 class BiasedSine:
     """D = offset + amplitude sin(omega t) on [start, end); scenario 2: 0.1 sin(15 t) + 0.15."""
 
-    offset: float = 0.15
-    amplitude: float = 0.1
-    omega: float = 15.0
-    start: float = 10.0
-    end: float = 13.0
+    offset: float = PLANT['sine_offset'].default
+    amplitude: float = PLANT['sine_amplitude'].default
+    omega: float = PLANT['sine_omega'].default
+    start: float = PLANT['sine_start'].default
+    end: float = PLANT['sine_end'].default
 
     def __post_init__(self):
         """Validate the interval."""

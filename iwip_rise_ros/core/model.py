@@ -14,18 +14,20 @@ import math
 
 import numpy as np
 
+from ..contract.parameters import PLANT
+
 
 @dataclass(frozen=True)
 class IwipParams:
-    """Physical parameters of Table 1 (SI units)."""
+    """Physical parameters of Table 1 (SI units; defaults and units: the plant's table)."""
 
-    i1: float = 0.031468   # body inertia [kg m^2]
-    i2: float = 4.176e-4   # wheel inertia [kg m^2]
-    l: float = 0.06        # body centre of mass position [m]
-    L: float = 0.044       # wheel centre of mass position [m]
-    m: float = 3.228       # body mass [kg]
-    M: float = 0.86422     # wheel mass [kg]
-    g: float = 9.8         # gravity [m/s^2]
+    i1: float = PLANT['i1'].default   # body inertia [kg m^2]
+    i2: float = PLANT['i2'].default   # wheel inertia [kg m^2]
+    l: float = PLANT['l'].default     # body centre of mass position [m]
+    L: float = PLANT['L'].default     # wheel centre of mass position [m]
+    m: float = PLANT['m'].default     # body mass [kg]
+    M: float = PLANT['M'].default     # wheel mass [kg]
+    g: float = PLANT['g'].default     # gravity [m/s^2]
 
     def __post_init__(self):
         """Reject non-physical values."""

@@ -7,9 +7,10 @@ import math
 
 import numpy as np
 
-from .disturbances import AddedMass, NoDisturbance
-from .model import LumpedParams, NOMINAL, rk4_step
+from .disturbances import AddedMass, BiasedSine, NoDisturbance, Sawtooth, Sum
+from .model import IwipParams, LumpedParams, NOMINAL, rk4_step
 from .sensor import SensorModel
+from ..contract.parameters import PLANT
 
 
 class Plant:
@@ -21,28 +22,25 @@ class Plant:
     (|theta1| > ``fall_limit``) freezes the state and sets ``fallen``.
     """
 
-    def __init__(self, theta0: float = 0.2, nominal: LumpedParams = NOMINAL,
+    def __init__(self, theta0: float = PLANT['theta0'].default, nominal: LumpedParams = NOMINAL,
                  uncertainty=(0.0, 0.0), disturbance=NoDisturbance(),
                  added_mass: AddedMass = AddedMass(), sensor: SensorModel = None,
-                 torque_limit: float = 5.0, fall_limit: float = 1.0, substeps: int = 4):
-        """Build the plant at rest at ``theta0`` rad."""
-        if not (math.isfinite(torque_limit) and torque_limit > 0.0):
-            raise ValueError(f'torque_limit must be > 0, got {torque_limit!r}')
-        if not (math.isfinite(fall_limit) and 0.0 < fall_limit <= math.pi):
-            raise ValueError(f'fall_limit must be in (0, pi], got {fall_limit!r}')
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f'substeps must be a positive integer, got {substeps!r}')
-        if not math.isfinite(theta0):
-            raise ValueError(f'theta0 must be finite, got {theta0!r}')
+                 torque_limit: float = PLANT['torque_limit'].default,
+                 fall_limit: float = PLANT['fall_limit'].default,
+                 substeps: int = PLANT['substeps'].default):
+        """Build the plant at rest at ``theta0`` rad; ranges are the plant node's."""
+        theta0 = PLANT['theta0'].check(theta0)
+        for value in uncertainty:
+            PLANT['uncertainty'].check(value)
         self.params = nominal.scaled(*uncertainty)
         self.disturbance = disturbance
         self.added_mass = added_mass
         self.sensor = sensor if sensor is not None else SensorModel()
-        self.torque_limit = float(torque_limit)
-        self.fall_limit = float(fall_limit)
-        self.substeps = int(substeps)
+        self.torque_limit = PLANT['torque_limit'].check(torque_limit)
+        self.fall_limit = PLANT['fall_limit'].check(fall_limit)
+        self.substeps = PLANT['substeps'].check(substeps)
         self.t = 0.0
-        self.x = np.array([float(theta0), 0.0, 0.0, 0.0])
+        self.x = np.array([theta0, 0.0, 0.0, 0.0])
         self.fallen = False
         self.applied_torque = 0.0
 
@@ -76,3 +74,23 @@ class Plant:
     def measure(self) -> tuple:
         """Measured (theta1, theta2, wheel_speed) through the sensor model."""
         return self.sensor.measure(self.x)
+
+
+def plant_from_parameters(v: dict) -> Plant:
+    """Build a Plant from a full set of the plant node's parameters (contract.parameters.PLANT)."""
+    flat = v['added_mass_intervals']
+    if len(flat) % 2:
+        raise ValueError('added_mass_intervals needs [start, end] pairs')
+    disturbance = Sum((
+        Sawtooth(v['sawtooth_amplitude'], v['sawtooth_start'], v['sawtooth_duration'],
+                 v['sawtooth_period']),
+        BiasedSine(v['sine_offset'], v['sine_amplitude'], v['sine_omega'], v['sine_start'],
+                   v['sine_end'])))
+    physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
+    return Plant(
+        theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),
+        uncertainty=(v['uncertainty'], v['uncertainty']), disturbance=disturbance,
+        added_mass=AddedMass(v['added_mass'], v['added_mass_arm'],
+                             tuple(zip(flat[0::2], flat[1::2]))),
+        sensor=SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
+        torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'])

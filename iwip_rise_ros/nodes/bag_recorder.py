@@ -1,17 +1,12 @@
 """
 The ``bag_recorder`` node: record topics into a rosbag2 (metadata v9) with ``rosbags``.
 
-Its parameters:
-
-- ``bag_path`` (string): new bag directory; refused if it exists. Default
-  ``rosbag2_<YYYY_MM_DD-HH_MM_SS>`` in the working directory.
-- ``storage`` (string): ``mcap`` (default) or ``sqlite3``.
-- ``topics`` (string array): topics to record; ``name`` for one of
-  ``bags.DEFAULT_TOPICS`` (the default list), ``name:pkg/msg/Type`` for any other
-  (quote it on the command line: ``-p 'topics:=["/chatter:std_msgs/msg/String"]'``).
-- ``qos_depth`` (int, 10000): history depth of the reliable subscriptions.
-- ``flush_period`` (double, 1.0 s of steady time; 0 = never): mcap only, how often the
-  pending chunk is written to disk, bounding what a SIGKILL loses (``iwip recover``).
+Its parameters are the table ``contract.parameters.RECORDER`` (docs/parameters.md):
+``bag_path``, ``storage`` (mcap or sqlite3), ``topics`` (``name`` for a topic of the
+contract, ``name:pkg/msg/Type`` for any other; quote it on the command line:
+``-p 'topics:=["/chatter:std_msgs/msg/String"]'``), ``qos_depth`` and ``flush_period``
+(mcap: how often the pending chunk is written to disk, bounding what a SIGKILL loses;
+``iwip recover``).
 
 Messages are taken as serialized CDR (raw subscriptions) and written as is. Bag
 timestamps: the header stamp of messages that begin with a std_msgs/Header (sim time);
@@ -36,6 +31,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from .parameters import ParameterTable
+from ..contract.parameters import RECORDER
 from ..recording import bags
 
 
@@ -75,15 +72,11 @@ class BagRecorder(Node):
     def __init__(self, **kwargs):
         """Declare the parameters, open the bag and subscribe."""
         super().__init__('bag_recorder', **kwargs)
+        v = ParameterTable(self, RECORDER, dict, lambda values: None).values
         stamp = datetime.datetime.now().strftime('%Y_%m_%d-%H_%M_%S')
-        path = self.declare_parameter('bag_path', f'rosbag2_{stamp}').value
-        storage = self.declare_parameter('storage', 'mcap').value
-        topics = parse_topics(self.declare_parameter(
-            'topics', list(bags.DEFAULT_TOPICS)).value)
-        depth = self.declare_parameter('qos_depth', 10000).value
-        flush_period = self.declare_parameter('flush_period', 1.0).value
-        if depth < 1:
-            raise ValueError(f'qos_depth must be >= 1, got {depth}')
+        path = v['bag_path'] or f'rosbag2_{stamp}'
+        storage, depth, flush_period = v['storage'], v['qos_depth'], v['flush_period']
+        topics = parse_topics(v['topics'])
         self.qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                               reliability=ReliabilityPolicy.RELIABLE)
         self.path = Path(path)

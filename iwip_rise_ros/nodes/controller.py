@@ -7,61 +7,19 @@ runs one). dt comes from the stamps (``rate`` gives the first one). The
 gains are parameters; a change builds a whole new RiseGains/SmcGains and swaps it with
 ``set_gains``, effective at the next sample.
 """
-from dataclasses import fields
-
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .messages import finite_estimate, SampleInput
-from .parameters import ParameterTable, Spec
+from .parameters import ParameterTable
 from .runtime import run_nodes
+from ..contract.parameters import CONTROLLER_TABLES, GAINS
 from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, SUBSCRIPTION_DEPTH
 from ..core.controllers import RiseController, RiseGains, SmcController, SmcGains
-from ..core.model import LumpedParams, NOMINAL
-from ..core.presets import controller_preset, DEFAULT_PRESET
+from ..core.model import LumpedParams
 
-GAIN_TEXT = {
-    'alpha1': ("alpha1 of e2 = e1' + alpha1 e1 (eq. 46) [1/s].", 1e-9, 1e6),
-    'alpha2': ("alpha2 of v_f' = (ks+1) alpha2 e2 + beta sgn(e2) (eq. 48) [1/s].", 1e-9, 1e6),
-    'beta': ('beta, the sign gain of eq. 48.', 0.0, 1e6),
-    'ks': ('ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47).', 0.0, 1e6),
-    'torque_scale': ('tau = torque_scale u (1: u is a torque; 0.0092: Theta0 of Table 2).',
-                     1e-9, 1e6),
-    'use_initial_e2': ('keep the -(ks+1) e2(0) term of eq. 47.', None, None),
-    'torque_limit': ('saturation of the commanded torque [N m].', 1e-9, 1e4),
-    'anti_windup': ('stop integrating v_f while saturated and e2 drives it further.',
-                    None, None),
-    'surface_slope': ("lambda of the surface s = e1' + lambda e1 [1/s].", 1e-9, 1e6),
-    'switching_gain': ('K of K sat(s / phi) [N m].', 1e-9, 1e4),
-    'boundary_layer': ('phi, the boundary layer width of sat(s / phi) [rad/s].', 1e-9, 1e6),
-    'equivalent_control': ("add m0 g sin(theta1) + I0 (lambda e1' - theta1d'') "
-                           '(nominal equivalent control).', None, None),
-}
 KINDS = {'rise': (RiseGains, RiseController), 'smc': (SmcGains, SmcController)}
-
-
-def gain_specs(kind: str) -> list:
-    """One Spec per field of the kind's gains; defaults from its default preset."""
-    gains = controller_preset(DEFAULT_PRESET[kind]).gains
-    specs = []
-    for field in fields(KINDS[kind][0]):
-        text, low, high = GAIN_TEXT[field.name]
-        specs.append(Spec(field.name, getattr(gains, field.name), text, low, high))
-    return specs
-
-
-def controller_specs(kind: str) -> list:
-    """Gains, the nominal model the controller believes in, and timing parameters."""
-    model = [Spec(f'model_{name}', float(getattr(NOMINAL, name)),
-                  f"nominal {name} of the controller's model (eq. 28) [SI].", 1e-9, 1e3,
-                  read_only=True) for name in ('I0', 'm0', 'i2', 'g')]
-    return gain_specs(kind) + model + [
-        Spec('rate', 1000.0, 'nominal sample rate [Hz]; gives dt of the first sample only.',
-             1.0, 1e5, read_only=True),
-        Spec('input_timeout', 0.05, 'with use_sim_time: stop commanding when a sample is '
-             'older than this [s] (0: no check).', 0.0, 3600.0),
-    ]
 
 
 class ControllerNode(Node):
@@ -70,13 +28,13 @@ class ControllerNode(Node):
     def __init__(self, kind: str = 'rise', name: str = None, **kwargs):
         """Declare the parameters, build the controller, subscribe."""
         super().__init__(name or f'{kind}_controller', **kwargs)
-        self.gains_cls, controller_cls = KINDS[kind]
-        gain_names = [f.name for f in fields(self.gains_cls)]
+        gains_cls, controller_cls = KINDS[kind]
+        gain_names = list(GAINS[kind].specs)
 
         def build(v):
-            return (self.gains_cls(**{n: v[n] for n in gain_names}), v['input_timeout'])
+            return (gains_cls(**{n: v[n] for n in gain_names}), v['input_timeout'])
 
-        self.params = ParameterTable(self, controller_specs(kind), build, self._apply)
+        self.params = ParameterTable(self, CONTROLLER_TABLES[kind], build, self._apply)
         v = self.params.values
         model = LumpedParams(I0=v['model_I0'], m0=v['model_m0'], i2=v['model_i2'],
                              g=v['model_g'])

@@ -8,27 +8,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .messages import finite_estimate, SampleInput
-from .parameters import ParameterTable, Spec
+from .parameters import ParameterTable
 from .runtime import run_nodes
+from ..contract.parameters import LEVANT
 from ..contract.topics import ESTIMATED_JOINT_STATES, JOINT_STATES, JOINTS, SUBSCRIPTION_DEPTH
-from ..core.differentiators import ESTIMATORS, LevantDifferentiator, make_estimator
-from ..core.presets import levant_preset
-
-_DEFAULT = levant_preset('standard')
-
-SPECS = [
-    Spec('method', 'levant', 'estimator: Levant discretisation (levant = implicit) or the '
-         "finite difference of the 'original RISE'.", read_only=True, choices=ESTIMATORS),
-    Spec('lipschitz', _DEFAULT.lipschitz, "Levant L, the bound on |theta1'''| [rad/s^3].",
-         1e-9, 1e12),
-    Spec('lambda0', _DEFAULT.lambdas[0], 'Levant lambda0 (eq. 25).', 1e-9, 1e6),
-    Spec('lambda1', _DEFAULT.lambdas[1], 'Levant lambda1 (eq. 24).', 1e-9, 1e6),
-    Spec('lambda2', _DEFAULT.lambdas[2], 'Levant lambda2 (eq. 23).', 1e-9, 1e6),
-    Spec('use_initial_estimate', False, 'start theta1_hat at initial_estimate instead of the '
-         'first sample.', read_only=True),
-    Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
-         read_only=True),
-]
+from ..core.differentiators import LevantDifferentiator, make_estimator
 
 
 def _levant_settings(v: dict) -> tuple:
@@ -44,7 +28,7 @@ class DifferentiatorNode(Node):
     def __init__(self, name: str = 'levant_differentiator', **kwargs):
         """Declare the parameters, build the estimator, subscribe."""
         super().__init__(name, **kwargs)
-        self.params = ParameterTable(self, SPECS, _levant_settings, self._apply)
+        self.params = ParameterTable(self, LEVANT, _levant_settings, self._apply)
         v = self.params.values
         self.estimator = make_estimator(v['method'], *self.params.current)
         self.initial = v['initial_estimate'] if v['use_initial_estimate'] else None

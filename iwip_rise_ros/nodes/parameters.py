@@ -1,11 +1,11 @@
 """
 Declared, described, range-checked ROS parameters with atomic validated updates.
 
-A small stand-in for generate_parameter_library: each node lists its parameters as
-:class:`Spec` rows, and :class:`ParameterTable` declares them (description, range,
-read_only), validates every change against the whole would-be set, and swaps the
-object built from it in one piece, so that a set of values given together is never
-half-applied.
+A small stand-in for generate_parameter_library: each node's parameters are one
+:class:`~iwip_rise_ros.contract.parameters.Table` of the contract, and
+:class:`ParameterTable` declares them (description, range, read_only), validates every
+change against the whole would-be set, and swaps the object built from it in one piece,
+so that a set of values given together is never half-applied.
 
 How a change flows through rclpy (rclpy 7, Jazzy):
 
@@ -23,105 +23,65 @@ old set or the new one. ``ros2 param set`` and ``ros2 param load`` use the
 SetParameters service, which rclpy applies one parameter at a time within one
 callback: each step is validated against the full set, and no sample runs in between.
 """
-from dataclasses import dataclass
-import math
-
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
-_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-          float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
-_TYPE_NAMES = {bool: 'a bool', int: 'an integer', float: 'a double', str: 'a string',
-               tuple: 'a double array'}
+from ..contract.parameters import Spec, Table
 
 
-@dataclass(frozen=True)
-class Spec:
-    """
-    One parameter: name, default (its type is the parameter's), description, range.
-
-    ``low``/``high`` give an inclusive FloatingPointRange or IntegerRange; ``choices`` lists
-    the allowed strings; a tuple default declares a double array.
-    """
-
-    name: str
-    default: object
-    description: str
-    low: float = None
-    high: float = None
-    read_only: bool = False
-    choices: tuple = ()
-
-    @property
-    def kind(self) -> type:
-        """Python type of the parameter's values."""
-        return type(self.default)
-
-    def descriptor(self) -> ParameterDescriptor:
-        """Return the ParameterDescriptor declared for this parameter."""
-        text = self.description
-        if self.choices:
-            text += ' One of: ' + ', '.join(self.choices) + '.'
-        desc = ParameterDescriptor(name=self.name, description=text, read_only=self.read_only)
-        if self.choices:
-            desc.additional_constraints = 'one of ' + ', '.join(self.choices)
-        if self.low is not None and self.kind is float:
-            desc.floating_point_range = [FloatingPointRange(
-                from_value=float(self.low), to_value=float(self.high), step=0.0)]
-        if self.low is not None and self.kind is int:
-            desc.integer_range = [IntegerRange(
-                from_value=int(self.low), to_value=int(self.high), step=1)]
-        return desc
-
-    def check(self, value):
-        """Raise ValueError if ``value`` is not a valid choice or array for this parameter."""
-        if self.choices and value not in self.choices:
-            raise ValueError(f'{self.name} must be one of {", ".join(self.choices)}; '
-                             f'got {value!r}')
-        if self.kind is tuple and not all(math.isfinite(v) for v in value):
-            raise ValueError(f'{self.name} must hold finite numbers; got {list(value)!r}')
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    """Return the ParameterDescriptor declared for ``spec``."""
+    text = spec.description
+    if spec.choices:
+        text += ' One of: ' + ', '.join(spec.choices) + '.'
+    desc = ParameterDescriptor(name=spec.name, description=text, read_only=spec.read_only)
+    if spec.choices:
+        desc.additional_constraints = spec.range_text()
+    if spec.low is not None and spec.kind is float:
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    if spec.low is not None and spec.kind is int:
+        desc.integer_range = [IntegerRange(
+            from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    return desc
 
 
 class ParameterTable:
     """
-    Declare ``specs`` on ``node``; keep ``values``; validate and apply changes atomically.
+    Declare ``table`` on ``node``; keep ``values``; validate and apply changes atomically.
 
     ``build(values)`` turns a complete dict of values into the object the node uses and
     raises ``ValueError`` (the reason) when the set is invalid; ``apply(obj)`` installs it.
     Invalid values at start-up raise ``ValueError`` from the constructor.
     """
 
-    def __init__(self, node, specs, build, apply):
+    def __init__(self, node, table: Table, build, apply):
         """Declare every parameter (overrides from --params-file or -p apply), then build."""
-        self.specs = {spec.name: spec for spec in specs}
+        self.specs = table.specs
         self._build = build
         self._apply = apply
         self._integers_for_doubles = {}
         self._pending = None
         self.values = {}
-        for spec in specs:
+        for spec in table:
             default = list(spec.default) if spec.kind is tuple else spec.default
             try:
-                value = node.declare_parameter(spec.name, default, spec.descriptor()).value
+                value = node.declare_parameter(spec.name, default, descriptor(spec)).value
             except ParameterException as exc:
-                raise ValueError(f'parameter {spec.name!r} ({_TYPE_NAMES[spec.kind]}'
-                                 f'{self._range_text(spec)}): {exc}') from exc
+                allowed = spec.range_text()
+                raise ValueError(f'parameter {spec.name!r} ({spec.kind_name}'
+                                 f'{" in " + allowed if allowed else ""}): {exc}') from exc
             self.values[spec.name] = tuple(value) if spec.kind is tuple else value
         self.current = self._validate(self.values)
         node.add_pre_set_parameters_callback(self._pre_set)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
 
-    @staticmethod
-    def _range_text(spec: Spec) -> str:
-        return '' if spec.low is None else f' in [{spec.low}, {spec.high}]'
-
     def _validate(self, values: dict):
-        for name, value in values.items():
-            self.specs[name].check(value)
-        return self._build(dict(values))
+        return self._build({name: self.specs[name].check(value)
+                            for name, value in values.items()})
 
     def _pre_set(self, parameters):
         """Turn integers given for doubles into doubles, and remember them for _on_set."""

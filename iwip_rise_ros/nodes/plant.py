@@ -18,129 +18,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from .messages import DropCounter, to_stamp
-from .parameters import ParameterTable, Spec
+from .parameters import ParameterTable
 from .runtime import run_nodes
+from ..contract.parameters import PLANT
 from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
                                JOINTS, SUBSCRIPTION_DEPTH)
-from ..core.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
-from ..core.model import IwipParams, LumpedParams
-from ..core.plant import Plant
-from ..core.scenarios import Scenario
-from ..core.sensor import SensorModel
+from ..core.plant import plant_from_parameters
 
-MODES = ('realtime', 'lockstep')
 HANDSHAKE_PERIOD = 0.1   # s (wall): sample 0 is repeated this often until it is answered
 MAX_LATENCIES = 1_000_000   # latencies kept for the p50/p99 of the final report
-_TABLE1 = IwipParams()
-
-
-def _physical_specs():
-    units = {'i1': 'kg m^2', 'i2': 'kg m^2', 'l': 'm', 'L': 'm', 'm': 'kg', 'M': 'kg',
-             'g': 'm/s^2'}
-    what = {'i1': 'body inertia', 'i2': 'wheel inertia', 'l': 'body centre of mass position',
-            'L': 'wheel centre of mass position', 'm': 'body mass', 'M': 'wheel mass',
-            'g': 'gravity'}
-    return [Spec(name, getattr(_TABLE1, name), f'{what[name]} [{units[name]}], Table 1.',
-                 0.0, 100.0, read_only=True) for name in units]
-
-
-SPECS = _physical_specs() + [
-    Spec('theta0', 0.2, 'initial pendulum angle [rad] (paper: 0.2).', -math.pi, math.pi,
-         read_only=True),
-    Spec('uncertainty', 0.0, "fraction added to the plant's I0 and m0, scenario 1 "
-         '(the controllers keep the nominal values).', -0.9, 10.0, read_only=True),
-    Spec('noise_std', 0.0, 'Gaussian noise on the measured angles [rad].', 0.0, 1.0,
-         read_only=True),
-    Spec('encoder_cpr', 0, 'encoder counts per revolution (0: no quantisation).', 0, 1 << 30,
-         read_only=True),
-    Spec('seed', 0, 'seed of the sensor noise.', 0, 2 ** 31 - 1, read_only=True),
-    Spec('sawtooth_amplitude', 0.0, 'pendulum sawtooth disturbance amplitude [N m] '
-         '(scenario 2: 0.3).', -100.0, 100.0, read_only=True),
-    Spec('sawtooth_start', 4.0, 'sawtooth start [s].', 0.0, 1e9, read_only=True),
-    Spec('sawtooth_duration', 3.0, 'sawtooth duration [s].', 0.0, 1e9, read_only=True),
-    Spec('sawtooth_period', 1.0, 'sawtooth period [s] (not in the paper).', 1e-6, 1e9,
-         read_only=True),
-    Spec('sine_offset', 0.0, 'offset of the biased sine disturbance [N m] (scenario 2: 0.15).',
-         -100.0, 100.0, read_only=True),
-    Spec('sine_amplitude', 0.0, 'sine disturbance amplitude [N m] (scenario 2: 0.1).',
-         -100.0, 100.0, read_only=True),
-    Spec('sine_omega', 15.0, 'sine disturbance angular frequency [rad/s].', -1e6, 1e6,
-         read_only=True),
-    Spec('sine_start', 10.0, 'sine disturbance start [s].', 0.0, 1e9, read_only=True),
-    Spec('sine_end', 13.0, 'sine disturbance end [s].', 0.0, 1e9, read_only=True),
-    Spec('added_mass', 0.0, 'mass added on the body during added_mass_intervals [kg] '
-         '(experiment scenario 2; 0: none).', 0.0, 100.0, read_only=True),
-    Spec('added_mass_arm', 0.1, 'distance of the added mass from the pivot [m].', 0.0, 10.0,
-         read_only=True),
-    Spec('added_mass_intervals', (10.5, 16.5, 21.0, 26.0), 'flat [start, end, ...] times [s] '
-         'when the mass is on.', read_only=True),
-    Spec('torque_limit', 5.0, 'actuator limit: the applied torque is clamped to it [N m].',
-         1e-6, 1e4, read_only=True),
-    Spec('fall_limit', 1.0, '|theta1| beyond which the pendulum has fallen [rad].', 1e-3,
-         math.pi, read_only=True),
-    Spec('substeps', 4, 'RK4 substeps per control period.', 1, 1000, read_only=True),
-    Spec('rate', 1000.0, 'control rate [Hz]; the period is 1/rate.', 1.0, 1e5, read_only=True),
-    Spec('mode', 'realtime', 'realtime: a steady wall timer at rate; lockstep: step when '
-         'the effort answering the last sample arrives.', read_only=True, choices=MODES),
-    Spec('duration', 0.0, 'stop stepping at this sim time [s] (0: never).', 0.0, 1e9,
-         read_only=True),
-    Spec('exit_when_done', False, 'shut the process down when duration is reached.',
-         read_only=True),
-    Spec('clock_decimation', 1, 'publish /clock every this many samples (1: every sample; '
-         'more lightens the loop, the clock then lags by up to that many periods).', 1, 1000,
-         read_only=True),
-    Spec('pendulum_rate_sensor', False, 'publish the true theta1_dot as the pendulum velocity '
-         'of joint_states (an ideal rate sensor; the simulation scenarios feed the true '
-         'state); off: NaN, the pendulum has no speed sensor.', read_only=True),
-    Spec('ground_truth_subscribers', 0, 'hold sample 0 until '
-         'ground_truth/joint_states has this many subscribers (a recorder: 1), so that '
-         'they miss nothing of the run.', 0, 1000, read_only=True),
-    Spec('lockstep_timeout', 1.0, 'lockstep: advance without an answer after this wall '
-         'time [s], holding the last torque.', 1e-3, 3600.0),
-    Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
-         'this (sim time) [s].', 0.0, 3600.0),
-]
-
-
-def scenario_parameters(scenario: Scenario) -> dict:
-    """Plant parameters reproducing a core :class:`Scenario` (disturbances it knows)."""
-    values = {'theta0': scenario.theta0, 'uncertainty': scenario.uncertainty,
-              'noise_std': scenario.noise_std, 'encoder_cpr': scenario.encoder_cpr,
-              'duration': scenario.duration}
-    parts = scenario.disturbance.parts if isinstance(scenario.disturbance, Sum) \
-        else (scenario.disturbance,)
-    for part in parts:
-        if isinstance(part, Sawtooth):
-            values.update(sawtooth_amplitude=part.amplitude, sawtooth_start=part.start,
-                          sawtooth_duration=part.duration, sawtooth_period=part.period)
-        elif isinstance(part, BiasedSine):
-            values.update(sine_offset=part.offset, sine_amplitude=part.amplitude,
-                          sine_omega=part.omega, sine_start=part.start, sine_end=part.end)
-    mass = scenario.added_mass
-    if mass.mass > 0.0:
-        values.update(added_mass=mass.mass, added_mass_arm=mass.arm,
-                      added_mass_intervals=tuple(v for pair in mass.intervals for v in pair))
-    return values
-
-
-def build_plant(v: dict) -> Plant:
-    """Build a core Plant from a full set of plant parameter values (ValueError if invalid)."""
-    flat = v['added_mass_intervals']
-    if len(flat) % 2:
-        raise ValueError('added_mass_intervals needs [start, end] pairs')
-    disturbance = Sum((
-        Sawtooth(v['sawtooth_amplitude'], v['sawtooth_start'], v['sawtooth_duration'],
-                 v['sawtooth_period']),
-        BiasedSine(v['sine_offset'], v['sine_amplitude'], v['sine_omega'], v['sine_start'],
-                   v['sine_end'])))
-    physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
-    return Plant(
-        theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),
-        uncertainty=(v['uncertainty'], v['uncertainty']), disturbance=disturbance,
-        added_mass=AddedMass(v['added_mass'], v['added_mass_arm'],
-                             tuple(zip(flat[0::2], flat[1::2]))),
-        sensor=SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
-        torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'])
 
 
 class PlantNode(Node):
@@ -149,9 +35,9 @@ class PlantNode(Node):
     def __init__(self, name: str = 'plant', **kwargs):
         """Declare the parameters, build the plant and start the mode's timers."""
         super().__init__(name, **kwargs)
-        self.params = ParameterTable(self, SPECS, self._build, self._apply)
+        self.params = ParameterTable(self, PLANT, self._build, self._apply)
         v = self.params.values
-        self.plant = build_plant(v)
+        self.plant = plant_from_parameters(v)
         self.period_ns = int(round(1e9 / v['rate']))
         self.period = self.period_ns * 1e-9
         self.lockstep = v['mode'] == 'lockstep'
@@ -188,7 +74,7 @@ class PlantNode(Node):
 
     @staticmethod
     def _build(v: dict) -> dict:
-        build_plant(v)
+        plant_from_parameters(v)
         return {'lockstep': v['lockstep_timeout'], 'command': v['command_timeout']}
 
     def _apply(self, timeouts: dict):

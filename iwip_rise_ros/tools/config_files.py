@@ -1,9 +1,12 @@
 """
-The params files of config/: node defaults, controller, Levant and scenario presets.
+Files generated from the code: the params files of config/ and docs/parameters.md.
 
-Each is one ``<node>: ros__parameters:`` section, loadable with ``--ros-args --params-file``.
-Regenerate them after changing a node's parameters, presets.py or scenarios.py with
-``python -m iwip_rise_ros.tools.config_files``; a test checks they are current.
+Each params file is one ``<node>: ros__parameters:`` section, loadable with ``--ros-args
+--params-file``: the node defaults of contract.parameters, and the controller, Levant and
+scenario presets of the core. ``docs/parameters.md`` lists every parameter of every node
+(type, default, range, read-only, description). Regenerate them after changing a table,
+presets.py or scenarios.py with ``python -m iwip_rise_ros.tools.config_files``; a test
+checks they are current.
 """
 from dataclasses import asdict
 from pathlib import Path
@@ -11,11 +14,14 @@ import textwrap
 
 import yaml
 
-from ..core.presets import CONTROLLER_PRESETS, LEVANT_PRESETS
-from ..core.scenarios import SCENARIOS
-from ..nodes import controller, differentiator, plant
+from ..contract.parameters import NODE_TABLES
+from ..core.disturbances import BiasedSine, Sawtooth, Sum
+from ..core.presets import CONTROLLER_PRESETS, DEFAULT_PRESET, LEVANT_PRESETS
+from ..core.scenarios import Scenario, SCENARIOS
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
+REPO = Path(__file__).resolve().parent.parent.parent
+CONFIG_DIR = REPO / 'config'
+PARAMETERS_DOC = REPO / 'docs' / 'parameters.md'
 
 
 def ros_parameters(values: dict) -> dict:
@@ -36,9 +42,24 @@ def levant_parameters(preset) -> dict:
     return values
 
 
-def _defaults(specs, **extra) -> dict:
-    values = dict(extra)
-    values.update({s.name: s.default for s in specs})
+def scenario_parameters(scenario: Scenario) -> dict:
+    """Plant parameters reproducing a core :class:`Scenario` (disturbances it knows)."""
+    values = {'theta0': scenario.theta0, 'uncertainty': scenario.uncertainty,
+              'noise_std': scenario.noise_std, 'encoder_cpr': scenario.encoder_cpr,
+              'duration': scenario.duration}
+    parts = scenario.disturbance.parts if isinstance(scenario.disturbance, Sum) \
+        else (scenario.disturbance,)
+    for part in parts:
+        if isinstance(part, Sawtooth):
+            values.update(sawtooth_amplitude=part.amplitude, sawtooth_start=part.start,
+                          sawtooth_duration=part.duration, sawtooth_period=part.period)
+        elif isinstance(part, BiasedSine):
+            values.update(sine_offset=part.offset, sine_amplitude=part.amplitude,
+                          sine_omega=part.omega, sine_start=part.start, sine_end=part.end)
+    mass = scenario.added_mass
+    if mass.mass > 0.0:
+        values.update(added_mass=mass.mass, added_mass_arm=mass.arm,
+                      added_mass_intervals=tuple(v for pair in mass.intervals for v in pair))
     return values
 
 
@@ -48,30 +69,32 @@ def _file(node: str, values: dict, comment: str) -> str:
                                   default_flow_style=False, width=88)
 
 
+NODE_FILES = {
+    'plant': ('Defaults of the plant node: Table 1 plant, nominal scenario, realtime at '
+              '1 kHz. Load with --ros-args --params-file.', False),
+    'levant_differentiator': ('Defaults of the levant_differentiator node: Levant preset '
+                              "'standard', implicit scheme, sim time from the plant.", True),
+    'rise_controller': (f'Defaults of the rise_controller node (preset '
+                        f"{DEFAULT_PRESET['rise']}), sim time from the plant.", True),
+    'smc_controller': (f'Defaults of the smc_controller node (preset '
+                       f"{DEFAULT_PRESET['smc']}), sim time from the plant.", True),
+}
+
+
 def expected_config_files() -> dict:
     """File name -> text of every config file: node defaults, then one per preset."""
-    files = {
-        'plant.yaml': _file('plant', _defaults(plant.SPECS),
-                            'Defaults of the plant node: Table 1 plant, nominal scenario, '
-                            'realtime at 1 kHz. Load with --ros-args --params-file.'),
-        'levant_differentiator.yaml': _file(
-            'levant_differentiator', _defaults(differentiator.SPECS, use_sim_time=True),
-            "Defaults of the levant_differentiator node: Levant preset 'standard', "
-            'implicit scheme, sim time from the plant.'),
-    }
-    for kind in ('rise', 'smc'):
-        files[f'{kind}_controller.yaml'] = _file(
-            f'{kind}_controller',
-            _defaults(controller.controller_specs(kind), use_sim_time=True),
-            f'Defaults of the {kind}_controller node (preset '
-            f'{controller.DEFAULT_PRESET[kind]}), sim time from the plant.')
+    files = {}
+    for node, (comment, sim_time) in NODE_FILES.items():
+        values = {'use_sim_time': True} if sim_time else {}
+        values.update(NODE_TABLES[node].defaults())
+        files[f'{node}.yaml'] = _file(node, values, comment)
     for name, preset in CONTROLLER_PRESETS.items():
         files[f'preset-{name}.yaml'] = _file(
             f'{preset.kind}_controller', gain_parameters(preset.gains),
             f'Controller preset {name} (presets.py), for a {preset.period * 1e3:g} ms '
             f'period (plant and controller rate {1.0 / preset.period:g} Hz): {preset.doc}')
     for name, scen in SCENARIOS.items():
-        files[f'scenario-{name}.yaml'] = _file('plant', plant.scenario_parameters(scen),
+        files[f'scenario-{name}.yaml'] = _file('plant', scenario_parameters(scen),
                                                f'Scenario {name} (scenarios.py): {scen.doc}')
     for name, preset in LEVANT_PRESETS.items():
         files[f'levant-{name}.yaml'] = _file('levant_differentiator', levant_parameters(preset),
@@ -79,7 +102,39 @@ def expected_config_files() -> dict:
     return files
 
 
-if __name__ == '__main__':
+def _cell(value) -> str:
+    if isinstance(value, tuple):
+        value = list(value)
+    return '`' + (str(value).lower() if isinstance(value, bool) else repr(value)) + '`'
+
+
+def parameters_doc() -> str:
+    """Return docs/parameters.md: one table per node, from contract.parameters."""
+    lines = ['# Node parameters', '',
+             'Generated from `iwip_rise_ros/contract/parameters.py` by '
+             '`python -m iwip_rise_ros.tools.config_files`; do not edit. Every parameter is '
+             'declared with this description and range (`ros2 param describe`); a value '
+             'outside the range is refused with the reason. Read-only parameters are set at '
+             'start-up only (`-p`, `--params-file`).', '']
+    for node, table in NODE_TABLES.items():
+        lines += [f'## {node}', '', '| name | type | default | range | read-only | description |',
+                  '|---|---|---|---|---|---|']
+        for spec in table:
+            lines.append(f'| `{spec.name}` | {spec.kind_name.split(" ", 1)[1]} | '
+                         f'{_cell(spec.default)} | {spec.range_text()} | '
+                         f'{"yes" if spec.read_only else ""} | {spec.description} |')
+        lines.append('')
+    return '\n'.join(lines)
+
+
+def write_all():
+    """Write every config file and docs/parameters.md."""
     for file_name, content in expected_config_files().items():
         (CONFIG_DIR / file_name).write_text(content)
         print('wrote config/' + file_name)
+    PARAMETERS_DOC.write_text(parameters_doc())
+    print('wrote docs/parameters.md')
+
+
+if __name__ == '__main__':
+    write_all()

@@ -17,7 +17,8 @@ import subprocess
 import sys
 import time
 
-from .config_files import gain_parameters, levant_parameters, ros_parameters
+from .config_files import (gain_parameters, levant_parameters, ros_parameters,
+                           scenario_parameters)
 from .summary import format_table, json_ready
 from ..core.differentiators import ESTIMATORS
 from ..core.presets import levant_preset
@@ -74,7 +75,6 @@ def parse_override(text: str) -> tuple:
 
 def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_path) -> dict:
     """Parameters of every node of the run, by node name (``ros__parameters`` content)."""
-    from ..nodes.plant import scenario_parameters
     plant = scenario_parameters(scen)
     plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
                  torque_limit=float(preset.gains.torque_limit),

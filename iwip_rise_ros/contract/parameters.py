@@ -1,0 +1,290 @@
+"""
+Every node parameter, declared once: name, type, default, range, description, read_only.
+
+One :class:`Table` per node (``NODE_TABLES``). From these rows come the rclpy descriptors
+and the validation of the nodes (``nodes.parameters``), the defaults and checks of the
+core's dataclasses (``RiseGains``, ``SmcGains``, ``IwipParams``, the Levant defaults,
+``Plant``), the ``config/*.yaml`` files, ``docs/parameters.md`` and what
+``ros2 param describe`` shows (``python -m iwip_rise_ros.tools.config_files`` writes the
+files; a test fails when they are stale). No ROS import.
+
+The defaults are the package's default reading of the paper: Table 1 plant, Table 2 RISE
+gains with tau = Theta0 u and the e2(0) term (preset ``table2-theta0``), the paper-like SMC
+(``smc-paper-like``) and the standard Levant gains (``standard``).
+"""
+from dataclasses import dataclass
+import math
+
+from .topics import RECORDED
+
+_KIND_NAMES = {bool: 'a bool', int: 'an integer', float: 'a double', str: 'a string'}
+
+
+@dataclass(frozen=True)
+class Spec:
+    """
+    One parameter: name, default (its type is the parameter's), description, range.
+
+    ``low``/``high`` bound the value inclusively (doubles and integers); ``choices`` lists
+    the allowed strings; a tuple default declares a double array, or a string array when
+    it holds strings.
+    """
+
+    name: str
+    default: object
+    description: str
+    low: float = None
+    high: float = None
+    read_only: bool = False
+    choices: tuple = ()
+
+    @property
+    def kind(self) -> type:
+        """Python type of the parameter's values."""
+        return type(self.default)
+
+    @property
+    def strings(self) -> bool:
+        """Whether this is a string array parameter."""
+        return self.kind is tuple and all(isinstance(v, str) for v in self.default) \
+            and bool(self.default)
+
+    @property
+    def kind_name(self) -> str:
+        """Return the type in words: 'a double', 'an integer', 'a string array', ..."""
+        if self.kind is tuple:
+            return 'a string array' if self.strings else 'a double array'
+        return _KIND_NAMES[self.kind]
+
+    def range_text(self) -> str:
+        """Return the allowed values in words ('' if any value of the type is allowed)."""
+        if self.choices:
+            return 'one of ' + ', '.join(self.choices)
+        if self.low is not None:
+            return f'[{self.low:g}, {self.high:g}]'
+        return ''
+
+    def check(self, value):
+        """Return ``value`` if it is valid for this parameter, else raise ValueError why."""
+        kind = self.kind
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if kind is tuple and isinstance(value, list):
+            value = tuple(value)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ValueError(f'{self.name} must be {self.kind_name}; got {value!r}')
+        if kind is float and not math.isfinite(value):
+            raise ValueError(f'{self.name} must be finite; got {value!r}')
+        if kind is tuple and self.strings and not all(isinstance(v, str) for v in value):
+            raise ValueError(f'{self.name} must hold strings; got {list(value)!r}')
+        if kind is tuple and not self.strings and not all(
+                isinstance(v, (int, float)) and math.isfinite(v) for v in value):
+            raise ValueError(f'{self.name} must hold finite numbers; got {list(value)!r}')
+        if self.choices and value not in self.choices:
+            raise ValueError(f'{self.name} must be {self.range_text()}; got {value!r}')
+        if self.low is not None and not self.low <= value <= self.high:
+            raise ValueError(f'{self.name} must be in {self.range_text()}; got {value!r}')
+        return value
+
+
+class Table:
+    """The parameters of one node, in declaration order, looked up by name."""
+
+    def __init__(self, node: str, *groups):
+        """Collect the rows of ``groups`` (sequences of Spec) for ``node``."""
+        self.node = node
+        self.specs = {}
+        for group in groups:
+            for spec in group:
+                if spec.name in self.specs:
+                    raise ValueError(f'{node}: parameter {spec.name} declared twice')
+                self.specs[spec.name] = spec
+
+    def __getitem__(self, name: str) -> Spec:
+        """Return the row of ``name``."""
+        return self.specs[name]
+
+    def __iter__(self):
+        """Iterate over the rows."""
+        return iter(self.specs.values())
+
+    def __contains__(self, name: str) -> bool:
+        """Whether ``name`` is a parameter of this node."""
+        return name in self.specs
+
+    def defaults(self) -> dict:
+        """Return {name: default} of every row."""
+        return {spec.name: spec.default for spec in self}
+
+    def check(self, values: dict) -> dict:
+        """Return ``values`` checked row by row; ValueError on an unknown or invalid one."""
+        unknown = sorted(set(values) - set(self.specs))
+        if unknown:
+            raise ValueError(f'{self.node} has no parameter {", ".join(unknown)}')
+        return {name: self.specs[name].check(value) for name, value in values.items()}
+
+
+def check_fields(obj, table: Table):
+    """Check every dataclass field of ``obj`` against its row of ``table`` (ValueError)."""
+    for name in obj.__dataclass_fields__:
+        table[name].check(getattr(obj, name))
+
+
+# --- Controllers -------------------------------------------------------------------------
+
+RISE_GAINS = Table('rise gains', (
+    Spec('alpha1', 15.3, "alpha1 of e2 = e1' + alpha1 e1 (eq. 46) [1/s]; > 0 (paper's "
+         'stability condition).', 1e-6, 1e6),
+    Spec('alpha2', 1.5, "alpha2 of v_f' = (ks+1) alpha2 e2 + beta sgn(e2) (eq. 48) [1/s]; > 0 "
+         "(paper's stability condition).", 1e-6, 1e6),
+    Spec('beta', 14.05, 'beta, the sign gain of eq. 48.', 0.0, 1e6),
+    Spec('ks', 125.0, 'ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47).', 0.0, 1e6),
+    Spec('torque_scale', 0.0092, 'tau = torque_scale u (1: u is a torque; 0.0092: Theta0 of '
+         'Table 2).', 1e-9, 1e6),
+    Spec('use_initial_e2', True, 'keep the -(ks+1) e2(0) term of eq. 47.'),
+    Spec('torque_limit', 5.0, 'saturation of the commanded torque [N m].', 1e-6, 1e4),
+    Spec('anti_windup', False, 'stop integrating v_f while saturated and e2 drives it further.'),
+))
+
+SMC_GAINS = Table('smc gains', (
+    Spec('surface_slope', 2.0, "lambda of the surface s = e1' + lambda e1 [1/s].", 1e-6, 1e6),
+    Spec('switching_gain', 1.2, 'K of K sat(s / phi) [N m].', 1e-6, 1e4),
+    Spec('boundary_layer', 0.2, 'phi, the boundary layer width of sat(s / phi) [rad/s].',
+         1e-6, 1e6),
+    Spec('equivalent_control', True, "add m0 g sin(theta1) + I0 (lambda e1' - theta1d'') "
+         '(nominal equivalent control).'),
+    Spec('torque_limit', 5.0, 'saturation of the commanded torque [N m].', 1e-6, 1e4),
+))
+
+# --- Plant ---------------------------------------------------------------------------------
+
+PHYSICAL = (
+    Spec('i1', 0.031468, 'body inertia [kg m^2], Table 1.', 0.0, 100.0, read_only=True),
+    Spec('i2', 4.176e-4, 'wheel inertia [kg m^2], Table 1.', 1e-9, 100.0, read_only=True),
+    Spec('l', 0.06, 'body centre of mass position [m], Table 1.', 0.0, 100.0, read_only=True),
+    Spec('L', 0.044, 'wheel centre of mass position [m], Table 1.', 0.0, 100.0,
+         read_only=True),
+    Spec('m', 3.228, 'body mass [kg], Table 1.', 0.0, 100.0, read_only=True),
+    Spec('M', 0.86422, 'wheel mass [kg], Table 1.', 0.0, 100.0, read_only=True),
+    Spec('g', 9.8, 'gravity [m/s^2], Table 1.', 0.0, 100.0, read_only=True),
+)
+
+_P = {spec.name: spec.default for spec in PHYSICAL}
+# Eqs. 29-30 on the Table 1 values: the nominal model the controllers believe in
+# (test_parameters checks these against core.model.NOMINAL).
+NOMINAL_LUMPED = {'I0': _P['m'] * _P['l'] ** 2 + _P['M'] * _P['L'] ** 2 + _P['i1'],
+                  'm0': _P['m'] * _P['l'] + _P['M'] * _P['L'], 'i2': _P['i2'], 'g': _P['g']}
+
+PLANT = Table('plant', PHYSICAL, (
+    Spec('theta0', 0.2, 'initial pendulum angle [rad] (paper: 0.2).', -math.pi, math.pi,
+         read_only=True),
+    Spec('uncertainty', 0.0, "fraction added to the plant's I0 and m0, scenario 1 "
+         '(the controllers keep the nominal values).', -0.9, 10.0, read_only=True),
+    Spec('noise_std', 0.0, 'Gaussian noise on the measured angles [rad].', 0.0, 1.0,
+         read_only=True),
+    Spec('encoder_cpr', 0, 'encoder counts per revolution (0: no quantisation).', 0, 1 << 30,
+         read_only=True),
+    Spec('seed', 0, 'seed of the sensor noise.', 0, 2 ** 31 - 1, read_only=True),
+    Spec('sawtooth_amplitude', 0.0, 'pendulum sawtooth disturbance amplitude [N m] '
+         '(scenario 2: 0.3).', -100.0, 100.0, read_only=True),
+    Spec('sawtooth_start', 4.0, 'sawtooth start [s].', 0.0, 1e9, read_only=True),
+    Spec('sawtooth_duration', 3.0, 'sawtooth duration [s].', 0.0, 1e9, read_only=True),
+    Spec('sawtooth_period', 1.0, 'sawtooth period [s] (not in the paper).', 1e-6, 1e9,
+         read_only=True),
+    Spec('sine_offset', 0.0, 'offset of the biased sine disturbance [N m] (scenario 2: 0.15).',
+         -100.0, 100.0, read_only=True),
+    Spec('sine_amplitude', 0.0, 'sine disturbance amplitude [N m] (scenario 2: 0.1).',
+         -100.0, 100.0, read_only=True),
+    Spec('sine_omega', 15.0, 'sine disturbance angular frequency [rad/s].', -1e6, 1e6,
+         read_only=True),
+    Spec('sine_start', 10.0, 'sine disturbance start [s].', 0.0, 1e9, read_only=True),
+    Spec('sine_end', 13.0, 'sine disturbance end [s].', 0.0, 1e9, read_only=True),
+    Spec('added_mass', 0.0, 'mass added on the body during added_mass_intervals [kg] '
+         '(experiment scenario 2; 0: none).', 0.0, 100.0, read_only=True),
+    Spec('added_mass_arm', 0.1, 'distance of the added mass from the pivot [m].', 0.0, 10.0,
+         read_only=True),
+    Spec('added_mass_intervals', (10.5, 16.5, 21.0, 26.0), 'flat [start, end, ...] times [s] '
+         'when the mass is on.', read_only=True),
+    Spec('torque_limit', 5.0, 'actuator limit: the applied torque is clamped to it [N m].',
+         1e-6, 1e4, read_only=True),
+    Spec('fall_limit', 1.0, '|theta1| beyond which the pendulum has fallen [rad].', 1e-3,
+         math.pi, read_only=True),
+    Spec('substeps', 4, 'RK4 substeps per control period.', 1, 1000, read_only=True),
+    Spec('rate', 1000.0, 'control rate [Hz]; the period is 1/rate.', 1.0, 1e5, read_only=True),
+    Spec('mode', 'realtime', 'realtime: a steady wall timer at rate; lockstep: step when '
+         'the effort answering the last sample arrives.', read_only=True,
+         choices=('realtime', 'lockstep')),
+    Spec('duration', 0.0, 'stop stepping at this sim time [s] (0: never).', 0.0, 1e9,
+         read_only=True),
+    Spec('exit_when_done', False, 'shut the process down when duration is reached.',
+         read_only=True),
+    Spec('clock_decimation', 1, 'publish /clock every this many samples (1: every sample; '
+         'more lightens the loop, the clock then lags by up to that many periods).', 1, 1000,
+         read_only=True),
+    Spec('pendulum_rate_sensor', False, 'publish the true theta1_dot as the pendulum velocity '
+         'of joint_states (an ideal rate sensor; the simulation scenarios feed the true '
+         'state); off: NaN, the pendulum has no speed sensor.', read_only=True),
+    Spec('ground_truth_subscribers', 0, 'hold sample 0 until '
+         'ground_truth/joint_states has this many subscribers (a recorder: 1), so that '
+         'they miss nothing of the run.', 0, 1000, read_only=True),
+    Spec('lockstep_timeout', 1.0, 'lockstep: advance without an answer after this wall '
+         'time [s], holding the last torque.', 1e-3, 3600.0),
+    Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
+         'this (sim time) [s].', 0.0, 3600.0),
+))
+
+# --- Differentiator ------------------------------------------------------------------------
+
+ESTIMATORS = ('levant', 'levant-euler', 'levant-taylor', 'levant-implicit', 'finite-difference')
+
+LEVANT = Table('levant_differentiator', (
+    Spec('method', 'levant', 'estimator: Levant discretisation (levant = implicit) or the '
+         "finite difference of the 'original RISE'.", read_only=True, choices=ESTIMATORS),
+    Spec('lipschitz', 1e4, "Levant L, the bound on |theta1'''| [rad/s^3] (eqs. 22-26).",
+         1e-9, 1e12),
+    Spec('lambda0', 1.1, 'Levant lambda0 (eq. 25).', 1e-9, 1e6),
+    Spec('lambda1', 1.5, 'Levant lambda1 (eq. 24).', 1e-9, 1e6),
+    Spec('lambda2', 2.0, 'Levant lambda2 (eq. 23).', 1e-9, 1e6),
+    Spec('use_initial_estimate', False, 'start theta1_hat at initial_estimate instead of the '
+         'first sample.', read_only=True),
+    Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
+         read_only=True),
+))
+
+# --- Controller nodes ----------------------------------------------------------------------
+
+CONTROLLER_MODEL = tuple(
+    Spec(f'model_{name}', value, f"nominal {name} of the controller's model (eq. 28) [SI].",
+         1e-9, 1e3, read_only=True) for name, value in NOMINAL_LUMPED.items())
+
+CONTROLLER_TIMING = (
+    Spec('rate', 1000.0, 'nominal sample rate [Hz]; gives dt of the first sample only.',
+         1.0, 1e5, read_only=True),
+    Spec('input_timeout', 0.05, 'with use_sim_time: stop commanding when a sample is '
+         'older than this [s] (0: no check).', 0.0, 3600.0),
+)
+
+RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
+SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
+GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS}
+CONTROLLER_TABLES = {'rise': RISE_CONTROLLER, 'smc': SMC_CONTROLLER}
+
+# --- Recorder ------------------------------------------------------------------------------
+
+RECORDER = Table('bag_recorder', (
+    Spec('bag_path', '', 'bag directory to create (empty: rosbag2_<date>-<time>); an existing '
+         'one is never overwritten.', read_only=True),
+    Spec('storage', 'mcap', 'storage plugin of the bag.', read_only=True,
+         choices=('mcap', 'sqlite3')),
+    Spec('topics', tuple(topic.name for topic in RECORDED),
+         'topics to record: name (a topic of the contract) or name:pkg/msg/Type.',
+         read_only=True),
+    Spec('qos_depth', 10000, 'history depth of the reliable subscriptions.', 1, 10_000_000,
+         read_only=True),
+    Spec('flush_period', 1.0, 'mcap: write the open chunk out this often [s] (wall time), so '
+         'a killed recorder loses at most that much (0: only at close).', 0.0, 3600.0,
+         read_only=True),
+))
+
+NODE_TABLES = {table.node: table for table in (PLANT, LEVANT, RISE_CONTROLLER, SMC_CONTROLLER,
+                                               RECORDER)}
