@@ -3,8 +3,8 @@ import math
 
 from iwip_rise_ros.core.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
 from iwip_rise_ros.core.model import (
-    derivatives, energy, from_strict_feedback, IwipParams, LumpedParams, NOMINAL, rk4_step,
-    to_strict_feedback)
+    angular_momentum, derivatives, energy, from_strict_feedback, IwipParams, LumpedParams,
+    NOMINAL, rk4_step, to_strict_feedback)
 from iwip_rise_ros.core.plant import Plant
 import numpy as np
 import pytest
@@ -34,7 +34,7 @@ def test_momentum_derivative_is_gravity_plus_disturbance():
         x = rng.normal(0.0, 0.5, 4)
         tau, d = rng.normal(0.0, 1.0, 2)
         xd = derivatives(x, tau, d, NOMINAL)
-        z1_dot = (NOMINAL.I0 + NOMINAL.i2) * xd[1] + NOMINAL.i2 * xd[3]
+        z1_dot = angular_momentum(xd[1], xd[3], NOMINAL)    # z1 is linear in the rates
         assert z1_dot == pytest.approx(NOMINAL.m0 * NOMINAL.g * math.sin(x[0]) + d, abs=1e-12)
 
 

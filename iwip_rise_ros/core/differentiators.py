@@ -7,17 +7,11 @@ Every estimator has ``reset(initial=None)`` and ``update(sample, dt)`` returning
 """
 import math
 
+from .checks import finite, positive, require
 from ..contract.parameters import ESTIMATORS, LEVANT
 
 LEVANT_SCHEMES = ('euler', 'taylor', 'implicit')
 DEFAULT_LAMBDAS = tuple(LEVANT[f'lambda{i}'].default for i in range(3))
-
-
-def _check_input(sample: float, dt: float):
-    if not math.isfinite(sample):
-        raise ValueError(f'sample must be finite, got {sample!r}')
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f'dt must be finite and > 0, got {dt!r}')
 
 
 def _spow(x: float, p: float) -> float:
@@ -66,13 +60,9 @@ class LevantDifferentiator:
         """Set L, (lambda0, lambda1, lambda2) and the discretisation scheme."""
         if scheme not in LEVANT_SCHEMES:
             raise ValueError(f'unknown Levant scheme {scheme!r}; choose one of {LEVANT_SCHEMES}')
-        if not (math.isfinite(lipschitz) and lipschitz > 0.0):
-            raise ValueError(f'Levant L must be finite and > 0, got {lipschitz!r}')
-        lambdas = tuple(float(v) for v in lambdas)
-        if len(lambdas) != 3 or not all(math.isfinite(v) and v > 0.0 for v in lambdas):
-            raise ValueError(f'Levant lambdas must be three positive numbers, got {lambdas!r}')
-        self.lipschitz = float(lipschitz)
-        self.lambdas = lambdas
+        require(len(lambdas) == 3, f'Levant lambdas must be three numbers, got {lambdas!r}')
+        self.lipschitz = positive('Levant L', lipschitz)
+        self.lambdas = tuple(positive(f'Levant lambda{i}', v) for i, v in enumerate(lambdas))
         self.scheme = scheme
         self.z = None
         self._initial = None
@@ -84,7 +74,7 @@ class LevantDifferentiator:
 
     def update(self, sample: float, dt: float) -> tuple:
         """Take one sample ``f(t_k)`` after a step ``dt``; return (z0, z1, z2)."""
-        _check_input(sample, dt)
+        sample, dt = finite('sample', sample), positive('dt', dt)
         if self.z is None:
             z0 = sample if self._initial is None else float(self._initial)
             self.z = (float(z0), 0.0, 0.0)
@@ -142,7 +132,7 @@ class FiniteDifference:
 
     def update(self, sample: float, dt: float) -> tuple:
         """Return (sample, (y_k - y_k-1)/dt, (v_k - v_k-1)/dt)."""
-        _check_input(sample, dt)
+        sample, dt = finite('sample', sample), positive('dt', dt)
         if self._prev is None:
             start = sample if self._initial is None else float(self._initial)
             self._prev = (start, 0.0)

@@ -7,12 +7,8 @@ They compose by summation with :class:`Sum`.
 from dataclasses import dataclass
 import math
 
+from .checks import at_least, finite, positive, require
 from ..contract.parameters import PLANT
-
-
-def _check(name, value, minimum=0.0):
-    if not math.isfinite(value) or value < minimum:
-        raise ValueError(f'{name} must be finite and >= {minimum}, got {value!r}')
 
 
 @dataclass(frozen=True)
@@ -39,12 +35,10 @@ class Sawtooth:
 
     def __post_init__(self):
         """Validate the shape."""
-        _check('sawtooth duration', self.duration)
-        _check('sawtooth start', self.start)
-        if not math.isfinite(self.amplitude):
-            raise ValueError('sawtooth amplitude must be finite')
-        if not (math.isfinite(self.period) and self.period > 0.0):
-            raise ValueError(f'sawtooth period must be > 0, got {self.period!r}')
+        at_least('sawtooth duration', self.duration)
+        at_least('sawtooth start', self.start)
+        finite('sawtooth amplitude', self.amplitude)
+        positive('sawtooth period', self.period)
 
     def __call__(self, t: float) -> float:
         """Torque at time ``t``."""
@@ -67,10 +61,8 @@ class BiasedSine:
     def __post_init__(self):
         """Validate the interval."""
         for name in ('offset', 'amplitude', 'omega', 'start', 'end'):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f'sine {name} must be finite')
-        if self.end < self.start:
-            raise ValueError('sine end must not precede its start')
+            finite(f'sine {name}', getattr(self, name))
+        require(self.end >= self.start, 'sine end must not precede its start')
 
     def __call__(self, t: float) -> float:
         """Torque at time ``t``."""
@@ -104,11 +96,11 @@ class AddedMass:
 
     def __post_init__(self):
         """Validate mass, arm and intervals."""
-        _check('added mass', self.mass)
-        _check('added mass arm', self.arm)
+        at_least('added mass', self.mass)
+        at_least('added mass arm', self.arm)
         for start, end in self.intervals:
-            if not (math.isfinite(start) and math.isfinite(end) and end >= start):
-                raise ValueError(f'bad added-mass interval {(start, end)!r}')
+            require(math.isfinite(start) and math.isfinite(end) and end >= start,
+                    f'bad added-mass interval {(start, end)!r}')
 
     def active(self, t: float) -> bool:
         """Whether the mass is on the body at time ``t``."""

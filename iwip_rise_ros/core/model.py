@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .checks import at_least, finite, require
 from ..contract.parameters import PLANT
 
 
@@ -32,11 +33,8 @@ class IwipParams:
     def __post_init__(self):
         """Reject non-physical values."""
         for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g'):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value < 0.0:
-                raise ValueError(f'IwipParams.{name} must be finite and >= 0, got {value!r}')
-        if self.i2 <= 0.0 or self.I0 <= 0.0:
-            raise ValueError('IwipParams: i2 and I0 must be positive')
+            at_least(f'IwipParams.{name}', getattr(self, name))
+        require(self.i2 > 0.0 and self.I0 > 0.0, 'IwipParams: i2 and I0 must be positive')
 
     @property
     def I0(self) -> float:  # noqa: N802 (paper's symbol)
@@ -65,11 +63,10 @@ class LumpedParams:
 
     def scaled(self, d_inertia: float, d_gravity: float) -> 'LumpedParams':
         """Scale I0 by (1 + d_inertia) and m0 by (1 + d_gravity) (scenario 1)."""
-        if not (math.isfinite(d_inertia) and math.isfinite(d_gravity)):
-            raise ValueError(f'uncertainty must be finite, got {d_inertia!r}, {d_gravity!r}')
+        d_inertia = finite('inertia uncertainty', d_inertia)
+        d_gravity = finite('gravity uncertainty', d_gravity)
         params = replace(self, I0=self.I0 * (1.0 + d_inertia), m0=self.m0 * (1.0 + d_gravity))
-        if params.I0 <= 0.0 or params.m0 <= 0.0:
-            raise ValueError('uncertainty leaves a non-positive I0 or m0')
+        require(params.I0 > 0.0 and params.m0 > 0.0, 'uncertainty leaves a non-positive I0 or m0')
         return params
 
     def with_added_mass(self, mass: float, arm: float) -> 'LumpedParams':
@@ -114,11 +111,19 @@ def energy(x, p: LumpedParams) -> float:
     return kinetic + p.m0 * p.g * math.cos(x[0])
 
 
+def angular_momentum(theta1_dot, wheel_speed, p: LumpedParams):
+    """
+    z1 = (I0 + i2) theta1' + i2 theta2' of eq. 31, the total angular momentum.
+
+    Scalars or numpy arrays alike; theta1d = -atan(z1) (eq. 37) is built on it.
+    """
+    return (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
+
+
 def to_strict_feedback(theta1: float, theta1_dot: float, wheel_speed: float,
                        p: LumpedParams) -> tuple:
     """Coordinates z1, z2, z3 of eqs. 31-33 (z1: total angular momentum)."""
-    z1 = (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
-    return z1, theta1, wheel_speed
+    return angular_momentum(theta1_dot, wheel_speed, p), theta1, wheel_speed
 
 
 def from_strict_feedback(z1: float, z2: float, z3: float, p: LumpedParams) -> tuple:

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .checks import positive
 from .disturbances import AddedMass, BiasedSine, NoDisturbance, Sawtooth, Sum
 from .model import IwipParams, LumpedParams, NOMINAL, rk4_step
 from .sensor import SensorModel
@@ -58,8 +59,7 @@ class Plant:
 
     def step(self, torque: float, h: float) -> np.ndarray:
         """Apply ``torque`` (clamped) for ``h`` seconds and return the new true state."""
-        if not (math.isfinite(h) and h > 0.0):
-            raise ValueError(f'step must be finite and > 0, got {h!r}')
+        h = positive('step', h)
         self.applied_torque = self.clamp(torque)
         if not self.fallen:
             x = rk4_step(self.x, self.applied_torque, self.disturbance, self.t, h,

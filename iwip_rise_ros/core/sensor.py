@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 
+from .checks import at_least
+
 
 class SensorModel:
     """
@@ -14,11 +16,9 @@ class SensorModel:
 
     def __init__(self, noise_std: float = 0.0, encoder_cpr: int = 0, seed: int = 0):
         """Validate and seed the noise generator."""
-        if not (math.isfinite(noise_std) and noise_std >= 0.0):
-            raise ValueError(f'noise_std must be finite and >= 0, got {noise_std!r}')
         if int(encoder_cpr) != encoder_cpr or encoder_cpr < 0:
             raise ValueError(f'encoder_cpr must be a non-negative integer, got {encoder_cpr!r}')
-        self.noise_std = float(noise_std)
+        self.noise_std = at_least('noise_std', noise_std)
         self.encoder_cpr = int(encoder_cpr)
         self._rng = np.random.default_rng(seed)
 

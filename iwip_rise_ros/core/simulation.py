@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from .checks import positive, require
 from .controllers import RiseController, SmcController
 from .differentiators import make_estimator
 from .metrics import compute_metrics, tracking_reference
@@ -39,10 +40,9 @@ def run_closed_loop(plant, estimator, controller, duration: float, period: float
 
     At each sample t_k: measure, estimate, compute the torque, hold it over [t_k, t_k+1).
     """
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f'duration must be > 0, got {duration!r}')
-    if not (math.isfinite(period) and 0.0 < period <= duration):
-        raise ValueError(f'period must be in (0, duration], got {period!r}')
+    duration = positive('duration', duration)
+    require(math.isfinite(period) and 0.0 < period <= duration,
+            f'period must be in (0, duration], got {period!r}')
     n = int(round(duration / period))
     rows = np.empty((n, len(CSV_COLUMNS)))
     for k in range(n):
@@ -86,8 +86,7 @@ def build_run(controller=None, preset=None, estimator='levant', levant='standard
     kind, preset_name, preset_ = resolve_controller(controller, preset)
     scen = scenario(scenario_name).with_overrides(**overrides)
     period = preset_.period if period is None else period
-    if not (math.isfinite(period) and period > 0.0):
-        raise ValueError(f'--period must be > 0, got {period!r}')
+    period = positive('--period', period)
     sensor = SensorModel(scen.noise_std, scen.encoder_cpr, seed)
     plant = Plant(scen.theta0, uncertainty=(scen.uncertainty, scen.uncertainty),
                   disturbance=scen.disturbance, added_mass=scen.added_mass, sensor=sensor,

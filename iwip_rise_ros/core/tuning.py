@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from .checks import require
 from .controllers import gains_from_dict
 from .differentiators import ESTIMATORS
 from .presets import levant_preset
@@ -35,11 +36,6 @@ TUNABLE = {
 }
 
 FALL_PENALTY = 1e6
-
-
-def _require(cond: bool, message: str):
-    if not cond:
-        raise ValueError(message)
 
 
 class _Exhausted(Exception):
@@ -100,14 +96,14 @@ def minimize_box(objective, start, lower, upper, budget: int, seed: int = 0,
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
     x0 = np.asarray(start, dtype=float)
-    _require(lower.shape == upper.shape == x0.shape and x0.ndim == 1 and x0.size > 0,
-             'start, lower and upper must be 1-D of one length')
-    _require(bool(np.all(np.isfinite(upper)) and np.all(lower > 0.0) and np.all(upper > lower)),
-             'bounds must be finite with 0 < lower < upper')
-    _require(bool(np.all((x0 >= lower) & (x0 <= upper))),
-             'start must lie within the bounds')
-    _require(int(budget) == budget and budget >= 1,
-             f'budget must be an integer >= 1, got {budget!r}')
+    require(lower.shape == upper.shape == x0.shape and x0.ndim == 1 and x0.size > 0,
+            'start, lower and upper must be 1-D of one length')
+    require(bool(np.all(np.isfinite(upper)) and np.all(lower > 0.0) and np.all(upper > lower)),
+            'bounds must be finite with 0 < lower < upper')
+    require(bool(np.all((x0 >= lower) & (x0 <= upper))),
+            'start must lie within the bounds')
+    require(int(budget) == budget and budget >= 1,
+            f'budget must be an integer >= 1, got {budget!r}')
     lo = np.log(lower)
     span = np.log(upper) - lo
     rng = np.random.default_rng(seed)
@@ -158,8 +154,8 @@ def simulate(preset: str, gains, name: str, estimator: str = 'true',
     plant, est, ctrl, scen, period, _ = build_run(
         preset=preset, estimator=estimator, levant=levant, scenario_name=name, seed=seed,
         period=period, duration=duration)
-    _require(gains.torque_limit == plant.torque_limit,
-             f'gains must keep the torque limit of {preset!r}, {plant.torque_limit} N m')
+    require(gains.torque_limit == plant.torque_limit,
+            f'gains must keep the torque limit of {preset!r}, {plant.torque_limit} N m')
     ctrl.set_gains(gains)
     return run_closed_loop(plant, est, ctrl, scen.duration, period)
 
@@ -230,35 +226,35 @@ def make_problem(kind: str = None, preset: str = None, scenarios=('sim1-20',), n
     """
     kind, preset, p = resolve_controller(kind, preset)
     changes = dict(changes or {})
-    _require('torque_limit' not in changes,
-             'torque_limit is the constraint, not a choice; pick a preset with another limit')
+    require('torque_limit' not in changes,
+            'torque_limit is the constraint, not a choice; pick a preset with another limit')
     start = gains_from_dict(type(p.gains), {**dataclasses.asdict(p.gains), **changes})
     tunable = TUNABLE[kind]
     names = tuple(names or tunable)
     unknown = [n for n in names if n not in tunable]
-    _require(not unknown, f'unknown {kind} gain(s) {unknown}; tunable: {sorted(tunable)}')
-    _require(len(set(names)) == len(names), f'gain names repeat: {list(names)}')
+    require(not unknown, f'unknown {kind} gain(s) {unknown}; tunable: {sorted(tunable)}')
+    require(len(set(names)) == len(names), f'gain names repeat: {list(names)}')
     given = dict(bounds or {})
-    _require(set(given) <= set(names),
-             f'bounds for gains not tuned: {sorted(set(given) - set(names))}')
+    require(set(given) <= set(names),
+            f'bounds for gains not tuned: {sorted(set(given) - set(names))}')
     box = []
     for n in names:
         lo, hi = (float(v) for v in given.get(n, tunable[n]))
-        _require(math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi,
-                 f'bounds of {n} must be finite with 0 < low < high, got {lo!r}:{hi!r}')
+        require(math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi,
+                f'bounds of {n} must be finite with 0 < low < high, got {lo!r}:{hi!r}')
         value = getattr(start, n)
-        _require(lo <= value <= hi, f'start {n} = {value!r} lies outside {lo!r}:{hi!r}')
+        require(lo <= value <= hi, f'start {n} = {value!r} lies outside {lo!r}:{hi!r}')
         box.append((lo, hi))
-    _require(metric in METRICS, f'unknown metric {metric!r}; choose one of {sorted(METRICS)}')
+    require(metric in METRICS, f'unknown metric {metric!r}; choose one of {sorted(METRICS)}')
     runs = parse_runs(scenarios, estimator)
-    _require(len(runs) > 0, 'at least one scenario is needed')
+    require(len(runs) > 0, 'at least one scenario is needed')
     levant_preset(levant)
-    _require(math.isfinite(tv_weight) and tv_weight >= 0.0,
-             f'tv_weight must be finite and >= 0, got {tv_weight!r}')
+    require(math.isfinite(tv_weight) and tv_weight >= 0.0,
+            f'tv_weight must be finite and >= 0, got {tv_weight!r}')
     for label, value in (('search duration', search_duration),
                          ('search period', search_period)):
-        _require(value is None or (math.isfinite(value) and value > 0.0),
-                 f'{label} must be > 0, got {value!r}')
+        require(value is None or (math.isfinite(value) and value > 0.0),
+                f'{label} must be > 0, got {value!r}')
     return Problem(kind, preset, start, names, tuple(box), runs, metric, levant,
                    float(tv_weight), search_duration, search_period, p.period,
                    tuple(changes.items()))
@@ -306,7 +302,7 @@ def parse_bounds(text: str) -> dict:
     for item in split_list(text or ''):
         name, sep, rest = item.partition('=')
         low, sep2, high = rest.partition(':')
-        _require(sep and sep2, f'bounds must read name=low:high, got {item!r}')
+        require(sep and sep2, f'bounds must read name=low:high, got {item!r}')
         try:
             out[name.strip()] = (float(low), float(high))
         except ValueError:
@@ -320,10 +316,10 @@ def parse_changes(text: str, kind: str = None, preset: str = None) -> dict:
     out = {}
     for item in split_list(text or ''):
         name, sep, value = (part.strip() for part in item.partition('='))
-        _require(sep and hasattr(gains, name), f'--set wants field=value of '
-                                               f'{type(gains).__name__}, got {item!r}')
+        require(sep and hasattr(gains, name), f'--set wants field=value of '
+                                              f'{type(gains).__name__}, got {item!r}')
         if isinstance(getattr(gains, name), bool):
-            _require(value in ('true', 'false'), f'{name} must be true or false, got {value!r}')
+            require(value in ('true', 'false'), f'{name} must be true or false, got {value!r}')
             out[name] = value == 'true'
         else:
             try:
@@ -340,7 +336,7 @@ def parse_runs(items, estimator: str = 'true') -> tuple:
         name, _, chosen = item.partition(':')
         chosen = chosen or estimator
         scenario(name)
-        _require(chosen == 'true' or chosen in ESTIMATORS,
-                 f'unknown estimator {chosen!r}; choose one of {ESTIMATORS + ("true",)}')
+        require(chosen == 'true' or chosen in ESTIMATORS,
+                f'unknown estimator {chosen!r}; choose one of {ESTIMATORS + ("true",)}')
         out.append((name, chosen))
     return tuple(out)

@@ -20,7 +20,6 @@ import datetime
 import importlib
 from pathlib import Path
 import signal
-import struct
 import sys
 
 import rclpy
@@ -33,6 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from .parameters import ParameterTable
 from ..contract.parameters import RECORDER
+from ..contract.stamps import header_stamp_ns
 from ..recording import bags
 
 
@@ -106,8 +106,7 @@ class BagRecorder(Node):
     def _callback(self, topic: str, msgtype: str, has_header: bool):
         def record(raw):
             if has_header:
-                sec, nanosec = struct.unpack('<iI' if raw[1] else '>iI', raw[4:12])
-                stamp = sec * 1_000_000_000 + nanosec
+                stamp = header_stamp_ns(raw)
             else:
                 stamp = self.get_clock().now().nanoseconds
             self.write(topic, msgtype, stamp, raw)

@@ -11,11 +11,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from .messages import finite_estimate, SampleInput
+from .messages import SampleInput
 from .parameters import ParameterTable
 from .runtime import run_nodes
 from ..contract.parameters import CONTROLLER_TABLES, GAINS
 from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, SUBSCRIPTION_DEPTH
+from ..core.checks import finite_output
 from ..core.controllers import RiseController, RiseGains, SmcController, SmcGains
 from ..core.model import LumpedParams
 
@@ -70,7 +71,7 @@ class ControllerNode(Node):
         estimate = (pos['pendulum_joint'], vel['pendulum_joint'], vel['wheel_joint'])
         try:
             torque = self.controller.step(estimate, dt or self.first_dt)
-            finite_estimate(torque)
+            finite_output(torque)
         except (ValueError, ArithmeticError) as exc:
             self.controller.reset()      # an overflowed integral state is not kept
             self.input.drop(f'controller: {exc}')

@@ -7,11 +7,12 @@ is taken from the stamps. The estimator comes from core ``differentiators.make_e
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from .messages import finite_estimate, SampleInput
+from .messages import SampleInput
 from .parameters import ParameterTable
 from .runtime import run_nodes
 from ..contract.parameters import LEVANT
 from ..contract.topics import ESTIMATED_JOINT_STATES, JOINT_STATES, JOINTS, SUBSCRIPTION_DEPTH
+from ..core.checks import finite_output
 from ..core.differentiators import LevantDifferentiator, make_estimator
 
 
@@ -59,7 +60,7 @@ class DifferentiatorNode(Node):
         ns, pos, vel, dt = sample
         try:
             theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'], dt or 1.0)
-            finite_estimate(theta1, theta1_dot)
+            finite_output(theta1, theta1_dot)
         except (ValueError, ArithmeticError) as exc:
             # An absurd (huge) angle can overflow the estimator: restart it from the next
             # sample rather than carry a broken state.

@@ -8,17 +8,14 @@ import math
 
 from builtin_interfaces.msg import Time
 
+from ..contract.stamps import split_ns, stamp_ns, to_seconds
 from ..contract.topics import JOINTS
 
 
-def stamp_ns(stamp) -> int:
-    """Convert a builtin_interfaces/Time to integer nanoseconds."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 def to_stamp(ns: int) -> Time:
-    """Convert integer nanoseconds to a builtin_interfaces/Time."""
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    """Convert integer nanoseconds to a builtin_interfaces/Time (contract.stamps)."""
+    sec, nanosec = split_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def parse_joint_state(msg, velocity_required=JOINTS) -> tuple:
@@ -45,12 +42,6 @@ def parse_joint_state(msg, velocity_required=JOINTS) -> tuple:
     if not all(math.isfinite(v) for v in msg.effort):
         raise ValueError('non-finite effort')
     return stamp_ns(msg.header.stamp), positions, velocities
-
-
-def finite_estimate(*values):
-    """Raise ArithmeticError unless every value is finite (a core output gone to inf/NaN)."""
-    if not all(math.isfinite(v) for v in values):
-        raise ArithmeticError(f'non-finite output {values!r}')
 
 
 class DropCounter:
@@ -93,7 +84,7 @@ class SampleOrder:
             return 'repeat', None
         if ns < self.last_ns:
             return 'backwards', None
-        return 'new', (ns - self.last_ns) * 1e-9
+        return 'new', to_seconds(ns - self.last_ns)
 
 
 class SampleInput:

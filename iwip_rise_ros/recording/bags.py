@@ -20,6 +20,7 @@ import shutil
 
 import numpy as np
 
+from ..contract.stamps import from_seconds, split_ns, stamp_ns, to_seconds
 from ..contract.topics import EFFORT, JOINT_STATES, JOINTS, RECORDED
 from ..core.metrics import compute_metrics, tracking_reference
 from ..core.model import NOMINAL
@@ -93,8 +94,7 @@ def _joint_states(messages) -> JointStates:
     Joints are placed by each message's own names (in first-seen order); a message
     without names is read positionally in ``JOINTS`` order. Missing values are NaN.
     """
-    t = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-                  for m in messages], dtype=np.int64) / 1e9
+    t = to_seconds(np.array([stamp_ns(m.header.stamp) for m in messages], dtype=np.int64))
     order = np.argsort(t, kind='stable')
 
     def joint_names(m):
@@ -171,7 +171,7 @@ def read_bag(path) -> BagData:
         if DEFAULT_TOPICS[topic] == JOINT_STATE:
             series[topic] = _joint_states(msgs)
         else:
-            series[topic] = Scalars(np.array(stamps[topic], dtype=np.int64) / 1e9,
+            series[topic] = Scalars(to_seconds(np.array(stamps[topic], dtype=np.int64)),
                                     np.array([m.data for m in msgs], dtype=float))
     counts.update({topic: len(msgs) for topic, msgs in messages.items()})
     storage = 'mcap' if any(path.glob('*.mcap*')) else 'sqlite3'
@@ -224,7 +224,7 @@ def qos(depth: int, history: int = 1, reliability: int = 1, durability: int = 2,
                                     QosReliability, QosTime)
 
     def time(ns):
-        return QosTime(*divmod(int(ns), 1_000_000_000))
+        return QosTime(*split_ns(ns))
 
     return Qos(QosHistory(history), int(depth), QosReliability(reliability),
                QosDurability(durability), time(deadline_ns), time(lifespan_ns),
@@ -288,9 +288,9 @@ def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000)
         conns = {topic: add_topic(writer, '/' + topic, msgtype, [qos(depth)], store)
                  for topic, msgtype in DEFAULT_TOPICS.items()}
         for k, t in enumerate(c['t']):
-            ns = int(round(float(t) * 1e9))
-            stamp = header(stamp=time_(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
-                           frame_id='')
+            ns = from_seconds(t)
+            sec, nanosec = split_ns(ns)
+            stamp = header(stamp=time_(sec=sec, nanosec=nanosec), frame_id='')
             theta2, wheel, torque = c['theta2'][k], c['theta2_dot'][k], c['torque'][k]
             rows = {
                 'joint_states': js(stamp, [c['theta1_meas'][k], theta2], [math.nan, wheel],

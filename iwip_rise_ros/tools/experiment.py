@@ -20,6 +20,7 @@ import time
 from .config_files import (gain_parameters, levant_parameters, ros_parameters,
                            scenario_parameters)
 from .summary import format_table, json_ready
+from ..contract.stamps import stamp_ns, to_seconds
 from ..core.differentiators import ESTIMATORS
 from ..core.presets import levant_preset
 from ..core.scenarios import scenario, SCENARIOS
@@ -167,7 +168,7 @@ class Monitor:
         self.fell = self.fell or bool(msg.data)
 
     def _on_clock(self, msg):
-        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        self.sim_time = to_seconds(stamp_ns(msg.clock))
 
     def spin(self, seconds: float):
         """Handle the messages that arrive within ``seconds``."""
