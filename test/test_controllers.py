@@ -4,7 +4,7 @@ import math
 from iwip_rise_ros.core.controllers import (
     desired_trajectory, RiseController, RiseGains, SmcController, SmcGains)
 from iwip_rise_ros.core.differentiators import make_estimator
-from iwip_rise_ros.core.model import NOMINAL
+from iwip_rise_ros.core.model import LumpedParams, NOMINAL
 from iwip_rise_ros.core.plant import Plant
 from iwip_rise_ros.core.presets import CONTROLLER_PRESETS, levant_preset
 from iwip_rise_ros.core.sensor import SensorModel
@@ -76,14 +76,39 @@ def test_rise_sign_is_stabilising():
 
 
 def test_new_gain_set_applies_whole_at_the_next_step():
-    a = RiseController(RiseGains())
-    b = RiseController(RiseGains())
-    for ctrl in (a, b):
-        ctrl.step((0.2, 0.0, 0.0), 1e-3)
-    b.set_gains(RiseGains(ks=50.0, torque_scale=0.02))
-    ta, tb = a.step((0.19, -0.5, 3.0), 1e-3), b.step((0.19, -0.5, 3.0), 1e-3)
-    assert ta != tb
-    assert b.gains == RiseGains(ks=50.0, torque_scale=0.02)
+    """
+    The step after set_gains uses every new gain, on the state the old ones left.
+
+    At rest (z1 = 0) theta1d = 0 and theta1d' = -m0 g sin(theta1), so by hand
+    e2 = m0 g sin(theta1) + alpha1 theta1, v_f(k) = v_f(k-1) + h ((ks+1) alpha2 e2 + beta)
+    and tau = torque_scale ((ks + 1)(e2 - e2(0)) + v_f) (eqs. 44-48).
+    """
+    old, new = RiseGains(), RiseGains(alpha1=20.0, ks=50.0, torque_scale=0.02)
+    h, mg = 1e-3, NOMINAL.m0 * NOMINAL.g
+
+    def e2(theta1, g):
+        return mg * math.sin(theta1) + g.alpha1 * theta1
+
+    ctrl = RiseController(old)
+    e2_0 = e2(0.2, old)
+    vf_1 = h * ((old.ks + 1.0) * old.alpha2 * e2_0 + old.beta)
+    assert ctrl.step((0.2, 0.0, 0.0), h) == pytest.approx(old.torque_scale * vf_1, rel=1e-12)
+    ctrl.set_gains(new)
+    assert ctrl.gains == new
+    e2_1 = e2(0.1, new)
+    vf_2 = vf_1 + h * ((new.ks + 1.0) * new.alpha2 * e2_1 + new.beta)
+    want = new.torque_scale * ((new.ks + 1.0) * (e2_1 - e2_0) + vf_2)
+    assert abs(want) < new.torque_limit          # unsaturated: the law itself shows
+    assert ctrl.step((0.1, 0.0, 0.0), h) == pytest.approx(want, rel=1e-12)
+
+
+def test_desired_angle_is_minus_atan_of_the_angular_momentum():
+    """theta1d = -atan(z1), z1 = (I0 + i2) theta1' + i2 theta2' (eqs. 31, 37), by hand."""
+    p = LumpedParams(I0=0.5, m0=1.0, i2=0.25)
+    ref = desired_trajectory(0.0, 2.0, -2.0, p)
+    assert ref.z1 == 0.75 * 2.0 - 0.25 * 2.0
+    assert ref.theta1d == pytest.approx(-math.pi / 4, rel=1e-15)
+    assert ref.theta1d_dot == 0.0          # sin(theta1) = 0
 
 
 @pytest.mark.parametrize('bad', [{'alpha1': -1.0}, {'ks': -0.1}, {'beta': math.nan},

@@ -14,8 +14,10 @@ import subprocess
 import sys
 import time
 
+from iwip_rise_ros.contract.stamps import stamp_ns, to_seconds
 from iwip_rise_ros.core.controllers import RiseController, RiseGains
 from iwip_rise_ros.core.presets import controller_preset
+from iwip_rise_ros.nodes.messages import to_stamp
 import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 import rclpy
@@ -152,7 +154,7 @@ class Monitor:
         self.fallen = None
 
     def _on_truth(self, msg):
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        t = to_seconds(stamp_ns(msg.header.stamp))
         self.truth.append((t, msg.position[0]))
 
     def _on_measured(self, msg):
@@ -281,13 +283,22 @@ def test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up(children, monitor):
     monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 2.0, 120.0,
                        '2 s of sim time')
     assert children.stop('rise', signal.SIGTERM) == 0
-    swapped_at = monitor.truth[-1][0]
+    monitor.spin(0.3)                          # the rise answers still in flight
+    swapped_at, answers_before = monitor.truth[-1][0], len(monitor.efforts)
     children.start('smc', 'smc_controller', *SIM)
     monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
     monitor.spin(0.5)
     log = children.log('plant')
     assert 'lockstep timeouts 0' not in log, 'the swap left no gap?'
-    assert 'smc' in children.log('smc') and swapped_at < 3.0
+    assert swapped_at < 3.0
+    # Only smc_controller runs now: it answered (nearly) every sample after the swap; the
+    # samples the plant sent while it started went unanswered (the lockstep timeouts).
+    samples_after = sum(1 for t, _ in monitor.truth if t > swapped_at)
+    smc_answers = len(monitor.efforts) - answers_before
+    assert samples_after > 4000 and smc_answers > 0.95 * samples_after, \
+        (smc_answers, samples_after)
+    assert max(abs(v) for v in monitor.efforts[answers_before:]) <= \
+        controller_preset('smc-paper-like').gains.torque_limit
     assert monitor.fallen is False and 'fallen False' in log
     after = [abs(th) for t, th in monitor.truth if t > swapped_at]
     assert max(after) < 0.05, 'the pendulum swung away during the swap'
@@ -297,7 +308,7 @@ def test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up(children, monitor):
 def _estimate(k: int, theta1=0.05, theta1_dot=0.0, wheel_speed=0.0) -> JointState:
     msg = JointState(name=JOINTS, position=[theta1, 0.0], velocity=[theta1_dot, wheel_speed],
                      effort=[0.0, 0.0])
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+    msg.header.stamp = to_stamp(k * 1_000_000)
     return msg
 
 

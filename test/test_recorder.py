@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+from iwip_rise_ros.contract.stamps import from_seconds
 from iwip_rise_ros.recording import bags
 import numpy as np
 import pytest
@@ -115,8 +116,7 @@ def publish_rows(publisher, run, rows, rate=1000.0, stop=None):
     for k in range(rows):
         if stop is not None and stop(k):
             break
-        ns = int(round(c['t'][k] * 1e9))
-        stamp = rclpy.time.Time(nanoseconds=ns).to_msg()
+        stamp = rclpy.time.Time(nanoseconds=from_seconds(c['t'][k])).to_msg()
         pubs['/clock'].publish(Clock(clock=stamp))
         pubs['ground_truth/joint_states'].publish(joint_state(
             stamp, (c['theta1'][k], c['theta2'][k]), (c['theta1_dot'][k], c['theta2_dot'][k]),
@@ -187,7 +187,7 @@ def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage,
         profile = conn.ext.offered_qos_profiles[0]
     finally:
         reader.close()
-    assert stamps == [int(round(t * 1e9)) for t in run.columns['t'][:rows]]
+    assert stamps == [from_seconds(t) for t in run.columns['t'][:rows]]
     # DDS discovery carries reliability, durability, deadline, not history and depth.
     assert profile.deadline.sec == 100 and profile.reliability.name == 'RELIABLE'
     meta = (tmp_path / 'bag' / 'metadata.yaml').read_text()

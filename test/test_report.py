@@ -4,7 +4,6 @@ import json
 import shutil
 import struct
 
-from iwip_rise_ros.core.metrics import improvement
 from iwip_rise_ros.core.simulation import build_run, run_closed_loop
 from iwip_rise_ros.recording import bags
 from iwip_rise_ros.recording.figures import write_figures
@@ -68,7 +67,7 @@ def test_json_metrics_and_improvements(capsys, runs):
     impr = by_label['rise']['improvement']
     for key in ('tracking.ise', 'tracking.iae', 'tracking.rmse', 'theta1.ise', 'theta1.iae',
                 'theta1.rmse', 'e_tau', 'peak_torque', 'torque_tv'):
-        assert close(impr[key], improvement(base[key], this[key])), key
+        assert close(impr[key], 100.0 * (base[key] - this[key]) / base[key]), key
 
 
 def test_window_and_text_table(capsys, runs):
