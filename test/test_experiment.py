@@ -52,8 +52,13 @@ def test_a_node_that_fails_to_start_exits_nonzero(tmp_path):
     assert 'plant' in proc.stderr and 'Traceback' not in proc.stderr
 
 
-@pytest.mark.parametrize('args', [['--scenario', 'nonsense'], ['-p', 'plant-theta0=1'],
-                                  ['--preset', 'nonsense'], ['--duration', '0']])
-def test_bad_arguments_exit_two(tmp_path, args):
+@pytest.mark.parametrize('args,names', [
+    (['--scenario', 'nonsense'], "unknown scenario 'nonsense'"),
+    (['-p', 'plant-theta0=1'], "'plant-theta0=1' is not NODE.NAME:=VALUE"),
+    (['--preset', 'nonsense'], "unknown preset 'nonsense'"),
+    (['--duration', '0'], '--duration must be > 0')])
+def test_bad_arguments_exit_two_with_one_line_naming_them(tmp_path, args, names):
     proc, _ = experiment(tmp_path, *args)
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()], proc.stderr
+    assert proc.stderr.startswith('iwip experiment: ') and names in proc.stderr, proc.stderr

@@ -83,10 +83,19 @@ def test_plant_clamps_and_rejects_nonfinite_torque():
 
 
 def test_plant_detects_and_holds_a_fall():
+    """Past fall_limit the state freezes at the last one inside; time and torque go on."""
     plant = Plant(theta0=0.5, fall_limit=0.8)
-    for _ in range(3000):
+    steps = 0
+    while not plant.fallen:
         plant.step(0.0, 1e-3)
-    assert plant.fallen and abs(plant.x[0]) <= 0.8
+        steps += 1
+        assert steps < 3000, 'never fell'
+    held = plant.x.copy()
+    assert 0.7 < held[0] <= 0.8
+    for _ in range(100):
+        plant.step(1.0, 1e-3)
+    np.testing.assert_array_equal(plant.x, held)
+    assert plant.applied_torque == 1.0 and plant.t == pytest.approx((steps + 100) * 1e-3)
 
 
 @pytest.mark.parametrize('bad', [{'i2': -1.0}, {'m': math.nan}])

@@ -42,13 +42,20 @@ def test_a_fall_exits_one():
     assert out.returncode == 1 and json.loads(out.stdout)['fell'] is True
 
 
-@pytest.mark.parametrize('args', [
-    ['sim', '--preset', 'nonsense'], ['sim', '--scenario', 'nonsense'],
-    ['sim', '--estimator', 'nonsense'], ['sim', '--period', '-1'],
-    ['sim', '--duration', 'nan'], ['sim', '--noise-std', '-1'],
-    ['sim', '--controller', 'smc', '--preset', 'table2-theta0'], ['nonsense'],
-    ['sim', '--uncertainty', 'nan'], ['sim', '--csv', '/nonexistent/dir/run.csv']])
-def test_bad_names_and_values_exit_two_with_one_line(args):
+@pytest.mark.parametrize('args,names', [
+    (['sim', '--preset', 'nonsense'], "unknown preset 'nonsense'"),
+    (['sim', '--scenario', 'nonsense'], "unknown scenario 'nonsense'"),
+    (['sim', '--estimator', 'nonsense'], "'nonsense'"),
+    (['sim', '--period', '-1'], '--period must be finite and > 0'),
+    (['sim', '--duration', 'nan'], 'duration must be finite'),
+    (['sim', '--noise-std', '-1'], 'noise_std must be finite and >= 0'),
+    (['sim', '--controller', 'smc', '--preset', 'table2-theta0'], 'is for the rise controller'),
+    (['nonsense'], "unknown command 'nonsense'"),
+    (['sim', '--uncertainty', 'nan'], 'uncertainty must be finite'),
+    (['sim', '--csv', '/nonexistent/dir/run.csv'], '/nonexistent/dir/run.csv')])
+def test_bad_names_and_values_exit_two_naming_the_fault(args, names):
     proc = run_cli(*args)
-    assert proc.returncode == 2
-    assert proc.stderr.strip() and 'Traceback' not in proc.stderr
+    assert proc.returncode == 2 and proc.stdout == ''
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith('iwip') and names in last, proc.stderr
+    assert 'Traceback' not in proc.stderr
