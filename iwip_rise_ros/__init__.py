@@ -3,7 +3,8 @@ iwip_rise_ros: observer-based RISE control of the inertia wheel inverted pendulu
 
 Layers, each importing only from those listed before it (test/test_layers.py):
 
-- ``contract``: topic names, types, QoS and joints; no ROS import;
+- ``contract``: topic names, types, QoS, joints, stamps and the parameter tables; no ROS
+  import;
 - ``core``: model, plant, sensor, disturbances, differentiators, controllers, metrics,
   presets, scenarios, the offline simulation and tuning; plain numpy, no ROS;
 - ``recording``: rosbag2 bags (read, write, recover) and figures, through rosbags;
