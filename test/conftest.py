@@ -19,6 +19,23 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 
 
+def _assert_same_metrics(got: dict, want: dict):
+    """Every index of compute_metrics equal to 1e-9 relative (NaN equal to NaN)."""
+    for group in ('theta1', 'tracking'):
+        for key in ('ise', 'iae', 'rmse'):
+            assert got[group][key] == pytest.approx(want[group][key], rel=1e-9, abs=0.0), \
+                (group, key)
+    for key in ('e_tau', 'peak_torque', 'torque_tv', 'settling_time'):
+        assert got[key] == pytest.approx(want[key], rel=1e-9, abs=0.0, nan_ok=True), key
+    assert got['samples'] == want['samples']
+
+
+@pytest.fixture(scope='session')
+def same_metrics():
+    """Return the check that two metrics dicts (bag and in-process) agree."""
+    return _assert_same_metrics
+
+
 @pytest.fixture(scope='session')
 def run():
     """Run 3 s of RISE + Levant offline with a 0.3 N m sawtooth from 0.5 s (two mcap chunks)."""

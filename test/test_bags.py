@@ -17,18 +17,8 @@ def source(tmp_path_factory, run):
     return bags.write_run_bag(tmp_path_factory.mktemp('src') / 'run', run.columns)
 
 
-def assert_same_metrics(got, want):
-    """Every index equal to 1e-9 relative (NaN equal to NaN)."""
-    for group in ('theta1', 'tracking'):
-        for key in ('ise', 'iae', 'rmse'):
-            assert got[group][key] == pytest.approx(want[group][key], rel=1e-9, abs=0.0)
-    for key in ('e_tau', 'peak_torque', 'torque_tv', 'settling_time'):
-        assert got[key] == pytest.approx(want[key], rel=1e-9, abs=0.0, nan_ok=True)
-    assert got['samples'] == want['samples']
-
-
 @pytest.mark.parametrize('storage', bags.STORAGES)
-def test_round_trip(tmp_path, run, storage):
+def test_round_trip(tmp_path, run, storage, same_metrics):
     """write_run_bag then read_bag: all rows on all topics, columns and metrics unchanged."""
     data = bags.read_bag(bags.write_run_bag(tmp_path / 'bag', run.columns, storage))
     n = len(run.columns['t'])
@@ -43,8 +33,8 @@ def test_round_trip(tmp_path, run, storage):
                                   run.columns['theta1_dot_est'])
     assert np.isnan(data.get('joint_states').joint('velocity', 'pendulum_joint')).all()
     np.testing.assert_array_equal(data.get('disturbance').value, run.columns['disturbance'])
-    assert_same_metrics(bags.bag_metrics(data), run.metrics())
-    assert_same_metrics(bags.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
+    same_metrics(bags.bag_metrics(data), run.metrics())
+    same_metrics(bags.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
 
 
 def test_joint_lookup_by_name():
@@ -176,13 +166,13 @@ def ros2_style_bag(source: Path, target: Path, storage: str) -> Path:
 
 
 @pytest.mark.parametrize('storage', bags.STORAGES)
-def test_reads_ros2_bag_record_layout(tmp_path, source, run, storage):
+def test_reads_ros2_bag_record_layout(tmp_path, source, run, storage, same_metrics):
     """A bag as ``ros2 bag record`` writes it (v9 metadata, <dir>_0 file) reads the same."""
     bag = ros2_style_bag(source, tmp_path / 'rosbag2_2026_12_13-09_00_00', storage)
     data = bags.read_bag(bag)
     assert data.storage == storage
     assert data.counts == {topic: len(run.columns['t']) for topic in bags.DEFAULT_TOPICS}
-    assert_same_metrics(bags.bag_metrics(data), run.metrics())
+    same_metrics(bags.bag_metrics(data), run.metrics())
     reader = Reader(bag)
     reader.open()
     qos = reader.connections[0].ext.offered_qos_profiles

@@ -228,20 +228,24 @@ def children(tmp_path):
     kids.stop_all()
 
 
-def _run_lockstep(children, monitor, controller='rise', duration=7.0, composed=False,
-                  plant_args=()):
-    """Run a lockstep loop until the plant is done; return the plant's log."""
+def _start_loop(children, monitor, controller='rise', *plant_args):
+    """Forget the monitor's records; start differentiator, controller, lockstep plant."""
     monitor.reset()
-    plant_params = LOCKSTEP + ['-p', f'duration:={duration}', *plant_args]
+    children.start('levant_differentiator', 'levant_differentiator', *SIM)
+    children.start(controller, f'{controller}_controller', *SIM)
+    return children.start('plant', 'plant', *LOCKSTEP, *plant_args)
+
+
+def _run_lockstep(children, monitor, controller='rise', duration=7.0, composed=False):
+    """Run a lockstep loop until the plant is done; return the plant's log."""
     if composed:
+        monitor.reset()
         label = 'composed'
-        children.start(label, 'composed', *SIM, *plant_params, extra=['--controller', controller])
+        plant = children.start(label, 'composed', *SIM, *LOCKSTEP, '-p', f'duration:={duration}',
+                               extra=['--controller', controller])
     else:
-        children.start('levant_differentiator', 'levant_differentiator', *SIM)
-        children.start(controller, f'{controller}_controller', *SIM)
         label = 'plant'
-        children.start(label, 'plant', *plant_params)
-    plant = children.procs[label]
+        plant = _start_loop(children, monitor, controller, '-p', f'duration:={duration}')
     monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
     monitor.spin(0.5)
     assert plant.returncode == 0, children.log(label)
@@ -275,11 +279,8 @@ def test_composed_brings_the_pendulum_upright(children, monitor):
 
 def test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up(children, monitor):
     """rise_controller is stopped at 2 s of sim time and smc_controller started."""
-    monitor.reset()
-    children.start('levant_differentiator', 'levant_differentiator', *SIM)
-    children.start('rise', 'rise_controller', *SIM)
-    plant = children.start('plant', 'plant', *LOCKSTEP, '-p', 'duration:=8.0',
-                           '-p', 'lockstep_timeout:=0.2')
+    plant = _start_loop(children, monitor, 'rise', '-p', 'duration:=8.0',
+                        '-p', 'lockstep_timeout:=0.2')
     monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 2.0, 120.0,
                        '2 s of sim time')
     assert children.stop('rise', signal.SIGTERM) == 0
@@ -432,10 +433,7 @@ def _malformed() -> list:
 
 def test_malformed_input_is_dropped_and_nothing_crashes(children, monitor):
     """Malformed JointStates and NaN efforts mid-run: all nodes live, torques stay finite."""
-    monitor.reset()
-    children.start('levant_differentiator', 'levant_differentiator', *SIM)
-    children.start('rise', 'rise_controller', *SIM)
-    plant = children.start('plant', 'plant', *LOCKSTEP, '-p', 'duration:=8.0')
+    plant = _start_loop(children, monitor, 'rise', '-p', 'duration:=8.0')
     monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 0.5, 120.0,
                        '0.5 s of sim time')
     # Writers matched: joint_states and effort by the monitor itself and by their node.

@@ -154,7 +154,8 @@ def assert_prefix(data, run, published):
 
 
 @pytest.mark.parametrize('storage,sig', [('mcap', signal.SIGINT), ('sqlite3', signal.SIGTERM)])
-def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage, sig):
+def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage, sig,
+                                              same_metrics):
     """Counts in the bag = counts published at 1 kHz; metrics = in-process to 1e-9."""
     rows = 3000 if storage == 'mcap' else 1000
     proc = start_recorder(tmp_path, 'bag', f'storage:={storage}')
@@ -167,13 +168,8 @@ def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage,
     assert data.storage == storage
     assert data.counts == {topic: sent for topic in bags.DEFAULT_TOPICS}
     sim = type(run)({k: v[:rows] for k, v in run.columns.items()}, run.fell).metrics()
-    got = bags.bag_metrics(data)
-    for group in ('theta1', 'tracking'):
-        for key in ('ise', 'iae', 'rmse'):
-            assert got[group][key] == pytest.approx(sim[group][key], rel=1e-9, abs=0.0)
-    for key in ('e_tau', 'peak_torque', 'torque_tv', 'settling_time'):
-        assert got[key] == pytest.approx(sim[key], rel=1e-9, abs=0.0, nan_ok=True)
-    assert got['samples'] == sim['samples'] == rows
+    same_metrics(bags.bag_metrics(data), sim)
+    assert sim['samples'] == rows
     # Float64 has no header: stamped with the recorder's clock, which is /clock's sim time.
     dist = data.get('disturbance')
     assert dist.t.min() >= 0.0 and dist.t.max() <= rows * 1e-3 + 0.1
