@@ -1,21 +1,26 @@
 """Setup for the iwip_rise_ros ament_python package."""
 from glob import glob
+import re
 
 from setuptools import find_packages, setup
 
 package_name = 'iwip_rise_ros'
+with open('package.xml') as package_xml:  # the one place the version is written
+    version = re.search(r'<version>([^<]+)</version>', package_xml.read()).group(1)
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version=version,
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy'],
-    extras_require={'test': ['pytest', 'flake8', 'pydocstyle']},
+    # What the package imports outside ROS; rosbags <0.12: bags.flush_mcap relies on its
+    # mcap writer (test_bags checks it). Tested versions: constraints.txt.
+    install_requires=['matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12', 'tqdm'],
+    extras_require={'test': ['pytest', 'flake8', 'pydocstyle', 'import-linter']},
     zip_safe=True,
     maintainer='iwip_rise_ros maintainers',
     maintainer_email='maintainers@iwip-rise-ros.invalid',

@@ -11,7 +11,9 @@ Its parameters:
   (quote it on the command line: ``-p 'topics:=["/chatter:std_msgs/msg/String"]'``).
 - ``qos_depth`` (int, 10000): history depth of the reliable subscriptions.
 - ``flush_period`` (double, 1.0 s of steady time; 0 = never): mcap only, how often the
-  pending chunk is written to disk, bounding what a SIGKILL loses (``iwip recover``).
+  pending chunk is written to disk, bounding what a SIGKILL loses (``iwip recover``);
+  refused with the reason when the installed rosbags is not a tested one
+  (``bags.flush_support``).
 
 Messages are taken as serialized CDR (raw subscriptions) and written as is. Bag
 timestamps: the header stamp of messages that begin with a std_msgs/Header (sim time);
@@ -105,6 +107,10 @@ class BagRecorder(Node):
             self.create_subscription(cls, topic, self._callback(topic, msgtype, has_header),
                                      self.qos, raw=True)
         if storage == 'mcap' and flush_period > 0.0:
+            reason = bags.flush_support()
+            if reason:
+                raise ValueError(f'flush_period: cannot flush mcap chunks: {reason}; '
+                                 'set flush_period:=0.0 to record without flushing')
             self.create_timer(flush_period, self.flush,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.writer = bags.open_writer(self.path, storage)
@@ -135,11 +141,8 @@ class BagRecorder(Node):
                               self.store)
 
     def flush(self) -> None:
-        """Write the pending mcap chunk to disk (rosbags' McapWriter internals)."""
-        storage = self.writer.storage
-        if storage is not None and storage.chunk.bio.tell():
-            storage.close_chunk()
-            storage.bio.flush()
+        """Write the pending mcap chunk to disk."""
+        bags.flush_mcap(self.writer)
 
     def close(self) -> int:
         """

@@ -12,6 +12,9 @@ from /clock when ``use_sim_time`` is true).
 
 ``recover`` rebuilds a readable bag (mcap file and metadata.yaml) from the mcap file a
 killed recorder leaves behind (the ``iwip recover`` command).
+
+Every bag written here records ``provenance.provenance()`` in its custom data (metadata
+version 9); ``BagData.provenance`` reads it back.
 """
 from dataclasses import dataclass
 import math
@@ -20,6 +23,7 @@ import shutil
 
 import numpy as np
 
+from . import provenance as provenance_
 from ..contract.topics import EFFORT, JOINT_STATES, JOINTS, RECORDED
 from ..core.metrics import compute_metrics, tracking_reference
 from ..core.model import NOMINAL
@@ -74,6 +78,7 @@ class BagData:
     storage: str
     counts: dict
     series: dict
+    provenance: dict = None  # of the code that wrote the bag, None for a foreign bag
 
     def get(self, topic: str):
         """Return the series of ``topic``, or None when the bag has no message on it."""
@@ -175,7 +180,18 @@ def read_bag(path) -> BagData:
                                     np.array([m.data for m in msgs], dtype=float))
     counts.update({topic: len(msgs) for topic, msgs in messages.items()})
     storage = 'mcap' if any(path.glob('*.mcap*')) else 'sqlite3'
-    return BagData(path, storage, counts, series)
+    return BagData(path, storage, counts, series, _bag_provenance(path))
+
+
+def _bag_provenance(path: Path) -> dict:
+    """The provenance in a bag's metadata.yaml custom data, None if absent."""
+    import yaml
+    try:
+        info = yaml.safe_load((path / 'metadata.yaml').read_text())
+        custom = info['rosbag2_bagfile_information'].get('custom_data')
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return None
+    return provenance_.from_custom_data(custom if isinstance(custom, dict) else None)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -236,7 +252,8 @@ def open_writer(path, storage: str = 'mcap'):
     Open a rosbags ``Writer`` (metadata version 9) at new directory ``path``.
 
     Close it with ``writer.close()`` in a ``finally``: ``with Writer(...)`` aborts on an
-    exception and loses the bag. Raises ``BagError`` if ``path`` exists.
+    exception and loses the bag. Raises ``BagError`` if ``path`` exists. The provenance
+    of this process goes into the custom data.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.errors import WriterError
@@ -247,11 +264,39 @@ def open_writer(path, storage: str = 'mcap'):
         raise BagError(f'{path} exists already; not overwriting it')
     plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
     writer = Writer(path, version=9, storage_plugin=plugin)
+    for key, value in provenance_.custom_data().items():
+        writer.set_custom_data(key, value)
     try:
         writer.open()
     except WriterError as exc:
         raise BagError(_one_line(exc)) from None
     return writer
+
+
+# rosbags has no public flush: flush_mcap uses its mcap writer's internals, as in these
+# versions (setup.py pins the range; test_bags checks the version and the behaviour).
+ROSBAGS_FLUSH_VERSIONS = ('0.11.',)
+
+
+def flush_support() -> str:
+    """Return None if ``flush_mcap`` works with the installed rosbags, else the reason."""
+    from importlib.metadata import version
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    installed = version('rosbags')
+    if not installed.startswith(ROSBAGS_FLUSH_VERSIONS):
+        return (f'rosbags {installed} is not one of the tested '
+                f'{", ".join(v + "x" for v in ROSBAGS_FLUSH_VERSIONS)}')
+    if not callable(getattr(McapWriter, 'close_chunk', None)):
+        return f'rosbags {installed} has no McapWriter.close_chunk'
+    return None
+
+
+def flush_mcap(writer) -> None:
+    """Write the pending chunk of an open mcap ``writer`` to disk (see ``flush_support``)."""
+    storage = writer.storage
+    if storage is not None and storage.chunk.bio.tell():
+        storage.close_chunk()
+        storage.bio.flush()
 
 
 def add_topic(writer, topic: str, msgtype: str, offered_qos_profiles=(), store=None):
