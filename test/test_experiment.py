@@ -1,9 +1,14 @@
 """``iwip experiment``: the closed loop over separate node processes, recorded and reported."""
 import json
+import os
+import re
+import signal
 import subprocess
 import sys
+import time
 
 from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.provenance import provenance
 import pytest
 
 
@@ -57,3 +62,65 @@ def test_a_node_that_fails_to_start_exits_nonzero(tmp_path):
 def test_bad_arguments_exit_two(tmp_path, args):
     proc, _ = experiment(tmp_path, *args)
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr
+
+
+def test_progress_ends_its_line_and_results_record_their_provenance(tmp_path):
+    """The bar (tqdm, with an ETA) ends its line before the table; versions in every output."""
+    out = tmp_path / 'run'
+    proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'experiment', '--out',
+                           str(out), '--duration', '2', '--composed'], stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=600,
+                          env=dict(os.environ, IWIP_PROGRESS='1'))
+    assert proc.returncode == 0, proc.stdout
+    bar = re.split('[\r\n]', proc.stdout.split('\ncontroller rise')[0])[-1]
+    assert re.fullmatch(r'experiment: 100%\|.*\| 2\.0/2\.0 s \[\d\d:\d\d<\d\d:\d\d\]', bar), bar
+    assert provenance() == json.loads((out / 'metrics.json').read_text())['provenance']
+    assert read_bag(out / 'bag').provenance == provenance()
+
+
+def test_a_node_that_dies_is_noticed_at_once_with_its_log(tmp_path):
+    """A refused parameter kills the controller: reported in seconds, with its log's end."""
+    start = time.monotonic()
+    proc, _ = experiment(tmp_path, '--duration', '2', '-p', 'rise_controller.ks:=-1.0')
+    elapsed = time.monotonic() - start
+    assert proc.returncode == 1
+    assert 'node rise_controller exited' in proc.stderr and 'out of range' in proc.stderr
+    assert 'Traceback' not in proc.stderr
+    assert elapsed < 25.0, elapsed  # the graph wait gave up only after 30 s
+
+
+def children(pid: int) -> list:
+    """Return the pids whose parent is ``pid``."""
+    found = []
+    for entry in os.listdir('/proc'):
+        try:
+            with open(f'/proc/{entry}/stat') as stat:
+                if int(stat.read().rsplit(')', 1)[1].split()[1]) == pid:
+                    found.append(int(entry))
+        except (OSError, ValueError, IndexError):
+            continue
+    return found
+
+
+def test_ctrl_c_stops_the_nodes_and_exits_130_with_one_line(tmp_path):
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'iwip_rise_ros', 'experiment', '--out',
+                             str(out), '--duration', '60'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, IWIP_PROGRESS='0'))
+    mcap = out / 'bag' / 'bag.mcap'
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # until the recorder flushed a chunk of the loop
+        if mcap.exists() and mcap.stat().st_size > 100_000:
+            break
+        time.sleep(0.2)
+    nodes = children(proc.pid)
+    assert len(nodes) == 4, nodes  # recorder, controller, differentiator, plant
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert stderr.strip().splitlines() == ['iwip experiment: interrupted'] and stdout == ''
+    for pid in nodes:
+        assert not os.path.exists(f'/proc/{pid}'), f'node {pid} still running'
+    assert (out / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
+    assert read_bag(out / 'bag').counts['ground_truth/joint_states'] > 0

@@ -12,7 +12,7 @@ def reproduction(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('reproduce')
     doc, results = tmp / 'reproduction.md', tmp / 'results.json'
     proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'reproduce', '--quick',
-                           '--runs', str(tmp / 'runs'), '--doc', str(doc), '--json',
+                           '--runs', str(tmp / 'runs'), '--doc', str(doc), '--json-out',
                            str(results)], capture_output=True, text=True, timeout=1500)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return doc.read_text(), json.loads(results.read_text())['runs'], cases(quick=True)

@@ -136,13 +136,14 @@ def test_cli_bad_inputs_exit_two_with_one_line(args, capsys):
     assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err
 
 
-def test_cli_prints_a_yaml_block_of_loadable_gains(capsys):
+def test_cli_prints_a_params_file_of_loadable_gains(capsys):
     common = ['tune', '--controller', 'smc', '--gains', 'switching_gain', '--budget', '3',
               '--scenarios', 'sim1-0', '--search-duration', '1', '--search-period', '5e-3']
     assert main(common) == 0
     block = yaml.safe_load(capsys.readouterr().out)
-    assert block['kind'] == 'smc'
-    gains = controllers.gains_from_dict(controllers.SmcGains, block['gains'])
+    assert list(block) == ['smc_controller']
+    gains = controllers.gains_from_dict(controllers.SmcGains,
+                                        block['smc_controller']['ros__parameters'])
     preset = controller_preset('smc-paper-like').gains
     assert gains.surface_slope == preset.surface_slope
     assert main(common + ['--json']) == 0

@@ -23,15 +23,18 @@ def error_indices(t, e) -> dict:
     """
     ISE = int e^2 dt (eq. 73), IAE = int |e| dt (eq. 74), RMSE (eq. 75).
 
-    Integrals use the sample intervals (rectangle rule on the recorded stamps).
+    Integrals use the sample intervals (rectangle rule on the recorded stamps). Fewer than
+    two samples span no interval: the integrals are NaN, not 0 (a run that fell at its
+    first sample must not score a perfect ISE).
     """
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
-    if t.size == 0:
-        return {'ise': math.nan, 'iae': math.nan, 'rmse': math.nan}
-    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if t.size > 1 else 0.0))
+    rmse = float(np.sqrt(np.mean(e * e))) if e.size else math.nan
+    if t.size < 2:
+        return {'ise': math.nan, 'iae': math.nan, 'rmse': rmse}
+    dt = np.diff(t, append=2.0 * t[-1] - t[-2])
     return {'ise': float(np.sum(e * e * dt)), 'iae': float(np.sum(np.abs(e) * dt)),
-            'rmse': float(np.sqrt(np.mean(e * e)))}
+            'rmse': rmse}
 
 
 def settling_time(t, theta1, band: float = 1e-2) -> float:

@@ -277,16 +277,25 @@ class TuningResult:
     after: dict
 
 
-def tune(problem: Problem, budget: int = 60, seed: int = 0, checks=()) -> TuningResult:
+def tune(problem: Problem, budget: int = 60, seed: int = 0, checks=(),
+         on_evaluation=None) -> TuningResult:
     """
     Search ``problem`` with ``budget`` evaluations, then re-check at full runs.
 
     ``checks`` lists extra (scenario, estimator) runs re-checked but not tuned on;
     ``before``/``after`` map 'scenario/estimator' to the scores of the start and best gains.
+    ``on_evaluation()``, if given, is called after each evaluation of the search.
     """
     x0 = [getattr(problem.start, n) for n in problem.names]
     lower, upper = zip(*problem.bounds)
-    search = minimize_box(problem.objective, x0, lower, upper, budget, seed)
+
+    def objective(x):
+        value = problem.objective(x)
+        if on_evaluation is not None:
+            on_evaluation()
+        return value
+
+    search = minimize_box(objective, x0, lower, upper, budget, seed)
     best = problem.gains(search.x)
     runs = problem.runs + tuple(checks)
     before = problem.evaluate(problem.start, runs)

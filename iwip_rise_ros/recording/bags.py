@@ -184,7 +184,7 @@ def read_bag(path) -> BagData:
 
 
 def _bag_provenance(path: Path) -> dict:
-    """The provenance in a bag's metadata.yaml custom data, None if absent."""
+    """Return the provenance in a bag's metadata.yaml custom data, None if absent."""
     import yaml
     try:
         info = yaml.safe_load((path / 'metadata.yaml').read_text())

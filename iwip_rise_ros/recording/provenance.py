@@ -39,7 +39,7 @@ def _ament_version(name: str) -> str:
 
 
 def library_version(name: str) -> str:
-    """Version of an installed library: ament package.xml first, then Python metadata."""
+    """Return the version of a library: its ament package.xml, else its Python metadata."""
     found = _ament_version(name)
     if found:
         return found
@@ -50,7 +50,7 @@ def library_version(name: str) -> str:
 
 
 def package_version() -> str:
-    """This package's version: package.xml of the source tree, else of its install."""
+    """Return this package's version: package.xml of the source tree, else of its install."""
     return (package_xml_version(ROOT / 'package.xml') or _ament_version(PACKAGE)
             or library_version(PACKAGE))
 
@@ -82,7 +82,7 @@ def git_revision() -> tuple:
 
 @functools.lru_cache(maxsize=1)
 def provenance() -> dict:
-    """The provenance of this process's results (computed once)."""
+    """Return the provenance of this process's results (computed once)."""
     revision, dirty = git_revision()
     versions = {'python': platform.python_version()}
     versions.update({name: library_version(name) for name in LIBRARIES})
@@ -91,7 +91,7 @@ def provenance() -> dict:
 
 
 def describe(prov: dict = None) -> str:
-    """One line: ``iwip_rise_ros 0.1.0 (git 1a2b3c4d5e6f, dirty; rclpy 7.1.6, ...)``."""
+    """Return one line: ``iwip_rise_ros 0.1.0 (git 1a2b3c4d5e6f, dirty; rclpy 7.1.6, ...)``."""
     p = prov or provenance()
     rev = p['git_revision'][:12] + (', dirty' if p['git_dirty'] else '')
     libs = ', '.join(f'{k} {v}' for k, v in p['versions'].items())
@@ -99,7 +99,7 @@ def describe(prov: dict = None) -> str:
 
 
 def custom_data(prov: dict = None) -> dict:
-    """The provenance as rosbag2 custom data: flat string keys and values."""
+    """Return the provenance as rosbag2 custom data: flat string keys and values."""
     p = prov or provenance()
     flat = {'version': p['version'], 'git_revision': p['git_revision'],
             'git_dirty': {True: 'true', False: 'false', None: UNKNOWN}[p['git_dirty']]}

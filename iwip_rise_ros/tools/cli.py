@@ -2,10 +2,14 @@
 The ``iwip`` command line: one subcommand a module, imported only when used.
 
 Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int``.
-Bad names and impossible values print one line and return exit code 2.
+Bad names and impossible values print one line and return exit code 2; Ctrl-C ends with
+one line and 130 (after the ``finally`` blocks stopped any child node); a closed stdout
+pipe (``iwip report --json BAG | head``) ends quietly with 141, as SIGPIPE would.
 """
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 COMMANDS = {
@@ -23,7 +27,8 @@ class UsageError(Exception):
 
 
 def _usage() -> str:
-    lines = ['usage: iwip <command> [options]', '', 'commands:']
+    lines = ['usage: iwip <command> [options]   (iwip --version, iwip <command> -h)', '',
+             'commands:']
     lines += [f'  {name:<11} {help_}' for name, (_, help_) in COMMANDS.items()]
     return '\n'.join(lines)
 
@@ -32,8 +37,12 @@ def main(argv=None) -> int:
     """Run the subcommand named by ``argv[0]``; return its exit code."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv or argv[0] in ('-h', '--help'):
-        print(_usage())
+        print(_usage(), file=sys.stdout if argv else sys.stderr)
         return 0 if argv else 2
+    if argv[0] == '--version':
+        from ..recording.provenance import describe
+        print(f'iwip {describe()}')
+        return 0
     name = argv[0]
     if name not in COMMANDS:
         print(f'iwip: unknown command {name!r}; choose one of {", ".join(COMMANDS)}',
@@ -42,9 +51,19 @@ def main(argv=None) -> int:
     module = importlib.import_module(COMMANDS[name][0])
     parser = argparse.ArgumentParser(prog=f'iwip {name}', description=COMMANDS[name][1])
     module.add_arguments(parser)
+    # Ctrl-C must work even where a non-interactive shell started us with SIGINT ignored.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         args = parser.parse_args(argv[1:])
-        return module.run(args)
+        code = module.run(args)
+        sys.stdout.flush()  # a closed pipe fails here, not at exit
+        return code
     except (UsageError, ValueError) as exc:
         print(f'iwip {name}: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f'iwip {name}: interrupted', file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
+        return 141

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 
+from . import progress
 from .config_files import gain_parameters, levant_parameters, ros_parameters
 from .summary import format_table, json_ready
 from ..core.differentiators import ESTIMATORS
@@ -24,6 +25,7 @@ from ..core.presets import levant_preset
 from ..core.scenarios import scenario, SCENARIOS
 from ..core.simulation import resolve_controller, run_summary
 from ..recording.bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
+from ..recording.provenance import provenance
 
 NODE_MODULES = {
     'plant': 'iwip_rise_ros.nodes.plant',
@@ -34,6 +36,7 @@ NODE_MODULES = {
     'composed': 'iwip_rise_ros.nodes.composed',
 }
 STOP_GRACE = 10.0  # s: SIGINT, then SIGTERM, then SIGKILL
+LOG_LINES = 8  # last lines of a dead node's log in the error
 GRAPH_SETTLE = 1.0  # s between seeing the nodes in the graph and starting the plant
 
 
@@ -121,13 +124,32 @@ class Launch:
         return [(label, proc.returncode) for label, proc, _ in self.procs
                 if proc.poll() is not None]
 
-    def log_tail(self, label: str, lines: int = 5) -> str:
-        """Return the last lines a child wrote."""
-        text = (self.log_dir / f'{label}.log').read_text(errors='replace').strip()
-        return '\n'.join(text.splitlines()[-lines:])
+    def log_tail(self, label: str, lines: int = LOG_LINES) -> str:
+        """Return the last lines a child wrote, indented, under a line naming the log."""
+        path = self.log_dir / f'{label}.log'
+        text = path.read_text(errors='replace').strip().splitlines()[-lines:]
+        return f'last lines of {path}:\n' + '\n'.join('  ' + line for line in text)
+
+    def check(self, ignore=()):
+        """Raise ExperimentError naming the first child (not in ``ignore``) that exited."""
+        for label, code in self.dead():
+            if label not in ignore:
+                raise ExperimentError(f'node {label} exited with code {code}; '
+                                      f'{self.log_tail(label)}')
 
     def stop(self):
-        """SIGINT every child still running (recorder last), escalating on timeouts."""
+        """
+        SIGINT every child still running (recorder last), escalating on timeouts.
+
+        A second Ctrl-C during the stop is ignored: the children are stopped in any case.
+        """
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            self._stop()
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+    def _stop(self):
         for label, proc, log in reversed(self.procs):
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
                 if proc.poll() is not None:
@@ -147,10 +169,13 @@ class Monitor:
         """Join ``domain_id`` in a context of its own."""
         import rclpy
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Bool
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        # Ctrl-C stays Python's KeyboardInterrupt: run_experiment's finally stops the nodes.
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('experiment_monitor', context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -173,10 +198,11 @@ class Monitor:
         """Handle the messages that arrive within ``seconds``."""
         self.executor.spin_once(timeout_sec=seconds)
 
-    def wait_for_graph(self, topics, seconds: float) -> bool:
+    def wait_for_graph(self, topics, seconds: float, check=lambda: None) -> bool:
         """Wait until every topic shows a publisher and a bag_recorder subscription."""
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
+            check()
             self.spin(0.1)
             if all(self.node.count_publishers(t) and any(
                     i.node_name == 'bag_recorder'
@@ -190,17 +216,14 @@ class Monitor:
         self.context.try_shutdown()
 
 
-def _progress(fraction: float, width: int = 30):
-    if sys.stderr.isatty() or os.environ.get('IWIP_PROGRESS'):
-        done = int(width * min(1.0, fraction))
-        print(f'\r[{"#" * done}{"." * (width - done)}] {100 * fraction:5.1f} %', end='',
-              file=sys.stderr, flush=True)
-
-
 def run_experiment(out, controller=None, preset=None, estimator='levant', levant='standard',
                    scenario_name='noisy', duration=None, seed=0, composed=False,
-                   params_file=None, overrides=()) -> dict:
-    """Run one recorded experiment into directory ``out``; return the summary dict."""
+                   params_file=None, overrides=(), show_progress=True) -> dict:
+    """
+    Run one recorded experiment into directory ``out``; return the summary dict.
+
+    A node that exits early raises ExperimentError at once, with the end of its log.
+    """
     kind, preset_name, preset_ = resolve_controller(controller, preset)
     scen = scenario(scenario_name).with_overrides(duration=duration)
     if not (math.isfinite(scen.duration) and scen.duration > 0.0):
@@ -234,9 +257,12 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
     if estimator == 'true':
         remap = ['-r', f'{controller_node}:estimated_joint_states:=joint_states']
     wall_limit = 120.0 + 20.0 * scen.duration
+    bar = progress.bar(scen.duration, 'experiment', fmt=progress.SIM_SECONDS,
+                       show=show_progress)
     try:
         launch.start('bag_recorder', NODE_MODULES['bag_recorder'], ros_args)
         time.sleep(1.0)
+        launch.check()
         if composed:
             launch.start('composed', NODE_MODULES['composed'],
                          ['--controller', kind] + ros_args + remap)
@@ -250,34 +276,32 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
             # The plant holds sample 0 until the recorder has matched its ground truth; the
             # controller's and differentiator's outputs must reach the recorder from sample 0.
             outputs = ['/effort'] + (['/estimated_joint_states'] if estimator != 'true' else [])
-            if not monitor.wait_for_graph(outputs, 30.0):
-                raise ExperimentError('the controller or differentiator did not come up')
+            if not monitor.wait_for_graph(outputs, 30.0, launch.check):
+                raise ExperimentError('the controller or differentiator did not come up '
+                                      'within 30 s; their logs: ' + str(out / 'logs'))
             time.sleep(GRAPH_SETTLE)
             plant = launch.start('plant', NODE_MODULES['plant'], ros_args)
         start = time.monotonic()
+        label = 'composed' if composed else 'plant'
         while plant.poll() is None:
-            dead = [d for d in launch.dead() if d[0] != 'plant']
-            if dead:
-                label, code = dead[0]
-                raise ExperimentError(f'node {label} died (exit {code}): '
-                                      f'{launch.log_tail(label, 3)}')
+            launch.check(ignore=(label,))
             if time.monotonic() - start > wall_limit:
                 raise ExperimentError(f'the run did not finish within {wall_limit:.0f} s')
-            _progress(monitor.sim_time / scen.duration)
+            bar.update(min(monitor.sim_time, scen.duration) - bar.n)
             monitor.spin(0.2)
         if plant.returncode != 0:
-            label = 'composed' if composed else 'plant'
-            raise ExperimentError(f'{label} exited with {plant.returncode}: '
-                                  f'{launch.log_tail(label, 3)}')
+            launch.check()
+        bar.update(scen.duration - bar.n)
         monitor.spin(0.5)
     finally:
+        bar.close()
         launch.stop()
         monitor.close()
-        _progress(1.0)
     data = read_bag(out / 'bag')
     summary = run_summary(ground_truth_columns(data), bag_metrics(data), monitor.fell, kind,
                           estimator, scen.duration, preset_.period)
-    summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts)
+    summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts,
+                   provenance=provenance())
     (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
     from ..recording.figures import write_figures
     write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])

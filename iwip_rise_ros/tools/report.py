@@ -7,6 +7,8 @@ and e = theta1), E_tau, peak torque, torque total variation and settling time, c
 With ``--baseline`` every other bag gets the paper's improvement percentage
 100 (baseline - value) / baseline (``metrics.improvement``). ``--json`` prints, ``--csv``
 writes the same numbers; ``--figures DIR`` writes the PNGs of ``figures.write_figures``.
+The JSON names the code that made the report (``provenance``) and, for each bag of ours,
+the code that recorded it (``recorded_by``, from the bag's custom data; null otherwise).
 """
 import csv
 import json
@@ -16,6 +18,7 @@ from pathlib import Path
 from .summary import json_ready
 from ..core.metrics import improvement
 from ..recording.bags import bag_metrics, read_bag
+from ..recording.provenance import provenance
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
 INDICES = (('rmse', 'RMSE'), ('ise', 'ISE'), ('iae', 'IAE'))
@@ -95,7 +98,8 @@ def build_report(paths, window=None, baseline=None) -> dict:
                              f'[{window[0]:g}, {window[1]:g}] s')
         data.append(bag)
         runs.append({'label': label, 'path': str(path), 'storage': bag.storage,
-                     'messages': bag.counts, 'metrics': metrics})
+                     'messages': bag.counts, 'metrics': metrics,
+                     'recorded_by': bag.provenance})
     base_label = None
     if baseline is not None:
         index = [p.resolve() for p in paths].index(Path(baseline).resolve())
@@ -104,7 +108,7 @@ def build_report(paths, window=None, baseline=None) -> dict:
             if run['label'] != base_label:
                 run['improvement'] = improvements(runs[index]['metrics'], run['metrics'])
     return {'window': list(window) if window else None, 'baseline': base_label,
-            'runs': runs, 'data': data}
+            'runs': runs, 'provenance': provenance(), 'data': data}
 
 
 def _cell(value) -> str:

@@ -4,21 +4,25 @@
 Every case runs as ``iwip experiment --composed`` (plant, differentiator and controller as
 nodes on one executor, lockstep, recorded by ``bag_recorder``); metrics are read back from
 the bags. The sensitivity sweeps use the offline simulator (same core, no ROS) to stay
-within the time budget. Writes ``docs/reproduction.md`` and its figures.
+within the time budget. Writes ``docs/reproduction.md`` and its figures, with the
+provenance of the code that made them. Earlier runs and figures are replaced only with
+``--force``.
 """
 from dataclasses import dataclass, replace
 import json
 import math
 from pathlib import Path
 import shutil
-import sys
 import time
 
+from . import progress
+from .summary import json_ready
 from ..core.disturbances import Sum
 from ..core.metrics import improvement
 from ..core.presets import CONTROLLER_PRESETS
 from ..core.scenarios import scenario
 from ..core.simulation import simulate
+from ..recording.provenance import describe, provenance
 
 # Table 3, 4, 6, 7 of the paper, as printed.
 PAPER = {
@@ -74,26 +78,34 @@ def cases(quick: bool = False) -> list:
     return out
 
 
+def existing_outputs(selected, runs_dir: Path, doc: Path) -> list:
+    """Return the run directories and figure folders a reproduction would replace."""
+    paths = [runs_dir / case.name for case in selected]
+    paths += [doc.parent / 'figures' / table for table in sorted({c.table for c in selected})]
+    return [path for path in paths if path.exists()]
+
+
 def run_cases(selected, runs_dir: Path, quick: bool) -> dict:
-    """Run each case through the ROS nodes; return {case name: summary}."""
+    """Run each case through the ROS nodes (replacing earlier runs); {case name: summary}."""
     from .experiment import ExperimentError, run_experiment
     results = {}
-    for i, case in enumerate(selected, 1):
-        out = runs_dir / case.name
-        if out.exists():
-            shutil.rmtree(out)
-        duration = QUICK_DURATION.get(case.scenario) if quick else None
-        start = time.monotonic()
-        try:
-            summary = run_experiment(out, preset=case.preset, estimator=case.estimator,
-                                     scenario_name=case.scenario, duration=duration,
-                                     composed=True)
-        except ExperimentError as exc:
-            summary = {'error': str(exc), 'fell': True}
-        results[case.name] = summary
-        print(f'[{i}/{len(selected)}] {case.name}: '
-              f'{"fell" if summary.get("fell") else "up"} '
-              f'({time.monotonic() - start:.0f} s)', file=sys.stderr)
+    with progress.bar(len(selected), 'reproduce', unit='run') as bar:
+        for case in selected:
+            out = runs_dir / case.name
+            if out.exists():
+                shutil.rmtree(out)  # run() refused unless --force
+            duration = QUICK_DURATION.get(case.scenario) if quick else None
+            start = time.monotonic()
+            try:
+                summary = run_experiment(out, preset=case.preset, estimator=case.estimator,
+                                         scenario_name=case.scenario, duration=duration,
+                                         composed=True, show_progress=False)
+            except ExperimentError as exc:
+                summary = {'error': str(exc), 'fell': True}
+            results[case.name] = summary
+            progress.note(f'{case.name}: {"fell" if summary.get("fell") else "up"} '
+                          f'({time.monotonic() - start:.0f} s)')
+            bar.update()
     return results
 
 
@@ -259,7 +271,7 @@ def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading)
               for c in chosen]
     out = fig_dir / table
     if out.exists():
-        shutil.rmtree(out)
+        shutil.rmtree(out)  # run() refused unless --force
     paths = write_figures([read_bag(runs_dir / c.name / 'bag') for c in chosen], out,
                           labels=labels, zoom=ZOOM[table])
     lines = [f"Analogues of the paper's {FIGURE_OF[table]} (`{reading}` and the SMC):", '']
@@ -275,7 +287,8 @@ def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool
     fig_dir = doc.parent / 'figures'
     fig_dir.mkdir(exist_ok=True)
     parts = [INTRO.format(mode='quick (short runs, fewer readings)' if quick else 'full',
-                          minutes=seconds / 60.0)]
+                          minutes=seconds / 60.0),
+             f'**Code.** {describe()}.', '']
     titles = {'table3': 'Table 3: scenario 1, +20 % on I0 and m0 (simulation, true state)',
               'table4': 'Table 4: scenario 2, sawtooth and sinusoid (simulation, true state)',
               'table6': 'Table 6: experiment-analog scenario 1 (noise, encoder, '
@@ -326,25 +339,41 @@ def add_arguments(parser):
     parser.add_argument('--quick', action='store_true', help='short runs, fewer readings')
     parser.add_argument('--runs', default='runs/reproduce', help='where the bags go')
     parser.add_argument('--doc', default='docs/reproduction.md', help='report to write')
-    parser.add_argument('--json', help='also write all summaries to this JSON file')
+    parser.add_argument('--json-out', metavar='FILE',
+                        help='also write all summaries to FILE (what --reuse reads)')
     parser.add_argument('--reuse', action='store_true',
-                        help='rewrite the report from the --json file of an earlier run')
+                        help='rewrite the report from the --json-out FILE of an earlier run')
+    parser.add_argument('--json', action='store_true',
+                        help='print one JSON object: report path, seconds, provenance, runs')
+    parser.add_argument('--force', action='store_true',
+                        help='replace the runs and figures of an earlier reproduction')
 
 
 def run(args) -> int:
     """Run the reproduction and write the report."""
     start = time.monotonic()
     selected = cases(args.quick)
+    runs_dir, doc = Path(args.runs), Path(args.doc)
+    if args.reuse and not (args.json_out and Path(args.json_out).is_file()):
+        raise ValueError('--reuse needs the --json-out FILE of an earlier run')
+    existing = existing_outputs(selected, runs_dir, doc)
+    if args.reuse:  # the runs are read, only the figures are replaced
+        existing = [path for path in existing if path.parent != runs_dir]
+    if existing and not args.force:
+        raise ValueError(f'{existing[0]} exists (and {len(existing) - 1} more outputs of an '
+                         'earlier reproduction); give --force to replace them')
     if args.reuse:
-        if not args.json or not Path(args.json).is_file():
-            raise ValueError('--reuse needs the --json file of an earlier run')
-        saved = json.loads(Path(args.json).read_text())
+        saved = json.loads(Path(args.json_out).read_text())
         results, seconds = saved['runs'], saved['seconds']
     else:
-        results = run_cases(selected, Path(args.runs), args.quick)
+        results = run_cases(selected, runs_dir, args.quick)
         seconds = time.monotonic() - start
-    if args.json and not args.reuse:
-        Path(args.json).write_text(json.dumps({'seconds': seconds, 'runs': results}, indent=1))
-    write_report(Path(args.doc), selected, results, Path(args.runs), args.quick, seconds)
-    print(f'wrote {args.doc} ({time.monotonic() - start:.0f} s)')
+    out = {'doc': str(doc), 'seconds': seconds, 'provenance': provenance(), 'runs': results}
+    if args.json_out and not args.reuse:
+        Path(args.json_out).write_text(json.dumps(json_ready(out), indent=1))
+    write_report(doc, selected, results, runs_dir, args.quick, seconds)
+    if args.json:
+        print(json.dumps(json_ready(out)))
+    else:
+        print(f'wrote {doc} ({time.monotonic() - start:.0f} s)')
     return 0

@@ -7,6 +7,7 @@ from .summary import format_table, json_ready
 from ..core.controllers import RiseController
 from ..core.differentiators import ESTIMATORS
 from ..core.simulation import build_run, CONTROLLERS, CSV_COLUMNS, run_closed_loop, run_summary
+from ..recording.provenance import provenance
 
 
 def add_arguments(parser):
@@ -53,6 +54,7 @@ def run(args) -> int:
             rows = zip(*(result.columns[name] for name in CSV_COLUMNS))
             writer.writerows([f'{v:.10g}' for v in row] for row in rows)
     if args.json:
+        out['provenance'] = provenance()
         json.dump(json_ready(out), sys.stdout)
         print()
     else:

@@ -1,11 +1,21 @@
-"""``iwip tune``: automatic gain tuning on the offline simulator (core.tuning)."""
+"""
+``iwip tune``: automatic gain tuning on the offline simulator (core.tuning).
+
+It prints a params file of the best gains (``<kind>_controller: ros__parameters:``, for
+``--ros-args --params-file`` or ``iwip experiment --params-file``), the before/after
+metrics as comments; ``--json`` prints one JSON object instead.
+"""
 import dataclasses
 import json
 import sys
 
+from . import progress
+from .config_files import gain_parameters
+from .summary import json_ready
 from ..core.differentiators import ESTIMATORS
 from ..core.tuning import (make_problem, METRICS, parse_bounds, parse_changes, parse_runs,
                            split_list, TUNABLE, tune, TuningResult)
+from ..recording.provenance import describe, provenance
 
 
 def add_arguments(parser):
@@ -49,19 +59,24 @@ def _tuned_values(result: TuningResult) -> dict:
     return {n: getattr(result.best, n) for n in result.problem.names}
 
 
+def _yaml_value(value) -> str:
+    """Write a value as YAML of its ROS type: a double always has a point (5.0, not 5)."""
+    return str(value).lower() if isinstance(value, bool) else repr(float(value))
+
+
 def format_result(result: TuningResult) -> str:
-    """Format the best gains as a YAML block and the before/after metrics as comments."""
+    """Format the best gains as a params file, the before/after metrics as comments."""
     p = result.problem
     runs = ','.join(_labels(p.runs))
     start = p.preset + ''.join(f', {n}={v}' for n, v in p.changes)
     lines = [f'# iwip tune: {p.kind} from {start}, {p.metric} over {runs}, '
              f'{len(result.history)} evaluations',
              f'# search objective {result.objective_start:.6g} -> {result.objective_best:.6g}',
-             f'kind: {p.kind}', 'gains:']
-    for name, value in dataclasses.asdict(result.best).items():
-        text = str(value).lower() if isinstance(value, bool) else f'{value:.6g}'
+             f'# {describe()}',
+             f'{p.kind}_controller:', '  ros__parameters:']
+    for name, value in gain_parameters(result.best).items():
         mark = '  # tuned' if name in p.names else ''
-        lines.append(f'  {name}: {text}{mark}')
+        lines.append(f'    {name}: {_yaml_value(value)}{mark}')
     lines.append(f"# {'run':<22}{'':>7}{'trk IAE':>10}{'trk ISE':>10}{'th1 IAE':>10}"
                  f"{'E_tau':>9}{'peak':>7}{'TV':>9}  fell")
     for label in result.before:
@@ -82,15 +97,17 @@ def run(args) -> int:
                            args.tv_weight, args.search_duration, args.search_period,
                            parse_changes(args.set, args.controller, args.preset))
     checks = parse_runs(split_list(args.check or ''), args.estimator)
-    result = tune(problem, args.budget, args.seed, checks)
+    with progress.bar(args.budget, 'tune', unit='sim') as bar:
+        result = tune(problem, args.budget, args.seed, checks, on_evaluation=bar.update)
     if args.json:
-        json.dump({'controller': problem.kind, 'preset': problem.preset,
-                   'changes': dict(problem.changes), 'metric': problem.metric,
-                   'runs': _labels(problem.runs),
-                   'evaluations': len(result.history), 'objective_start': result.objective_start,
-                   'objective_best': result.objective_best, 'tuned': _tuned_values(result),
-                   'gains': dataclasses.asdict(result.best), 'before': result.before,
-                   'after': result.after}, sys.stdout)
+        out = {'controller': problem.kind, 'preset': problem.preset,
+               'changes': dict(problem.changes), 'metric': problem.metric,
+               'runs': _labels(problem.runs), 'evaluations': len(result.history),
+               'objective_start': result.objective_start,
+               'objective_best': result.objective_best, 'tuned': _tuned_values(result),
+               'gains': dataclasses.asdict(result.best), 'before': result.before,
+               'after': result.after, 'provenance': provenance()}
+        json.dump(json_ready(out), sys.stdout, allow_nan=False)
         print()
     else:
         print(format_result(result))
