@@ -1,8 +1,11 @@
 """``iwip reproduce --quick`` over the ROS nodes: the paper's qualitative findings."""
 import json
+import os
+import re
 import subprocess
 import sys
 
+from iwip_rise_ros.recording.provenance import describe, provenance
 from iwip_rise_ros.tools.reproduce import cases, finding
 import pytest
 
@@ -13,16 +16,19 @@ def reproduction(tmp_path_factory):
     doc, results = tmp / 'reproduction.md', tmp / 'results.json'
     proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'reproduce', '--quick',
                            '--runs', str(tmp / 'runs'), '--doc', str(doc), '--json-out',
-                           str(results)], capture_output=True, text=True, timeout=1500)
+                           str(results), '--json'], capture_output=True, text=True,
+                          timeout=1500, env=dict(os.environ, IWIP_PROGRESS='1'))
     assert proc.returncode == 0, proc.stderr[-2000:]
-    return doc.read_text(), json.loads(results.read_text())['runs'], cases(quick=True)
+    saved = json.loads(results.read_text())
+    assert json.loads(proc.stdout) == saved  # --json prints what --json-out wrote
+    return doc.read_text(), saved['runs'], cases(quick=True), proc.stderr
 
 
 @pytest.mark.parametrize('table', ['table3', 'table4'])
 @pytest.mark.parametrize('key', ['iae', 'ise'])
 def test_rise_beats_the_paper_like_smc(reproduction, table, key):
     """Table 3 (+20 %) and Table 4 (disturbances), with the tau = u reading of Table 2."""
-    _, results, selected = reproduction
+    _, results, selected, _ = reproduction
     result = finding(results, selected, table, key, ('smc', 'smc-paper-like'),
                      ('rise', 'table2-tau-u'))
     assert result['holds'], result
@@ -31,17 +37,26 @@ def test_rise_beats_the_paper_like_smc(reproduction, table, key):
 @pytest.mark.parametrize('key', ['e_tau', 'torque_tv'])
 def test_levant_beats_the_finite_difference_under_noise(reproduction, key):
     """Table 6 analog, preset table2-theta0: Levant lowers E_tau and the torque variation."""
-    _, results, selected = reproduction
+    _, results, selected, _ = reproduction
     result = finding(results, selected, 'table6', key, ('rise-fd', 'table2-theta0'),
                      ('rise-levant', 'table2-theta0'))
     assert result['holds'], result
 
 
 def test_report_sets_every_table_beside_the_paper(reproduction):
-    doc, results, selected = reproduction
+    doc, results, selected, _ = reproduction
     for title in ('Table 3', 'Table 4', 'Table 6', 'Table 7', 'Errata'):
         assert title in doc
     assert doc.count('| IAE |') >= 4 and '![' in doc
     assert 'holds vs well-tuned SMC' in doc
     assert set(results) == {c.name for c in selected}
     assert all('metrics' in s for s in results.values() if not s.get('fell'))
+
+
+def test_report_and_results_record_the_code_and_the_bar_ends_its_line(reproduction):
+    doc, results, selected, stderr = reproduction
+    assert f'**Code.** {describe()}.' in doc
+    assert all(s['provenance'] == provenance() for s in results.values() if 'metrics' in s)
+    last = re.split('[\r\n]', stderr.rstrip('\n'))[-1]
+    n = len(selected)
+    assert re.match(rf'reproduce: 100%\|.*\| {n}/{n} \[[\d:]+<', last), last
