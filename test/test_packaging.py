@@ -1,0 +1,57 @@
+"""package.xml and setup.py declare every package the code imports."""
+import ast
+import importlib.metadata
+from pathlib import Path
+import re
+import sys
+import xml.etree.ElementTree as ElementTree
+
+REPO = Path(__file__).resolve().parent.parent
+# Keys of ros/rosdistro rosdep/python.yaml for the Python libraries the package.xml names.
+ROSDEP_PYTHON = {'python3-matplotlib': 'matplotlib', 'python3-numpy': 'numpy',
+                 'python3-rosbags-pip': 'rosbags', 'python3-tqdm': 'tqdm',
+                 'python3-yaml': 'pyyaml'}
+
+
+def imported_top_levels() -> set:
+    """Return the top-level module names imported anywhere in the package (lazy ones too)."""
+    names = set()
+    for path in (REPO / 'iwip_rise_ros').rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names.update(alias.name.split('.')[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names.add(node.module.split('.')[0])
+    return names - {'iwip_rise_ros'} - set(sys.stdlib_module_names)
+
+
+def exec_depends() -> set:
+    root = ElementTree.parse(REPO / 'package.xml').getroot()
+    return {e.text.strip() for e in root.iter('exec_depend')}
+
+
+def install_requires() -> set:
+    text = (REPO / 'setup.py').read_text()
+    block = re.search(r'install_requires=\[([^\]]*)\]', text).group(1)
+    return {re.split('[<>=]', item)[0].lower() for item in re.findall(r"'([^']+)'", block)}
+
+
+def test_every_ros_package_imported_is_an_exec_depend():
+    ros = {name for name in imported_top_levels()
+           if name == 'rclpy' or name.endswith(('_msgs', '_interfaces'))}
+    assert {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'rosgraph_msgs'} <= ros
+    assert ros <= exec_depends(), ros - exec_depends()
+    assert {'lifecycle_msgs', 'diagnostic_msgs'} <= exec_depends()
+
+
+def test_every_other_import_is_in_install_requires_and_rosdep():
+    """Non-ROS imports map to install_requires; each has a rosdep key, or mcap none."""
+    ros = exec_depends()
+    others = {name for name in imported_top_levels() if name not in ros}
+    dists = importlib.metadata.packages_distributions()
+    needed = {dists[name][0].lower() for name in others}
+    assert needed == install_requires(), (needed, install_requires())
+    keys = {key for key in ros if key.startswith('python3-')}
+    assert set(ROSDEP_PYTHON) == keys
+    assert needed - set(ROSDEP_PYTHON.values()) == {'mcap'}  # no rosdep key: README's pip line
+    assert 'ament_copyright' not in (REPO / 'package.xml').read_text()
