@@ -374,6 +374,8 @@ def recover(bagdir) -> dict:
     Every complete chunk is kept. The rebuilt ``<dir>.mcap`` and ``metadata.yaml`` go in
     ``bagdir``; the original files are kept with a ``.truncated`` suffix. Returns the
     message count of each topic. Raises ``BagError`` when there is nothing to recover.
+    The provenance in the rebuilt bag is that of the recovering code: the recording's was
+    lost with its metadata.
     """
     from mcap.records import Channel, Message, Schema
     from rosbags.rosbag2.metadata import parse_qos
