@@ -11,6 +11,8 @@ out-of-range gains raise ``ValueError``; no torque is produced from them.
 from dataclasses import dataclass, fields
 import math
 
+import numpy as np
+
 from .model import LumpedParams, NOMINAL
 
 
@@ -41,6 +43,7 @@ def desired_trajectory(theta1: float, theta1_dot: float, wheel_speed: float,
     theta1d = -atan(z1) (eq. 37) with theta1d' = -m0 g sin(theta1) / (1 + z1^2).
 
     Eq. 38 lacks the minus sign; theta1d'' follows from z1' = m0 g sin(theta1) (eq. 34).
+    The arctangent is numpy's, as in core.batch and metrics.tracking_reference.
     """
     z1 = (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
     q = 1.0 + z1 * z1
@@ -48,7 +51,7 @@ def desired_trajectory(theta1: float, theta1_dot: float, wheel_speed: float,
     s = math.sin(theta1)
     d1 = -mg * s / q
     d2 = -mg * math.cos(theta1) * theta1_dot / q + 2.0 * mg * mg * z1 * s * s / (q * q)
-    return DesiredTrajectory(-math.atan(z1), d1, d2, z1)
+    return DesiredTrajectory(-float(np.arctan(z1)), d1, d2, z1)
 
 
 def _check_estimate(estimate, dt: float) -> tuple:

@@ -7,6 +7,8 @@ Every estimator has ``reset(initial=None)`` and ``update(sample, dt)`` returning
 """
 import math
 
+import numpy as np
+
 LEVANT_SCHEMES = ('euler', 'taylor', 'implicit')
 
 
@@ -17,9 +19,14 @@ def _check_input(sample: float, dt: float):
         raise ValueError(f'dt must be finite and > 0, got {dt!r}')
 
 
+def _pow(x: float, p: float) -> float:
+    """x^p with numpy's power, so that core.batch (numpy arrays) computes the same bits."""
+    return float(np.power(x, p))
+
+
 def _spow(x: float, p: float) -> float:
     """Signed power |x|^p sgn(x)."""
-    return math.copysign(abs(x) ** p, x) if x != 0.0 else 0.0
+    return math.copysign(_pow(abs(x), p), x) if x != 0.0 else 0.0
 
 
 def _sgn(x: float) -> float:
@@ -28,7 +35,7 @@ def _sgn(x: float) -> float:
 
 def _positive_cubic_root(a: float, b: float, c: float) -> float:
     """Return the root x >= 0 of x^3 + a x^2 + b x = c, a, b >= 0, c > 0 (Newton, monotone)."""
-    x = min(c ** (1 / 3), c / b if b > 0.0 else math.inf,
+    x = min(_pow(c, 1 / 3), c / b if b > 0.0 else math.inf,
             math.sqrt(c / a) if a > 0.0 else math.inf)
     for _ in range(60):
         f = ((x + a) * x + b) * x - c
@@ -117,7 +124,7 @@ class LevantDifferentiator:
             # x = |sigma|^(1/3): x^3 + a x^2 + b x = |p| - c3, unique positive root.
             a = h * k0 * big_l ** (1 / 3)
             b = h * h * k1 * big_l ** (2 / 3)
-            sigma = s * _positive_cubic_root(a, b, abs(p) - c3) ** 3
+            sigma = s * _pow(_positive_cubic_root(a, b, abs(p) - c3), 3.0)
         z2n = z2 - h * k2 * big_l * s
         z1n = z1 + h * (z2n - k1 * big_l ** (2 / 3) * _spow(sigma, 1 / 3))
         z0n = f + sigma

@@ -16,6 +16,9 @@ class Scenario:
 
     theta0: float = 0.2
     uncertainty: float = 0.0          # on both I0 and m0 of the plant, as a fraction
+    uncertainty_I0: float = 0.0       # added to uncertainty for I0 only
+    uncertainty_m0: float = 0.0       # added to uncertainty for m0 only
+    actuation_delay: int = 0          # whole control periods between command and torque
     disturbance: object = field(default_factory=NoDisturbance)
     added_mass: AddedMass = field(default_factory=AddedMass)
     noise_std: float = 0.0
@@ -23,6 +26,11 @@ class Scenario:
     duration: float = 10.0
     theta1_hat0: float = None         # initial estimate of theta1 (Table 5: 0.16)
     doc: str = ''
+
+    @property
+    def plant_uncertainty(self) -> tuple:
+        """(dI0, dm0) of the plant: ``uncertainty`` plus the per-parameter terms."""
+        return (self.uncertainty + self.uncertainty_I0, self.uncertainty + self.uncertainty_m0)
 
     def with_overrides(self, **changes) -> 'Scenario':
         """Return a copy with some fields replaced (None values are ignored)."""
@@ -58,3 +66,26 @@ def scenario(name: str) -> Scenario:
     if name not in SCENARIOS:
         raise ValueError(f'unknown scenario {name!r}; choose one of {sorted(SCENARIOS)}')
     return SCENARIOS[name]
+
+
+def scenario_parameters(scen: Scenario) -> dict:
+    """Plant node parameters reproducing a :class:`Scenario` (disturbances it knows)."""
+    values = {'theta0': scen.theta0, 'uncertainty': scen.uncertainty,
+              'uncertainty_I0': scen.uncertainty_I0, 'uncertainty_m0': scen.uncertainty_m0,
+              'actuation_delay': scen.actuation_delay,
+              'noise_std': scen.noise_std, 'encoder_cpr': scen.encoder_cpr,
+              'duration': scen.duration}
+    parts = scen.disturbance.parts if isinstance(scen.disturbance, Sum) \
+        else (scen.disturbance,)
+    for part in parts:
+        if isinstance(part, Sawtooth):
+            values.update(sawtooth_amplitude=part.amplitude, sawtooth_start=part.start,
+                          sawtooth_duration=part.duration, sawtooth_period=part.period)
+        elif isinstance(part, BiasedSine):
+            values.update(sine_offset=part.offset, sine_amplitude=part.amplitude,
+                          sine_omega=part.omega, sine_start=part.start, sine_end=part.end)
+    mass = scen.added_mass
+    if mass.mass > 0.0:
+        values.update(added_mass=mass.mass, added_mass_arm=mass.arm,
+                      added_mass_intervals=tuple(v for pair in mass.intervals for v in pair))
+    return values

@@ -22,6 +22,11 @@ class SensorModel:
         self.encoder_cpr = int(encoder_cpr)
         self._rng = np.random.default_rng(seed)
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The noise generator: two normal draws per measurement when noise_std > 0."""
+        return self._rng
+
     def quantise(self, angle: float) -> float:
         """Round ``angle`` to the encoder's resolution."""
         if self.encoder_cpr == 0:

@@ -80,8 +80,9 @@ def build_run(controller=None, preset=None, estimator='levant', levant='standard
     """
     Build (plant, estimator, controller, scenario, period, preset name) for one run.
 
-    ``overrides`` replace Scenario fields (theta0, uncertainty, noise_std, encoder_cpr,
-    duration); None values keep the scenario's.
+    ``overrides`` replace Scenario fields (theta0, uncertainty, uncertainty_I0,
+    uncertainty_m0, actuation_delay, noise_std, encoder_cpr, duration); None values keep
+    the scenario's.
     """
     kind, preset_name, preset_ = resolve_controller(controller, preset)
     scen = scenario(scenario_name).with_overrides(**overrides)
@@ -89,9 +90,10 @@ def build_run(controller=None, preset=None, estimator='levant', levant='standard
     if not (math.isfinite(period) and period > 0.0):
         raise ValueError(f'--period must be > 0, got {period!r}')
     sensor = SensorModel(scen.noise_std, scen.encoder_cpr, seed)
-    plant = Plant(scen.theta0, uncertainty=(scen.uncertainty, scen.uncertainty),
+    plant = Plant(scen.theta0, uncertainty=scen.plant_uncertainty,
                   disturbance=scen.disturbance, added_mass=scen.added_mass, sensor=sensor,
-                  torque_limit=preset_.gains.torque_limit)
+                  torque_limit=preset_.gains.torque_limit,
+                  actuation_delay=scen.actuation_delay)
     est = None
     if estimator != 'true':
         lev = levant_preset(levant)

@@ -22,11 +22,8 @@ from .parameters import ParameterTable, Spec
 from .runtime import run_nodes
 from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
                                JOINTS, SUBSCRIPTION_DEPTH)
-from ..core.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
-from ..core.model import IwipParams, LumpedParams
-from ..core.plant import Plant
-from ..core.scenarios import Scenario
-from ..core.sensor import SensorModel
+from ..core.model import IwipParams
+from ..core.plant import build_plant
 
 MODES = ('realtime', 'lockstep')
 HANDSHAKE_PERIOD = 0.1   # s (wall): sample 0 is repeated this often until it is answered
@@ -49,6 +46,12 @@ SPECS = _physical_specs() + [
          read_only=True),
     Spec('uncertainty', 0.0, "fraction added to the plant's I0 and m0, scenario 1 "
          '(the controllers keep the nominal values).', -0.9, 10.0, read_only=True),
+    Spec('uncertainty_I0', 0.0, "fraction added to uncertainty for the plant's I0 only: "
+         'I0 (1 + uncertainty + uncertainty_I0).', -0.9, 10.0, read_only=True),
+    Spec('uncertainty_m0', 0.0, "fraction added to uncertainty for the plant's m0 only: "
+         'm0 (1 + uncertainty + uncertainty_m0).', -0.9, 10.0, read_only=True),
+    Spec('actuation_delay', 0, 'whole control periods between an effort and its torque on '
+         'the plant (sim time: exact, deterministic in lockstep).', 0, 1000, read_only=True),
     Spec('noise_std', 0.0, 'Gaussian noise on the measured angles [rad].', 0.0, 1.0,
          read_only=True),
     Spec('encoder_cpr', 0, 'encoder counts per revolution (0: no quantisation).', 0, 1 << 30,
@@ -100,47 +103,6 @@ SPECS = _physical_specs() + [
     Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
          'this (sim time) [s].', 0.0, 3600.0),
 ]
-
-
-def scenario_parameters(scenario: Scenario) -> dict:
-    """Plant parameters reproducing a core :class:`Scenario` (disturbances it knows)."""
-    values = {'theta0': scenario.theta0, 'uncertainty': scenario.uncertainty,
-              'noise_std': scenario.noise_std, 'encoder_cpr': scenario.encoder_cpr,
-              'duration': scenario.duration}
-    parts = scenario.disturbance.parts if isinstance(scenario.disturbance, Sum) \
-        else (scenario.disturbance,)
-    for part in parts:
-        if isinstance(part, Sawtooth):
-            values.update(sawtooth_amplitude=part.amplitude, sawtooth_start=part.start,
-                          sawtooth_duration=part.duration, sawtooth_period=part.period)
-        elif isinstance(part, BiasedSine):
-            values.update(sine_offset=part.offset, sine_amplitude=part.amplitude,
-                          sine_omega=part.omega, sine_start=part.start, sine_end=part.end)
-    mass = scenario.added_mass
-    if mass.mass > 0.0:
-        values.update(added_mass=mass.mass, added_mass_arm=mass.arm,
-                      added_mass_intervals=tuple(v for pair in mass.intervals for v in pair))
-    return values
-
-
-def build_plant(v: dict) -> Plant:
-    """Build a core Plant from a full set of plant parameter values (ValueError if invalid)."""
-    flat = v['added_mass_intervals']
-    if len(flat) % 2:
-        raise ValueError('added_mass_intervals needs [start, end] pairs')
-    disturbance = Sum((
-        Sawtooth(v['sawtooth_amplitude'], v['sawtooth_start'], v['sawtooth_duration'],
-                 v['sawtooth_period']),
-        BiasedSine(v['sine_offset'], v['sine_amplitude'], v['sine_omega'], v['sine_start'],
-                   v['sine_end'])))
-    physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
-    return Plant(
-        theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),
-        uncertainty=(v['uncertainty'], v['uncertainty']), disturbance=disturbance,
-        added_mass=AddedMass(v['added_mass'], v['added_mass_arm'],
-                             tuple(zip(flat[0::2], flat[1::2]))),
-        sensor=SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
-        torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'])
 
 
 class PlantNode(Node):

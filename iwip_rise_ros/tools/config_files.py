@@ -12,7 +12,7 @@ import textwrap
 import yaml
 
 from ..core.presets import CONTROLLER_PRESETS, LEVANT_PRESETS
-from ..core.scenarios import SCENARIOS
+from ..core.scenarios import scenario_parameters, SCENARIOS
 from ..nodes import controller, differentiator, plant
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
@@ -71,7 +71,7 @@ def expected_config_files() -> dict:
             f'Controller preset {name} (presets.py), for a {preset.period * 1e3:g} ms '
             f'period (plant and controller rate {1.0 / preset.period:g} Hz): {preset.doc}')
     for name, scen in SCENARIOS.items():
-        files[f'scenario-{name}.yaml'] = _file('plant', plant.scenario_parameters(scen),
+        files[f'scenario-{name}.yaml'] = _file('plant', scenario_parameters(scen),
                                                f'Scenario {name} (scenarios.py): {scen.doc}')
     for name, preset in LEVANT_PRESETS.items():
         files[f'levant-{name}.yaml'] = _file('levant_differentiator', levant_parameters(preset),

@@ -74,7 +74,7 @@ def parse_override(text: str) -> tuple:
 
 def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_path) -> dict:
     """Parameters of every node of the run, by node name (``ros__parameters`` content)."""
-    from ..nodes.plant import scenario_parameters
+    from ..core.scenarios import scenario_parameters
     plant = scenario_parameters(scen)
     plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
                  torque_limit=float(preset.gains.torque_limit),

@@ -24,10 +24,25 @@ def add_arguments(parser):
     parser.add_argument('--noise-std', type=float, help='angle noise std [rad]')
     parser.add_argument('--encoder-cpr', type=int, help='encoder counts per revolution')
     parser.add_argument('--uncertainty', type=float, help='plant I0 and m0 error, fraction')
+    parser.add_argument('--uncertainty-I0', type=float, dest='uncertainty_I0',
+                        help='plant I0 error added to --uncertainty, fraction')
+    parser.add_argument('--uncertainty-m0', type=float, dest='uncertainty_m0',
+                        help='plant m0 error added to --uncertainty, fraction')
+    parser.add_argument('--actuation-delay', type=int,
+                        help='whole control periods between command and torque (default 0)')
     parser.add_argument('--theta0', type=float, help='initial pendulum angle [rad]')
     parser.add_argument('--seed', type=int, default=0, help='noise seed')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--csv', metavar='FILE', help='write one row per control period')
+
+
+SCENARIO_FLAGS = ('theta0', 'uncertainty', 'uncertainty_I0', 'uncertainty_m0',
+                  'actuation_delay', 'noise_std', 'encoder_cpr', 'duration')
+
+
+def sim_overrides(args) -> dict:
+    """Scenario overrides given by the flags (None: the scenario's value)."""
+    return {name: getattr(args, name) for name in SCENARIO_FLAGS}
 
 
 def run(args) -> int:
@@ -40,8 +55,7 @@ def run(args) -> int:
             raise ValueError(f'--csv {args.csv}: {exc.strerror}') from None
     plant, estimator, controller, scen, period, _ = build_run(
         args.controller, args.preset, args.estimator, args.levant_preset, args.scenario,
-        args.seed, args.period, theta0=args.theta0, uncertainty=args.uncertainty,
-        noise_std=args.noise_std, encoder_cpr=args.encoder_cpr, duration=args.duration)
+        args.seed, args.period, **sim_overrides(args))
     kind = 'rise' if isinstance(controller, RiseController) else 'smc'
     result = run_closed_loop(plant, estimator, controller, scen.duration, period)
     out = run_summary(result.columns, result.metrics(), result.fell, kind, args.estimator,
