@@ -3,4 +3,5 @@ import sys
 
 from iwip_rise_ros.tools.cli import main
 
-sys.exit(main())
+if __name__ == '__main__':   # not when a spawned worker process (Dask) re-imports it
+    sys.exit(main())

@@ -15,6 +15,8 @@ COMMANDS = {
     'recover': ('iwip_rise_ros.tools.recover', 'rebuild a readable bag from a killed recording'),
     'reproduce': ('iwip_rise_ros.tools.reproduce', "reproduce the paper's tables and figures"),
     'tune': ('iwip_rise_ros.tools.tune', 'automatic gain tuning on the offline simulator'),
+    'sweep': ('iwip_rise_ros.tools.sweep', 'many closed loops over grids or Monte Carlo'),
+    'robustness': ('iwip_rise_ros.tools.robustness', 'robustness maps: docs/robustness.md'),
 }
 
 

@@ -9,8 +9,8 @@ from ..core.differentiators import ESTIMATORS
 from ..core.simulation import build_run, CONTROLLERS, CSV_COLUMNS, run_closed_loop, run_summary
 
 
-def add_arguments(parser):
-    """Declare the flags of ``iwip sim``."""
+def add_run_arguments(parser):
+    """Declare the flags that set up a run (shared with ``iwip sweep``)."""
     parser.add_argument('--controller', choices=sorted(CONTROLLERS),
                         help="default: the preset's kind, else rise")
     parser.add_argument('--estimator', default='levant', choices=ESTIMATORS + ('true',),
@@ -32,6 +32,11 @@ def add_arguments(parser):
                         help='whole control periods between command and torque (default 0)')
     parser.add_argument('--theta0', type=float, help='initial pendulum angle [rad]')
     parser.add_argument('--seed', type=int, default=0, help='noise seed')
+
+
+def add_arguments(parser):
+    """Declare the flags of ``iwip sim``."""
+    add_run_arguments(parser)
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--csv', metavar='FILE', help='write one row per control period')
 

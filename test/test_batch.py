@@ -1,0 +1,148 @@
+"""The batch engine (core/batch.py) against the scalar one (core/simulation.py)."""
+import math
+
+from iwip_rise_ros.core import batch
+from iwip_rise_ros.core.plant import Plant
+from iwip_rise_ros.core.simulation import simulate
+import numpy as np
+import pytest
+
+ESTIMATORS = ('true', 'levant', 'levant-euler', 'levant-taylor', 'finite-difference')
+
+
+def assert_rows_agree(got: dict, i: int, want: dict, tol: float = 1e-9):
+    for name in batch.COLUMNS:
+        a, b = float(got[name][i]), float(want[name])
+        if math.isnan(b):
+            assert math.isnan(a), (name, a, b)
+        else:
+            assert abs(a - b) <= tol * max(1.0, abs(b)), (name, a, b)
+
+
+def random_overrides(rng, config) -> dict:
+    """A random plant, sensor, estimator and gain set around the base of ``config``."""
+    node = config.controller_node
+    out = {'plant.uncertainty_I0': rng.uniform(-0.5, 1.0),
+           'plant.uncertainty_m0': rng.uniform(-0.5, 1.0),
+           'plant.theta0': rng.uniform(-0.4, 0.4),
+           'plant.noise_std': rng.choice([0.0, 1e-3, 5e-3]),
+           'plant.encoder_cpr': int(rng.choice([0, 1024, 4096])),
+           'plant.seed': int(rng.integers(0, 1000)),
+           'plant.actuation_delay': int(rng.integers(0, 3)),
+           'plant.sawtooth_amplitude': rng.uniform(0.0, 0.5),
+           'plant.sawtooth_start': 0.3, 'plant.sine_offset': rng.uniform(0.0, 0.2),
+           'plant.sine_amplitude': 0.1, 'plant.sine_start': 0.5, 'plant.sine_end': 1.0,
+           'plant.added_mass': rng.choice([0.0, 0.5]), 'plant.rate': rng.choice([1000.0, 500.0])}
+    for name, value in config.values.items():
+        if name.startswith(node + '.') and type(value) is float and 'model_' not in name:
+            if 'torque_limit' not in name:
+                out[name] = value * rng.uniform(0.5, 2.0)
+    if config.estimator.startswith('levant'):
+        out['levant_differentiator.lipschitz'] = 10 ** rng.uniform(3.0, 4.5)
+    return out
+
+
+@pytest.mark.parametrize('kind', ['rise', 'smc'])
+def test_batch_and_scalar_agree_on_random_configurations(kind):
+    # 2 controllers x 5 estimators x 3 random runs = 30 configurations, each with its own
+    # plant, noise seed, encoder, delay, disturbances, gains and L.
+    rng = np.random.default_rng(7 if kind == 'rise' else 8)
+    fell = 0
+    for estimator in ESTIMATORS:
+        scen = 'exp2' if estimator != 'true' else 'sim1-20'
+        config = batch.base_config(controller=kind, estimator=estimator, scenario_name=scen,
+                                   duration=1.5)
+        runs = [config.run_values(random_overrides(rng, config)) for _ in range(3)]
+        got = batch.run_batch(config, runs)
+        for i, values in enumerate(runs):
+            result, period = batch.run_scalar(config, values)
+            assert_rows_agree(got, i, batch.result_row(result, period))
+            fell += result.fell
+    assert got['samples'].min() > 0
+
+
+@pytest.mark.parametrize('flags', [
+    dict(controller='rise', estimator='levant', scenario_name='exp2', duration=2.0),
+    dict(preset='smc-well-tuned', estimator='true', scenario_name='sim2', duration=15.0),
+    dict(preset='rise-tuned', estimator='levant-euler', scenario_name='noisy', seed=4,
+         uncertainty=0.3, duration=2.0),
+])
+def test_unswept_batch_run_is_iwip_sim(flags):
+    want = simulate(**flags)
+    config = batch.base_config(**flags)
+    got = batch.run_batch(config, [config.run_values({})])
+    m = want['metrics']
+    assert bool(got['fell'][0]) == want['fell']
+    assert got['samples'][0] == m['samples']
+    for key in ('tracking', 'theta1'):
+        for name in ('ise', 'iae', 'rmse'):
+            assert got[f'{key}_{name}'][0] == pytest.approx(m[key][name], rel=1e-9)
+    for name in ('e_tau', 'peak_torque', 'torque_tv', 'settling_time'):
+        assert got[name][0] == pytest.approx(m[name], rel=1e-9, nan_ok=True)
+    assert got['final_wheel_speed'][0] == pytest.approx(want['final']['wheel_speed'],
+                                                        rel=1e-9)
+
+
+def test_a_fall_is_marked_at_the_same_sample_in_both_engines():
+    config = batch.base_config(preset='table5-theta0', estimator='levant',
+                               scenario_name='exp1', duration=5.0)
+    runs = [config.run_values({}), config.run_values({'plant.theta0': 0.6,
+                                                      'plant.uncertainty_m0': 1.0})]
+    got = batch.run_batch(config, runs)
+    for i, values in enumerate(runs):
+        result, period = batch.run_scalar(config, values)
+        assert result.fell
+        assert got['fell'][i]
+        assert got['samples'][i] == len(result.columns['t']) < 5000
+        assert got['fall_time'][i] == pytest.approx(result.columns['t'][-1] + period)
+        assert_rows_agree(got, i, batch.result_row(result, period))
+
+
+def test_runs_are_independent_of_how_a_batch_is_split():
+    config = batch.base_config(estimator='levant', scenario_name='exp1', duration=1.0)
+    runs = [config.run_values({'plant.seed': s, 'plant.uncertainty_I0': 0.1 * s})
+            for s in range(6)]
+    whole = batch.run_batch(config, runs)
+    parts = [batch.run_batch(config, runs[:2]), batch.run_batch(config, runs[2:])]
+    for name in batch.COLUMNS:
+        joined = np.concatenate([p[name] for p in parts])
+        np.testing.assert_array_equal(joined, whole[name])
+
+
+def test_actuation_delay_holds_the_command_for_whole_periods():
+    delayed = Plant(actuation_delay=2)
+    applied = []
+    for torque in (1.0, 2.0, 3.0, 4.0):
+        delayed.step(torque, 1e-3)
+        applied.append(delayed.applied_torque)
+    assert applied == [0.0, 0.0, 1.0, 2.0]
+    with pytest.raises(ValueError, match='actuation_delay'):
+        Plant(actuation_delay=1.5)
+
+
+def test_uncertainty_terms_add_per_parameter():
+    config = batch.base_config(scenario_name='sim1-20')
+    values = config.run_values({'plant.uncertainty_I0': 0.3, 'plant.uncertainty_m0': -0.1})
+    plant = batch.build_scalar(config, values)[0]
+    nominal = batch.build_scalar(config, config.run_values({'plant.uncertainty': 0.0}))[0]
+    assert plant.params.I0 == pytest.approx(nominal.params.I0 * 1.5)
+    assert plant.params.m0 == pytest.approx(nominal.params.m0 * 1.1)
+
+
+def test_bad_parameters_are_rejected_with_a_reason():
+    config = batch.base_config()
+    with pytest.raises(ValueError, match='unknown parameter'):
+        config.run_values({'plant.nonsense': 1.0})
+    with pytest.raises(ValueError, match='common to all runs'):
+        config.run_values({'plant.substeps': 8})
+    with pytest.raises(ValueError, match='integer'):
+        config.run_values({'plant.encoder_cpr': 100.5})
+    with pytest.raises(ValueError):
+        batch.run_batch(config, [config.run_values({'rise_controller.alpha1': -1.0})])
+
+
+def test_plant_defaults_are_the_plant_node_defaults():
+    from iwip_rise_ros.nodes.plant import SPECS
+    specs = {s.name: s.default for s in SPECS}
+    for name, value in batch.PLANT_DEFAULTS.items():
+        assert specs[name] == value, name
