@@ -24,7 +24,7 @@ def random_overrides(rng, config) -> dict:
     node = config.controller_node
     out = {'plant.uncertainty_I0': rng.uniform(-0.5, 1.0),
            'plant.uncertainty_m0': rng.uniform(-0.5, 1.0),
-           'plant.theta0': rng.uniform(-0.4, 0.4),
+           'plant.theta0': rng.uniform(-0.4, 0.4), 'plant.theta1_dot0': rng.uniform(-1, 1),
            'plant.noise_std': rng.choice([0.0, 1e-3, 5e-3]),
            'plant.encoder_cpr': int(rng.choice([0, 1024, 4096])),
            'plant.seed': int(rng.integers(0, 1000)),

@@ -34,7 +34,7 @@ GAINS = {'rise': RiseGains, 'smc': SmcGains}
 _SAW = Sawtooth()
 _SINE = BiasedSine()
 PLANT_DEFAULTS = {
-    **asdict(IwipParams()), 'theta0': 0.2, 'uncertainty': 0.0, 'uncertainty_I0': 0.0,
+    **asdict(IwipParams()), 'theta0': 0.2, 'theta1_dot0': 0.0, 'uncertainty': 0.0, 'uncertainty_I0': 0.0,
     'uncertainty_m0': 0.0, 'actuation_delay': 0, 'noise_std': 0.0, 'encoder_cpr': 0,
     'seed': 0, 'sawtooth_amplitude': 0.0, 'sawtooth_start': _SAW.start,
     'sawtooth_duration': _SAW.duration, 'sawtooth_period': _SAW.period, 'sine_offset': 0.0,
@@ -225,6 +225,7 @@ class _Loop:
         self.I0, self.m0 = _array(params, 'I0'), _array(params, 'm0')
         self.i2, self.g = _array(params, 'i2'), _array(params, 'g')
         self.x0 = np.array([p.x[0] for p in plants])
+        self.x1 = np.array([p.x[1] for p in plants])
         self.tlim = _array(plants, 'torque_limit')
         self.fall_limit = _array(plants, 'fall_limit')
         self.delay = _array(plants, 'actuation_delay', int)
@@ -306,7 +307,7 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
 def _run(lp: _Loop) -> dict:  # noqa: C901 (one loop, kept in one piece like the scalar one)
     n, h = lp.n, lp.h
     idx = np.arange(n)
-    x0, x1, x3 = lp.x0.copy(), np.zeros(n), np.zeros(n)
+    x0, x1, x3 = lp.x0.copy(), lp.x1.copy(), np.zeros(n)
     t = np.zeros(n)
     fallen = np.zeros(n, dtype=bool)
     # Sensor noise in blocks: each run's generator draws (theta1, theta2) per sample.

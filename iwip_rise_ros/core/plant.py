@@ -28,8 +28,8 @@ class Plant:
                  uncertainty=(0.0, 0.0), disturbance=NoDisturbance(),
                  added_mass: AddedMass = AddedMass(), sensor: SensorModel = None,
                  torque_limit: float = 5.0, fall_limit: float = 1.0, substeps: int = 4,
-                 actuation_delay: int = 0):
-        """Build the plant at rest at ``theta0`` rad."""
+                 actuation_delay: int = 0, theta1_dot0: float = 0.0):
+        """Build the plant at ``theta0`` rad, ``theta1_dot0`` rad/s, the wheel at rest."""
         if not (math.isfinite(torque_limit) and torque_limit > 0.0):
             raise ValueError(f'torque_limit must be > 0, got {torque_limit!r}')
         if not (math.isfinite(fall_limit) and 0.0 < fall_limit <= math.pi):
@@ -39,8 +39,9 @@ class Plant:
         if int(actuation_delay) != actuation_delay or actuation_delay < 0:
             raise ValueError('actuation_delay must be a non-negative integer (periods), '
                              f'got {actuation_delay!r}')
-        if not math.isfinite(theta0):
-            raise ValueError(f'theta0 must be finite, got {theta0!r}')
+        if not (math.isfinite(theta0) and math.isfinite(theta1_dot0)):
+            raise ValueError(f'theta0 and theta1_dot0 must be finite, got {theta0!r}, '
+                             f'{theta1_dot0!r}')
         self.params = nominal.scaled(*uncertainty)
         self.disturbance = disturbance
         self.added_mass = added_mass
@@ -49,7 +50,7 @@ class Plant:
         self.fall_limit = float(fall_limit)
         self.substeps = int(substeps)
         self.t = 0.0
-        self.x = np.array([float(theta0), 0.0, 0.0, 0.0])
+        self.x = np.array([float(theta0), float(theta1_dot0), 0.0, 0.0])
         self.fallen = False
         self.applied_torque = 0.0
         self.actuation_delay = int(actuation_delay)
@@ -109,4 +110,4 @@ def build_plant(v: dict) -> Plant:
                              tuple(zip(flat[0::2], flat[1::2]))),
         sensor=SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
         torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'],
-        actuation_delay=v['actuation_delay'])
+        actuation_delay=v['actuation_delay'], theta1_dot0=v['theta1_dot0'])

@@ -1,7 +1,7 @@
 """
 Automatic gain tuning on the offline simulator (the paper's future work); no ROS.
 
-A bounded Nelder-Mead search in log-gain space picks some fields of RiseGains or
+A bounded CMA-ES search (the ``cma`` package) in log-gain space picks some fields of RiseGains or
 SmcGains to minimise one metric summed over runs, each a scenario with the estimator
 it feeds the controller (``sim1-20`` on the true state, ``exp1:levant``). The torque
 limit is not tuned: it stays the preset's (5 N m for the RISE and SMC presets), so the
@@ -55,47 +55,17 @@ class Search:
     history: tuple
 
 
-def _rotation(rng, n: int) -> np.ndarray:
-    q, r = np.linalg.qr(rng.standard_normal((n, n)))
-    return q * np.sign(np.diag(r))
-
-
-def _nelder_mead(simplex: np.ndarray, values: np.ndarray, f, tol: float):
-    """Run Nelder-Mead steps until the simplex is smaller than ``tol``."""
-    n = simplex.shape[1]
-    while True:
-        order = np.argsort(values, kind='stable')
-        simplex, values = simplex[order], values[order]
-        if np.max(np.abs(simplex[1:] - simplex[0])) < tol:
-            return
-        centroid = simplex[:-1].mean(axis=0)
-        xr, fr = f(2.0 * centroid - simplex[-1])
-        if fr < values[0]:
-            xe, fe = f(3.0 * centroid - 2.0 * simplex[-1])
-            simplex[-1], values[-1] = (xe, fe) if fe < fr else (xr, fr)
-        elif fr < values[-2]:
-            simplex[-1], values[-1] = xr, fr
-        else:
-            toward = simplex[-1] if fr >= values[-1] else xr
-            xc, fc = f(0.5 * (centroid + toward))
-            if fc < min(fr, values[-1]):
-                simplex[-1], values[-1] = xc, fc
-            else:
-                for i in range(1, n + 1):
-                    simplex[i], values[i] = f(0.5 * (simplex[0] + simplex[i]))
-
-
 def minimize_box(objective, start, lower, upper, budget: int, seed: int = 0,
-                 step: float = 0.1, tol: float = 1e-3) -> Search:
+                 step: float = 0.3, vectorised: bool = False) -> Search:
     """
-    Minimise ``objective(x)`` over the positive box [lower, upper] in log space.
+    Minimise ``objective`` over the positive box [lower, upper] in log space (CMA-ES).
 
-    Coordinates are scaled so that each log-range is [0, 1]; candidates are clipped to the
-    box. The simplex (edge ``step``) is oriented by a rotation drawn from ``seed``; when it
-    shrinks below ``tol`` the search restarts around the best point, with half the edge if
-    the last restart found nothing better. It stops after ``budget`` distinct evaluations
-    (the start point first) or when the edge falls below ``tol``. Non-finite values count
-    as inf.
+    Coordinates are scaled so that each log-range is [0, 1]; the search is the ``cma``
+    package's CMA-ES with those bounds, started at ``start`` with step ``step`` and seeded by
+    ``seed`` (for one coordinate: scipy's bounded Powell search). It stops after ``budget``
+    evaluations (the start point first) or when CMA-ES converges. With ``vectorised``,
+    ``objective`` takes an (m, n) array of points (one CMA-ES generation) and returns m
+    values, so a batch engine can run them together. Non-finite values count as inf.
     """
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
@@ -110,45 +80,47 @@ def minimize_box(objective, start, lower, upper, budget: int, seed: int = 0,
              f'budget must be an integer >= 1, got {budget!r}')
     lo = np.log(lower)
     span = np.log(upper) - lo
-    rng = np.random.default_rng(seed)
     cache = {}
     history = []
 
-    def to_x(u):
-        return np.clip(np.exp(lo + u * span), lower, upper)
+    def evaluate(points) -> list:
+        points = np.clip(np.atleast_2d(np.asarray(points, dtype=float)), 0.0, 1.0)
+        keys = [tuple(np.round(u, 12)) for u in points]
+        new = [i for i, key in enumerate(keys) if key not in cache]
+        new = [i for j, i in enumerate(new) if keys[i] not in (keys[k] for k in new[:j])]
+        room = budget - len(history)
+        todo = new[:max(room, 0)]
+        if todo:
+            xs = np.clip(np.exp(lo + points[todo] * span), lower, upper)
+            values = objective(xs) if vectorised else [objective(x) for x in xs]
+            for i, value in zip(todo, values):
+                value = float(value)
+                cache[keys[i]] = value if math.isfinite(value) else math.inf
+                history.append(cache[keys[i]])
+        if len(todo) < len(new):
+            raise _Exhausted
+        return [cache[key] for key in keys]
 
-    def f(u):
-        u = np.clip(u, 0.0, 1.0)
-        key = tuple(np.round(u, 12))
-        if key not in cache:
-            if len(history) >= budget:
-                raise _Exhausted
-            value = float(objective(to_x(u)))
-            cache[key] = value if math.isfinite(value) else math.inf
-            history.append(cache[key])
-        return u, cache[key]
-
-    best = np.clip((np.log(x0) - lo) / span, 0.0, 1.0)
-    n = best.size
+    u0 = np.clip((np.log(x0) - lo) / span, 0.0, 1.0)
     try:
-        best = f(best)[0]
-        while step >= tol:
-            value = min(cache.values())
-            simplex = [best]
-            for direction in _rotation(rng, n).T * step:
-                ahead = np.clip(best + direction, 0.0, 1.0)
-                behind = np.clip(best - direction, 0.0, 1.0)
-                far = np.linalg.norm(ahead - best) >= np.linalg.norm(behind - best)
-                simplex.append(ahead if far else behind)
-            points = [f(u) for u in simplex]
-            _nelder_mead(np.array([p[0] for p in points]), np.array([p[1] for p in points]),
-                         f, tol)
-            best = np.array(min(cache, key=cache.get))
-            step = step if cache[tuple(best)] < value else 0.5 * step
+        evaluate(u0)
+        if u0.size == 1:
+            from scipy.optimize import minimize
+            minimize(lambda u: evaluate(u)[0], u0, method='Powell', bounds=[(0.0, 1.0)],
+                     options={'maxfev': 10 * budget, 'xtol': 1e-6})
+        else:
+            import cma
+            es = cma.CMAEvolutionStrategy(u0, step, {'bounds': [0.0, 1.0], 'seed': seed + 1,
+                                                     'verbose': -9, 'tolx': 1e-6,
+                                                     'maxfevals': 10 * budget})
+            while not es.stop():
+                points = es.ask()
+                es.tell(points, evaluate(points))
     except _Exhausted:
         pass
     key = min(cache, key=cache.get)
-    return Search(tuple(float(v) for v in to_x(np.array(key))), cache[key], tuple(history))
+    return Search(tuple(float(v) for v in np.clip(np.exp(lo + np.array(key) * span), lower,
+                                                  upper)), cache[key], tuple(history))
 
 
 def simulate(preset: str, gains, name: str, estimator: str = 'true',

@@ -44,6 +44,8 @@ def _physical_specs():
 SPECS = _physical_specs() + [
     Spec('theta0', 0.2, 'initial pendulum angle [rad] (paper: 0.2).', -math.pi, math.pi,
          read_only=True),
+    Spec('theta1_dot0', 0.0, 'initial pendulum rate [rad/s] (paper: 0).', -100.0, 100.0,
+         read_only=True),
     Spec('uncertainty', 0.0, "fraction added to the plant's I0 and m0, scenario 1 "
          '(the controllers keep the nominal values).', -0.9, 10.0, read_only=True),
     Spec('uncertainty_I0', 0.0, "fraction added to uncertainty for the plant's I0 only: "

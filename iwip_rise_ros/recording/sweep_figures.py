@@ -29,7 +29,7 @@ def heatmap(path, x_name, x, y_name, y, value, label: str, fell=None,
         fig.colorbar(mesh, ax=ax, label=label)
         ax.set_xlabel(x_name)
         ax.set_ylabel(y_name)
-        ax.set_title(title or f'{label} (grey: fell or never settled)', fontsize=9)
+        ax.set_title(title or f'{label} (grey: fell)', fontsize=9)
         return _save(fig, path)
 
 

@@ -99,7 +99,7 @@ def _dask(config, parts, workers, scheduler, arrived):
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                            processes=True, dashboard_address=None)
     try:
-        with distributed.Client(scheduler or cluster, timeout=30) as client:
+        with distributed.Client(scheduler or cluster, timeout=10) as client:
             token = uuid.uuid4().hex[:8]
             futures = [client.submit(core_sweep.run_chunk, config, start, chunk,
                                      key=f'iwip-sweep-{token}-{start}', retries=3)
