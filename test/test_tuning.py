@@ -150,3 +150,18 @@ def test_cli_prints_a_yaml_block_of_loadable_gains(capsys):
     assert set(out['tuned']) == {'switching_gain'} and out['evaluations'] == 3
     assert out['tuned']['switching_gain'] == pytest.approx(gains.switching_gain, rel=1e-5)
     assert set(out['after']) == {'sim1-0/true'}
+
+
+def test_robust_tuning_improves_its_objective_on_a_small_budget():
+    from iwip_rise_ros.core.tuning import make_robust_problem, tune_robust
+    problem = make_robust_problem('smc', 'smc-paper-like', plants=4, duration=1.5,
+                                  scenario_name='sim1-0', estimator='true',
+                                  dists=('plant.uncertainty_I0=uniform(-0.5,1.0)',
+                                         'plant.uncertainty_m0=uniform(-0.5,1.0)'))
+    result = tune_robust(problem, budget=15)
+    assert len(result.history) == 15
+    assert result.objective_best < 0.8 * result.objective_start
+    assert result.after['objective'] < result.before['objective']
+    assert result.best.torque_limit == 5.0
+    for name, (lo, hi) in zip(problem.names, problem.bounds):
+        assert lo <= getattr(result.best, name) <= hi

@@ -316,3 +316,122 @@ def parse_runs(items, estimator: str = 'true') -> tuple:
                  f'unknown estimator {chosen!r}; choose one of {ESTIMATORS + ("true",)}')
         out.append((name, chosen))
     return tuple(out)
+
+
+DEFAULT_PLANT_DISTRIBUTION = ('plant.uncertainty_I0=uniform(-0.5,1.0)',
+                              'plant.uncertainty_m0=uniform(-0.5,1.0)',
+                              'plant.theta0=uniform(-0.3,0.3)')
+"""Plants of ``iwip tune --robust`` unless --dist is given: -50 % to +100 % on I0 and m0."""
+
+ROBUST_METRICS = {'tracking-iae': 'tracking_iae', 'tracking-ise': 'tracking_ise',
+                  'theta1-iae': 'theta1_iae', 'theta1-ise': 'theta1_ise', 'e-tau': 'e_tau'}
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustProblem:
+    """
+    Gains against a distribution of plants, on the batch engine (core.batch).
+
+    The objective of a gain set is mean(J) + mean(worst ``tail`` fraction of J) over the
+    plants, J the metric of each run, or FALL_PENALTY (2 - t_fall / duration) for a fall.
+    """
+
+    kind: str
+    preset: str
+    start: object
+    names: tuple
+    bounds: tuple
+    config: object
+    plants: tuple
+    dists: tuple
+    metric: str = 'tracking-iae'
+    tail: float = 0.1
+
+    def gains(self, x):
+        """Return the start gains with the tuned fields set to ``x``."""
+        return dataclasses.replace(self.start, **{n: float(v) for n, v in zip(self.names, x)})
+
+    def scores(self, gain_sets, plants=None) -> np.ndarray:
+        """Per-run scores, one row per gain set, one column per plant (one batch)."""
+        from .batch import run_batch
+        plants = self.plants if plants is None else plants
+        node = self.config.controller_node
+        runs = []
+        for gains in gain_sets:
+            tuned = {f'{node}.{n}': getattr(gains, n) for n in self.names}
+            runs += [self.config.run_values({**plant, **tuned}) for plant in plants]
+        out = run_batch(self.config, runs)
+        value = np.where(out['fell'], FALL_PENALTY * (2.0 - out['fall_time']
+                                                      / self.config.duration),
+                         out[ROBUST_METRICS[self.metric]])
+        return value.reshape(len(gain_sets), len(plants))
+
+    def combine(self, scores: np.ndarray) -> np.ndarray:
+        """mean + mean of the worst tail of each row of scores."""
+        worst = max(1, int(math.ceil(self.tail * scores.shape[1])))
+        tail = np.sort(scores, axis=1)[:, -worst:]
+        return scores.mean(axis=1) + tail.mean(axis=1)
+
+    def objective(self, xs) -> np.ndarray:
+        """Objective of each row of ``xs`` (tuned values), all plants in one batch."""
+        return self.combine(self.scores([self.gains(x) for x in xs]))
+
+    def report(self, gains, plants=None) -> dict:
+        """Objective, mean, worst-tail and worst metric, and falls of ``gains``."""
+        scores = self.scores([gains], plants)
+        fell = scores[0] >= FALL_PENALTY
+        kept = scores[0][~fell]
+        worst = max(1, int(math.ceil(self.tail * scores.shape[1])))
+        return {'objective': float(self.combine(scores)[0]), 'plants': int(scores.shape[1]),
+                'falls': int(fell.sum()),
+                'mean': float(kept.mean()) if kept.size else math.nan,
+                'worst_tail_mean': float(np.sort(scores[0])[-worst:].mean()),
+                'worst': float(kept.max()) if kept.size else math.nan}
+
+
+def make_robust_problem(kind=None, preset=None, names=None, bounds=None, estimator='levant',
+                        levant='standard', scenario_name='noisy', duration=5.0, plants=16,
+                        dists=DEFAULT_PLANT_DISTRIBUTION, seed=0, metric='tracking-iae',
+                        changes=None) -> RobustProblem:
+    """Check every input and build a :class:`RobustProblem` (ValueError if bad)."""
+    from .batch import base_config
+    from .sweep import parse_dist, plan
+    base = make_problem(kind, preset, (scenario_name,), names, metric, estimator, levant,
+                        bounds, changes=changes)
+    _require(metric in ROBUST_METRICS, f'unknown metric {metric!r}')
+    _require(int(plants) == plants and plants >= 1, f'plants must be >= 1, got {plants!r}')
+    config = base_config(preset=base.preset, estimator=estimator, levant=levant,
+                         scenario_name=scenario_name, duration=duration)
+    node = config.controller_node
+    config = dataclasses.replace(config, values={
+        **config.values, **{f'{node}.{k}': v for k, v in dataclasses.asdict(base.start).items()}})
+    parsed = tuple(parse_dist(d) for d in dists)
+    sampled = plan(config, (), parsed, int(plants), seed)
+    return RobustProblem(base.kind, base.preset, base.start, base.names, base.bounds, config,
+                         tuple(sampled), parsed, metric)
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustResult:
+    """Start and best gains, the search history, and both on fresh validation plants."""
+
+    problem: RobustProblem
+    best: object
+    objective_start: float
+    objective_best: float
+    history: tuple
+    before: dict
+    after: dict
+
+
+def tune_robust(problem: RobustProblem, budget: int = 120, seed: int = 0,
+                validation_seed: int = 1) -> RobustResult:
+    """CMA-ES over ``problem`` (a generation a batch); then start and best on fresh plants."""
+    from .sweep import plan
+    x0 = [getattr(problem.start, n) for n in problem.names]
+    lower, upper = zip(*problem.bounds)
+    search = minimize_box(problem.objective, x0, lower, upper, budget, seed, vectorised=True)
+    best = problem.gains(search.x)
+    fresh = plan(problem.config, (), problem.dists, len(problem.plants), validation_seed)
+    return RobustResult(problem, best, search.history[0], search.value, search.history,
+                        problem.report(problem.start, fresh), problem.report(best, fresh))

@@ -3,9 +3,11 @@ import dataclasses
 import json
 import sys
 
+from .summary import json_ready
 from ..core.differentiators import ESTIMATORS
-from ..core.tuning import (make_problem, METRICS, parse_bounds, parse_changes, parse_runs,
-                           split_list, TUNABLE, tune, TuningResult)
+from ..core.tuning import (DEFAULT_PLANT_DISTRIBUTION, make_problem, make_robust_problem,
+                           METRICS, parse_bounds, parse_changes, parse_runs, split_list,
+                           TUNABLE, tune, tune_robust, TuningResult)
 
 
 def add_arguments(parser):
@@ -27,8 +29,9 @@ def add_arguments(parser):
                         help=f'one of {", ".join(METRICS)} (default tracking-iae)')
     parser.add_argument('--budget', type=int, default=60, help='simulations in the search')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simplex rotations')
-    parser.add_argument('--estimator', default='true',
-                        help='"true" (default) or one of ' + ', '.join(ESTIMATORS))
+    parser.add_argument('--estimator',
+                        help='"true" (default; levant with --robust) or one of '
+                             + ', '.join(ESTIMATORS))
     parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
     parser.add_argument('--tv-weight', type=float, default=0.0,
                         help='objective += weight * torque total variation (default 0)')
@@ -38,6 +41,16 @@ def add_arguments(parser):
                         help='control period of the search runs [s] (default: preset)')
     parser.add_argument('--check', help='extra scenario[:estimator] runs, re-checked '
                                         'only, e.g. sim2,exp1:levant')
+    parser.add_argument('--robust', action='store_true',
+                        help='tune against a distribution of plants on the batch engine: '
+                             'mean + mean of the worst decile of the metric, falls penalised')
+    parser.add_argument('--plants', type=int, default=16,
+                        help='--robust: plants drawn from --dist (default 16)')
+    parser.add_argument('--dist', action='append', metavar='NODE.PARAM=KIND(ARGS)',
+                        help='--robust: plant distribution as iwip sweep --dist (default: '
+                             + ' '.join(DEFAULT_PLANT_DISTRIBUTION) + ')')
+    parser.add_argument('--robust-scenario', default='noisy',
+                        help='--robust: base scenario of every plant (default noisy)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -74,8 +87,52 @@ def format_result(result: TuningResult) -> str:
     return '\n'.join(lines)
 
 
+def format_robust(result) -> str:
+    """The best gains as YAML and the start/best figures on fresh plants as comments."""
+    p = result.problem
+    lines = [f'# iwip tune --robust: {p.kind} from {p.preset}, {p.metric}, '
+             f'{len(p.plants)} plants, {len(result.history)} evaluations',
+             f'# search objective {result.objective_start:.6g} -> {result.objective_best:.6g}',
+             f'kind: {p.kind}', 'gains:']
+    for name, value in dataclasses.asdict(result.best).items():
+        text = str(value).lower() if isinstance(value, bool) else f'{value:.6g}'
+        lines.append(f'  {name}: {text}' + ('  # tuned' if name in p.names else ''))
+    lines.append(f"# fresh plants {'':>6}{'objective':>12}{'mean':>10}{'worst 10%':>11}"
+                 f"{'worst':>10}  falls")
+    for tag, r in (('start', result.before), ('best', result.after)):
+        lines.append(f"# {tag:<19}{r['objective']:>12.5g}{r['mean']:>10.5f}"
+                     f"{r['worst_tail_mean']:>11.5g}{r['worst']:>10.5f}  {r['falls']}")
+    return '\n'.join(lines)
+
+
+def run_robust(args) -> int:
+    """``iwip tune --robust``: exit code 0, or 1 if the best gains fall on a fresh plant."""
+    problem = make_robust_problem(
+        args.controller, args.preset, split_list(args.gains) if args.gains else None,
+        parse_bounds(args.bounds), args.estimator or 'levant', args.levant_preset,
+        args.robust_scenario, args.search_duration or 5.0, args.plants,
+        tuple(args.dist or DEFAULT_PLANT_DISTRIBUTION), args.seed, args.metric,
+        parse_changes(args.set, args.controller, args.preset))
+    result = tune_robust(problem, args.budget, args.seed, args.seed + 1)
+    if args.json:
+        json.dump(json_ready({
+            'controller': problem.kind, 'preset': problem.preset, 'metric': problem.metric,
+            'plants': len(problem.plants), 'evaluations': len(result.history),
+            'objective_start': result.objective_start, 'objective_best': result.objective_best,
+            'tuned': {n: getattr(result.best, n) for n in problem.names},
+            'gains': dataclasses.asdict(result.best), 'before': result.before,
+            'after': result.after}), sys.stdout)
+        print()
+    else:
+        print(format_robust(result))
+    return 1 if result.after['falls'] else 0
+
+
 def run(args) -> int:
     """Run ``iwip tune``; exit code 0, or 1 if the best gains fall in a re-check."""
+    if args.robust:
+        return run_robust(args)
+    args.estimator = args.estimator or 'true'
     problem = make_problem(args.controller, args.preset, split_list(args.scenarios),
                            split_list(args.gains) if args.gains else None, args.metric,
                            args.estimator, args.levant_preset, parse_bounds(args.bounds),
