@@ -10,7 +10,11 @@ plant:
     M: 0.86422
     g: 9.8
     theta0: 0.2
+    theta1_dot0: 0.0
     uncertainty: 0.0
+    uncertainty_I0: 0.0
+    uncertainty_m0: 0.0
+    actuation_delay: 0
     noise_std: 0.0
     encoder_cpr: 0
     seed: 0

@@ -20,7 +20,7 @@ def assert_rows_agree(got: dict, i: int, want: dict, tol: float = 1e-9):
 
 
 def random_overrides(rng, config) -> dict:
-    """A random plant, sensor, estimator and gain set around the base of ``config``."""
+    """Draw a random plant, sensor, estimator and gain set around ``config``."""
     node = config.controller_node
     out = {'plant.uncertainty_I0': rng.uniform(-0.5, 1.0),
            'plant.uncertainty_m0': rng.uniform(-0.5, 1.0),
@@ -47,7 +47,6 @@ def test_batch_and_scalar_agree_on_random_configurations(kind):
     # 2 controllers x 5 estimators x 3 random runs = 30 configurations, each with its own
     # plant, noise seed, encoder, delay, disturbances, gains and L.
     rng = np.random.default_rng(7 if kind == 'rise' else 8)
-    fell = 0
     for estimator in ESTIMATORS:
         scen = 'exp2' if estimator != 'true' else 'sim1-20'
         config = batch.base_config(controller=kind, estimator=estimator, scenario_name=scen,
@@ -57,15 +56,15 @@ def test_batch_and_scalar_agree_on_random_configurations(kind):
         for i, values in enumerate(runs):
             result, period = batch.run_scalar(config, values)
             assert_rows_agree(got, i, batch.result_row(result, period))
-            fell += result.fell
     assert got['samples'].min() > 0
 
 
 @pytest.mark.parametrize('flags', [
-    dict(controller='rise', estimator='levant', scenario_name='exp2', duration=2.0),
-    dict(preset='smc-well-tuned', estimator='true', scenario_name='sim2', duration=15.0),
-    dict(preset='rise-tuned', estimator='levant-euler', scenario_name='noisy', seed=4,
-         uncertainty=0.3, duration=2.0),
+    {'controller': 'rise', 'estimator': 'levant', 'scenario_name': 'exp2', 'duration': 2.0},
+    {'preset': 'smc-well-tuned', 'estimator': 'true', 'scenario_name': 'sim2',
+     'duration': 15.0},
+    {'preset': 'rise-tuned', 'estimator': 'levant-euler', 'scenario_name': 'noisy', 'seed': 4,
+     'uncertainty': 0.3, 'duration': 2.0},
 ])
 def test_unswept_batch_run_is_iwip_sim(flags):
     want = simulate(**flags)

@@ -103,7 +103,7 @@ def free_port() -> int:
 
 @pytest.fixture
 def dask_cluster():
-    """A real ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1."""
+    """Start a real ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1."""
     from distributed import Client
     dask = str(Path(sys.executable).parent / 'dask')
     port = free_port()
@@ -158,8 +158,8 @@ def assert_same(a: dict, b: dict):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
-def test_dask_scheduler_gives_the_in_process_numbers_even_when_a_worker_dies(dask_cluster,
-                                                                            tmp_path):
+def test_dask_scheduler_gives_the_in_process_numbers_even_if_a_worker_dies(
+        dask_cluster, tmp_path):
     address, procs, _ = dask_cluster
     config, runs = small_sweep()
     local = sweep.execute(config, runs, chunk_size=4, progress=False)

@@ -34,14 +34,14 @@ GAINS = {'rise': RiseGains, 'smc': SmcGains}
 _SAW = Sawtooth()
 _SINE = BiasedSine()
 PLANT_DEFAULTS = {
-    **asdict(IwipParams()), 'theta0': 0.2, 'theta1_dot0': 0.0, 'uncertainty': 0.0, 'uncertainty_I0': 0.0,
-    'uncertainty_m0': 0.0, 'actuation_delay': 0, 'noise_std': 0.0, 'encoder_cpr': 0,
-    'seed': 0, 'sawtooth_amplitude': 0.0, 'sawtooth_start': _SAW.start,
+    **asdict(IwipParams()), 'theta0': 0.2, 'theta1_dot0': 0.0, 'uncertainty': 0.0,
+    'uncertainty_I0': 0.0, 'uncertainty_m0': 0.0, 'actuation_delay': 0, 'noise_std': 0.0,
+    'encoder_cpr': 0, 'seed': 0, 'sawtooth_amplitude': 0.0, 'sawtooth_start': _SAW.start,
     'sawtooth_duration': _SAW.duration, 'sawtooth_period': _SAW.period, 'sine_offset': 0.0,
     'sine_amplitude': 0.0, 'sine_omega': _SINE.omega, 'sine_start': _SINE.start,
     'sine_end': _SINE.end, 'added_mass': 0.0, 'added_mass_arm': 0.1,
     'added_mass_intervals': (10.5, 16.5, 21.0, 26.0), 'torque_limit': 5.0,
-    'fall_limit': 1.0, 'substeps': 4, 'rate': 1000.0,
+    'fall_limit': 1.0, 'substeps': 4, 'rate': 1000.0, 'duration': 0.0,
 }
 """Plant node parameters the loop uses, with the node's defaults (checked by a test)."""
 
@@ -62,7 +62,12 @@ UNITS = {'fell': 'bool', 'fall_time': 's', 'settling_time': 's', 'tracking_ise':
 
 @dataclass(frozen=True)
 class BatchConfig:
-    """What every run of a batch shares (kind, estimator, duration) and its base values."""
+    """
+    What every run of a batch shares (kind, estimator) and its base values.
+
+    ``duration`` and ``period`` are the base run's; ``plant.duration`` and ``plant.rate``
+    may differ per run.
+    """
 
     kind: str
     estimator: str
@@ -85,7 +90,7 @@ class BatchConfig:
                              f'{self.estimator} estimator; known: {known}')
 
     def run_values(self, overrides: dict) -> dict:
-        """Base values with ``overrides`` (name -> value), converted to each base type."""
+        """Return the base values with ``overrides`` (name -> value) in each base type."""
         values = dict(self.values)
         for name, value in overrides.items():
             self.check_name(name)
@@ -104,7 +109,7 @@ class BatchConfig:
 def base_config(controller=None, preset=None, estimator='levant', levant='standard',
                 scenario_name='nominal', seed=0, period=None, **overrides) -> BatchConfig:
     """
-    The settings of ``iwip sim`` with the same flags, as per-run parameter values.
+    Return the settings of ``iwip sim`` with the same flags as per-run parameter values.
 
     Arguments mean what they mean for ``simulation.build_run``.
     """
@@ -117,7 +122,6 @@ def base_config(controller=None, preset=None, estimator='levant', levant='standa
         make_estimator(estimator)
     plant = dict(PLANT_DEFAULTS)
     plant.update(scenario_parameters(scen))
-    del plant['duration']
     plant.update(seed=int(seed), torque_limit=float(preset_.gains.torque_limit),
                  rate=1.0 / period)
     lev = levant_preset(levant)
@@ -141,14 +145,22 @@ def _node(values: dict, node: str) -> dict:
 
 
 def run_period(config: BatchConfig, values: dict) -> float:
-    """The control period of a run: the base period unless plant.rate was changed."""
+    """Return the control period of a run: the base period unless plant.rate was changed."""
     rate = values[f'{PLANT}.rate']
     if not (math.isfinite(rate) and rate > 0.0):
         raise ValueError(f'plant.rate must be > 0, got {rate!r}')
     period = config.period if rate == config.values[f'{PLANT}.rate'] else 1.0 / rate
-    if period > config.duration:
+    if period > run_duration(values):
         raise ValueError(f'plant.rate {rate!r} gives a period longer than the run')
     return period
+
+
+def run_duration(values: dict) -> float:
+    """Return the length of a run [s]: plant.duration."""
+    duration = values[f'{PLANT}.duration']
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f'plant.duration must be > 0, got {duration!r}')
+    return duration
 
 
 def build_scalar(config: BatchConfig, values: dict) -> tuple:
@@ -169,11 +181,11 @@ def build_scalar(config: BatchConfig, values: dict) -> tuple:
 def run_scalar(config: BatchConfig, values: dict):
     """Run one configuration on the scalar engine (simulation.run_closed_loop); a RunResult."""
     plant, est, controller, period = build_scalar(config, values)
-    return run_closed_loop(plant, est, controller, config.duration, period), period
+    return run_closed_loop(plant, est, controller, run_duration(values), period), period
 
 
 def result_row(result, period: float) -> dict:
-    """The per-run columns of a scalar RunResult, from RunResult.metrics (``iwip sim``)."""
+    """Return the per-run columns of a scalar RunResult, from RunResult.metrics (``iwip sim``)."""
     m = result.metrics()
     c = result.columns
     row = {'fell': bool(result.fell),
@@ -192,7 +204,7 @@ def _spow(x, p):
 
 
 def _cubic_root(a, b, c):
-    """Vectorised differentiators._positive_cubic_root (same start and stopping rule)."""
+    """Solve the cubic of differentiators._positive_cubic_root for arrays (same rule)."""
     x = np.minimum(np.minimum(np.power(c, 1 / 3), c / b), np.sqrt(c / a))
     going = np.ones(x.shape, dtype=bool)
     for _ in range(60):
@@ -219,7 +231,7 @@ class _Loop:
         ctrls = [b[2] for b in built]
         self.n = len(runs)
         self.h = np.array([b[3] for b in built])
-        self.steps = np.array([int(round(config.duration / h)) for h in self.h])
+        self.steps = np.array([int(round(run_duration(v) / h)) for v, h in zip(runs, self.h)])
         self.substeps = plants[0].substeps
         params = [p.params for p in plants]
         self.I0, self.m0 = _array(params, 'I0'), _array(params, 'm0')

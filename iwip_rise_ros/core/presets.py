@@ -78,6 +78,19 @@ CONTROLLER_PRESETS = {
         'RISE tuned by `iwip tune --controller rise --preset table2-theta0-no-e2 --scenarios '
         'sim1-0,sim1-20,sim1-50 --search-duration 6 --budget 300` (automatic gain tuning, the '
         "paper's future work), 5 N m limit."),
+    'rise-robust': ControllerPreset('rise', RiseGains(
+        alpha1=7.54609, alpha2=1.11075, beta=0.220692, ks=116.394, torque_scale=0.0179892,
+        use_initial_e2=False, torque_limit=5.0), 1e-3,
+        'RISE tuned against a distribution of plants by `iwip tune --robust --controller rise '
+        '--preset rise-tuned --plants 24 --budget 160 --search-duration 5` (CMA-ES; dI0, dm0 '
+        'uniform in [-50 %, +100 %], theta0 in [-0.3, 0.3], scenario noisy, Levant): mean + '
+        'worst decile of the tracking IAE 0.315 -> 0.168 on 24 fresh plants, no fall.'),
+    'smc-robust': ControllerPreset('smc', SmcGains(
+        surface_slope=14.553, switching_gain=8.81896, boundary_layer=7.8998,
+        equivalent_control=True, torque_limit=5.0), 1e-3,
+        'SMC tuned as rise-robust with the same budget, from smc-well-tuned: mean + worst '
+        'decile of the tracking IAE 0.106 on 24 fresh plants (smc-well-tuned falls on 4 of '
+        'them); the wide boundary layer makes it a saturated PD with equivalent control.'),
 }
 
 DEFAULT_PRESET = {'rise': 'table2-theta0', 'smc': 'smc-paper-like'}

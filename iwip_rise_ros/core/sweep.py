@@ -81,7 +81,7 @@ def draw(rng, dist: tuple, n: int) -> np.ndarray:
 
 def plan(config: BatchConfig, grids=(), dists=(), samples: int = 0, seed: int = 0) -> list:
     """
-    The runs of a sweep: dicts of swept values, grids crossed with the Monte Carlo samples.
+    Return the runs of a sweep: dicts of swept values, grids crossed with the samples.
 
     Every run is checked (names, types and the values the core accepts): a bad one raises
     ValueError naming it.

@@ -367,7 +367,7 @@ class RobustProblem:
         return value.reshape(len(gain_sets), len(plants))
 
     def combine(self, scores: np.ndarray) -> np.ndarray:
-        """mean + mean of the worst tail of each row of scores."""
+        """Return mean + mean of the worst tail of each row of scores."""
         worst = max(1, int(math.ceil(self.tail * scores.shape[1])))
         tail = np.sort(scores, axis=1)[:, -worst:]
         return scores.mean(axis=1) + tail.mean(axis=1)

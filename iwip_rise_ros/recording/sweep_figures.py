@@ -1,6 +1,8 @@
 """
-PNG figures of parameter sweeps: heatmaps of 2-D grids, curves of 1-D grids, histograms and
-empirical CDFs of Monte Carlo samples (matplotlib Agg, no pyplot state).
+PNG figures of parameter sweeps.
+
+Heatmaps of 2-D grids, curves of 1-D grids, histograms and empirical CDFs of Monte Carlo
+samples (matplotlib Agg, no pyplot state).
 """
 from pathlib import Path
 

@@ -15,7 +15,7 @@ from ..core.presets import CONTROLLER_PRESETS, LEVANT_PRESETS
 from ..core.scenarios import scenario_parameters, SCENARIOS
 from ..nodes import controller, differentiator, plant
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
+CONFIG_DIR = Path(__file__).resolve().parents[2] / 'config'
 
 
 def ros_parameters(values: dict) -> dict:

@@ -31,5 +31,5 @@ def provenance() -> dict:
     return {'git_revision': _git('rev-parse', 'HEAD') + ('-dirty' if dirty else ''),
             'iwip_rise_ros': match[1] if match else 'unknown',
             'python': platform.python_version(),
-            **{name: _version(name) for name in ('numpy', 'scipy', 'dask', 'distributed',
-                                                  'pyarrow', 'cma', 'matplotlib')}}
+            **{name: _version(name) for name in
+               ('numpy', 'scipy', 'dask', 'distributed', 'pyarrow', 'cma', 'matplotlib')}}

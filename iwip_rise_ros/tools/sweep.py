@@ -49,7 +49,7 @@ def add_arguments(parser):
 
 
 def config_from_args(args):
-    """The base BatchConfig of the ``iwip sim`` flags."""
+    """Return the base BatchConfig of the ``iwip sim`` flags."""
     return base_config(args.controller, args.preset, args.estimator, args.levant_preset,
                        args.scenario, args.seed, args.period, **sim_overrides(args))
 
@@ -114,7 +114,7 @@ def _dask(config, parts, workers, scheduler, arrived):
 
 
 def summarise(columns: dict, runs: list) -> dict:
-    """Counts and statistics of every result column over the runs."""
+    """Return counts and statistics of every result column over the runs."""
     n = len(runs)
     fell = columns['fell']
     settled = ~fell & np.isfinite(columns['settling_time'])

@@ -88,7 +88,7 @@ def format_result(result: TuningResult) -> str:
 
 
 def format_robust(result) -> str:
-    """The best gains as YAML and the start/best figures on fresh plants as comments."""
+    """Format the best gains as YAML, the start/best figures on fresh plants as comments."""
     p = result.problem
     lines = [f'# iwip tune --robust: {p.kind} from {p.preset}, {p.metric}, '
              f'{len(p.plants)} plants, {len(result.history)} evaluations',
