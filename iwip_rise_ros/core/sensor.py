@@ -24,7 +24,7 @@ class SensorModel:
 
     @property
     def rng(self) -> np.random.Generator:
-        """The noise generator: two normal draws per measurement when noise_std > 0."""
+        """Return the noise generator: two normal draws a measurement when noise_std > 0."""
         return self._rng
 
     def quantise(self, angle: float) -> float:
