@@ -264,7 +264,7 @@ def document(rows, maps, controllers, wall, scale, prov, figure_paths, doc: Path
               '1.6 rad x 6 rad/s = 9.6 rad^2/s. Maxima at the end of a range (10 ms, 5 periods, '
               '3 N m, 0.03 rad) mean "at least". "inside +-50 %" is the stated set '
               '|dI0|, |dm0| <= 0.5 '
-              'of the grid; worst IAE is the largest tracking IAE there (inf if a run fell).', '']
+              'of the grid; worst IAE is the largest tracking IAE there (- if a run fell).', '']
     lines += ['## What it says about the robustness claim', '']
     for key, label, low in (('uncertainty_area', 'parametric-uncertainty region', False),
                             ('attraction_area', 'region of attraction', False),
@@ -282,8 +282,8 @@ def document(rows, maps, controllers, wall, scale, prov, figure_paths, doc: Path
     safe = [n for n in controllers if rows[n]['inner_falls'] == 0]
     lines += [
         '', '- Worst case inside the stated set |dI0|, |dm0| <= 50 %: ' + ', '.join(
-            f'{n} {_fmt(worst[n])}' for n in controllers) + ' (tracking IAE [rad s]; inf: '
-        'falls). Never falls there: ' + (', '.join(safe) if safe else 'none') + '.', '',
+            f'{n} {_fmt(worst[n])}' for n in controllers) + ' (tracking IAE [rad s]; -: '
+        'a run fell). Never falls there: ' + (', '.join(safe) if safe else 'none') + '.', '',
         'The paper claims that RISE keeps the pendulum up under parametric uncertainty and '
         'disturbances where the SMC does worse. The maps above test that claim against two '
         'baselines: the paper-like SMC (slow surface, 1.2 N m) and SMC tuned under the same '
