@@ -19,8 +19,10 @@ setup(
     ],
     # What the package imports outside ROS; rosbags <0.12: bags.flush_mcap relies on its
     # mcap writer (test_bags checks it). Tested versions: constraints.txt.
-    install_requires=['matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12', 'tqdm'],
-    extras_require={'test': ['pytest', 'flake8', 'pydocstyle', 'import-linter']},
+    install_requires=['cma', 'matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12',
+                      'scipy', 'tqdm'],
+    extras_require={'test': ['pytest', 'flake8', 'pydocstyle', 'import-linter'],
+                    'sweep': ['dask', 'distributed', 'pyarrow']},
     zip_safe=True,
     maintainer='iwip_rise_ros maintainers',
     maintainer_email='maintainers@iwip-rise-ros.invalid',

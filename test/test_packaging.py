@@ -9,8 +9,11 @@ import xml.etree.ElementTree as ElementTree
 REPO = Path(__file__).resolve().parent.parent
 # Keys of ros/rosdistro rosdep/python.yaml for the Python libraries the package.xml names.
 ROSDEP_PYTHON = {'python3-matplotlib': 'matplotlib', 'python3-numpy': 'numpy',
-                 'python3-rosbags-pip': 'rosbags', 'python3-tqdm': 'tqdm',
-                 'python3-yaml': 'pyyaml'}
+                 'python3-rosbags-pip': 'rosbags', 'python3-scipy': 'scipy',
+                 'python3-tqdm': 'tqdm', 'python3-yaml': 'pyyaml'}
+NO_ROSDEP_KEY = {'mcap', 'cma'}  # README's pip line
+# Needed by `iwip sweep` only (extras_require 'sweep'); imported inside functions.
+SWEEP_ONLY = {'dask', 'distributed', 'pyarrow'}
 
 
 def imported_top_levels() -> set:
@@ -30,10 +33,31 @@ def exec_depends() -> set:
     return {e.text.strip() for e in root.iter('exec_depend')}
 
 
-def install_requires() -> set:
-    text = (REPO / 'setup.py').read_text()
-    block = re.search(r'install_requires=\[([^\]]*)\]', text).group(1)
+def _setup_list(pattern: str) -> set:
+    block = re.search(pattern, (REPO / 'setup.py').read_text()).group(1)
     return {re.split('[<>=]', item)[0].lower() for item in re.findall(r"'([^']+)'", block)}
+
+
+def install_requires() -> set:
+    return _setup_list(r'install_requires=\[([^\]]*)\]')
+
+
+def lazy_top_levels() -> set:
+    """Return the top-level modules imported only inside functions, never at module level."""
+    top, inner = set(), set()
+    for path in (REPO / 'iwip_rise_ros').rglob('*.py'):
+        tree = ast.parse(path.read_text())
+        for node in tree.body:
+            if isinstance(node, ast.Import):
+                top.update(alias.name.split('.')[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                top.add(node.module.split('.')[0])
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                inner.update(alias.name.split('.')[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                inner.add(node.module.split('.')[0])
+    return inner - top
 
 
 def test_every_ros_package_imported_is_an_exec_depend():
@@ -50,8 +74,10 @@ def test_every_other_import_is_in_install_requires_and_rosdep():
     others = {name for name in imported_top_levels() if name not in ros}
     dists = importlib.metadata.packages_distributions()
     needed = {dists[name][0].lower() for name in others}
-    assert needed == install_requires(), (needed, install_requires())
+    sweep = _setup_list(r"'sweep': \[([^\]]*)\]")
+    assert sweep == SWEEP_ONLY and SWEEP_ONLY <= lazy_top_levels() | {'dask'}
+    assert needed - SWEEP_ONLY == install_requires(), (needed, install_requires())
     keys = {key for key in ros if key.startswith('python3-')}
     assert set(ROSDEP_PYTHON) == keys
-    assert needed - set(ROSDEP_PYTHON.values()) == {'mcap'}  # no rosdep key: README's pip line
+    assert install_requires() - set(ROSDEP_PYTHON.values()) == NO_ROSDEP_KEY
     assert 'ament_copyright' not in (REPO / 'package.xml').read_text()

@@ -178,8 +178,16 @@ NOMINAL_LUMPED = {'I0': _P['m'] * _P['l'] ** 2 + _P['M'] * _P['L'] ** 2 + _P['i1
 PLANT = Table('plant', PHYSICAL, (
     Spec('theta0', 0.2, 'initial pendulum angle [rad] (paper: 0.2).', -math.pi, math.pi,
          read_only=True),
+    Spec('theta1_dot0', 0.0, 'initial pendulum rate [rad/s] (paper: 0).', -100.0, 100.0,
+         read_only=True),
     Spec('uncertainty', 0.0, "fraction added to the plant's I0 and m0, scenario 1 "
          '(the controllers keep the nominal values).', -0.9, 10.0, read_only=True),
+    Spec('uncertainty_I0', 0.0, "fraction added to uncertainty for the plant's I0 only: "
+         'I0 (1 + uncertainty + uncertainty_I0).', -0.9, 10.0, read_only=True),
+    Spec('uncertainty_m0', 0.0, "fraction added to uncertainty for the plant's m0 only: "
+         'm0 (1 + uncertainty + uncertainty_m0).', -0.9, 10.0, read_only=True),
+    Spec('actuation_delay', 0, 'whole control periods between an effort and its torque on '
+         'the plant (sim time: exact, deterministic in lockstep).', 0, 1000, read_only=True),
     Spec('noise_std', 0.0, 'Gaussian noise on the measured angles [rad].', 0.0, 1.0,
          read_only=True),
     Spec('encoder_cpr', 0, 'encoder counts per revolution (0: no quantisation).', 0, 1 << 30,

@@ -3,6 +3,7 @@ The simulated IWIP plant: eq. 28 with uncertainty, disturbances, added mass, sen
 
 Used alike by the offline simulator and the ROS ``plant`` node.
 """
+from collections import deque
 import math
 
 import numpy as np
@@ -20,7 +21,9 @@ class Plant:
 
     ``uncertainty`` = (dI0, dm0) scales the plant's own I0 and m0 (scenario 1); controllers
     keep the nominal values. The torque is clamped to ``torque_limit``; a fall
-    (|theta1| > ``fall_limit``) freezes the state and sets ``fallen``.
+    (|theta1| > ``fall_limit``) freezes the state and sets ``fallen``. With
+    ``actuation_delay`` = d periods, the torque given to step k is applied over period
+    k + d (zero before): a transport delay in sim time, exact and deterministic.
     """
 
     def __init__(self, theta0: float = PLANT['theta0'].default, nominal: LumpedParams = NOMINAL,
@@ -28,9 +31,17 @@ class Plant:
                  added_mass: AddedMass = AddedMass(), sensor: SensorModel = None,
                  torque_limit: float = PLANT['torque_limit'].default,
                  fall_limit: float = PLANT['fall_limit'].default,
-                 substeps: int = PLANT['substeps'].default):
-        """Build the plant at rest at ``theta0`` rad; ranges are the plant node's."""
+                 substeps: int = PLANT['substeps'].default,
+                 actuation_delay: int = PLANT['actuation_delay'].default,
+                 theta1_dot0: float = PLANT['theta1_dot0'].default):
+        """
+        Build the plant at ``theta0`` rad, ``theta1_dot0`` rad/s, the wheel at rest.
+
+        Ranges are those of the plant node's parameters (contract.parameters.PLANT).
+        """
         theta0 = PLANT['theta0'].check(theta0)
+        theta1_dot0 = PLANT['theta1_dot0'].check(theta1_dot0)
+        actuation_delay = PLANT['actuation_delay'].check(actuation_delay)
         for value in uncertainty:
             PLANT['uncertainty'].check(value)
         self.params = nominal.scaled(*uncertainty)
@@ -41,9 +52,11 @@ class Plant:
         self.fall_limit = PLANT['fall_limit'].check(fall_limit)
         self.substeps = PLANT['substeps'].check(substeps)
         self.t = 0.0
-        self.x = np.array([theta0, 0.0, 0.0, 0.0])
+        self.x = np.array([theta0, theta1_dot0, 0.0, 0.0])
         self.fallen = False
         self.applied_torque = 0.0
+        self.actuation_delay = int(actuation_delay)
+        self._queue = deque([0.0] * self.actuation_delay)
 
     def params_at(self, t: float) -> LumpedParams:
         """Return the plant's I0, m0 at time ``t`` (with the added mass when it is on)."""
@@ -60,6 +73,9 @@ class Plant:
     def step(self, torque: float, h: float) -> np.ndarray:
         """Apply ``torque`` (clamped) for ``h`` seconds and return the new true state."""
         h = positive('step', h)
+        if self.actuation_delay:
+            self._queue.append(torque)
+            torque = self._queue.popleft()
         self.applied_torque = self.clamp(torque)
         if not self.fallen:
             x = rk4_step(self.x, self.applied_torque, self.disturbance, self.t, h,
@@ -89,8 +105,10 @@ def plant_from_parameters(v: dict) -> Plant:
     physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
     return Plant(
         theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),
-        uncertainty=(v['uncertainty'], v['uncertainty']), disturbance=disturbance,
+        uncertainty=(v['uncertainty'] + v['uncertainty_I0'],
+                     v['uncertainty'] + v['uncertainty_m0']), disturbance=disturbance,
         added_mass=AddedMass(v['added_mass'], v['added_mass_arm'],
                              tuple(zip(flat[0::2], flat[1::2]))),
         sensor=SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
-        torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'])
+        torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'],
+        actuation_delay=v['actuation_delay'], theta1_dot0=v['theta1_dot0'])

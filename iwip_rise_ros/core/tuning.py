@@ -1,7 +1,7 @@
 """
 Automatic gain tuning on the offline simulator (the paper's future work); no ROS.
 
-A bounded Nelder-Mead search in log-gain space picks some fields of RiseGains or
+A bounded CMA-ES search (the ``cma`` package) in log-gain space picks some fields of RiseGains or
 SmcGains to minimise one metric summed over runs, each a scenario with the estimator
 it feeds the controller (``sim1-20`` on the true state, ``exp1:levant``). The torque
 limit is not tuned: it stays the preset's (5 N m for the RISE and SMC presets), so the
@@ -51,47 +51,17 @@ class Search:
     history: tuple
 
 
-def _rotation(rng, n: int) -> np.ndarray:
-    q, r = np.linalg.qr(rng.standard_normal((n, n)))
-    return q * np.sign(np.diag(r))
-
-
-def _nelder_mead(simplex: np.ndarray, values: np.ndarray, f, tol: float):
-    """Run Nelder-Mead steps until the simplex is smaller than ``tol``."""
-    n = simplex.shape[1]
-    while True:
-        order = np.argsort(values, kind='stable')
-        simplex, values = simplex[order], values[order]
-        if np.max(np.abs(simplex[1:] - simplex[0])) < tol:
-            return
-        centroid = simplex[:-1].mean(axis=0)
-        xr, fr = f(2.0 * centroid - simplex[-1])
-        if fr < values[0]:
-            xe, fe = f(3.0 * centroid - 2.0 * simplex[-1])
-            simplex[-1], values[-1] = (xe, fe) if fe < fr else (xr, fr)
-        elif fr < values[-2]:
-            simplex[-1], values[-1] = xr, fr
-        else:
-            toward = simplex[-1] if fr >= values[-1] else xr
-            xc, fc = f(0.5 * (centroid + toward))
-            if fc < min(fr, values[-1]):
-                simplex[-1], values[-1] = xc, fc
-            else:
-                for i in range(1, n + 1):
-                    simplex[i], values[i] = f(0.5 * (simplex[0] + simplex[i]))
-
-
 def minimize_box(objective, start, lower, upper, budget: int, seed: int = 0,
-                 step: float = 0.1, tol: float = 1e-3) -> Search:
+                 step: float = 0.3, vectorised: bool = False) -> Search:
     """
-    Minimise ``objective(x)`` over the positive box [lower, upper] in log space.
+    Minimise ``objective`` over the positive box [lower, upper] in log space (CMA-ES).
 
-    Coordinates are scaled so that each log-range is [0, 1]; candidates are clipped to the
-    box. The simplex (edge ``step``) is oriented by a rotation drawn from ``seed``; when it
-    shrinks below ``tol`` the search restarts around the best point, with half the edge if
-    the last restart found nothing better. It stops after ``budget`` distinct evaluations
-    (the start point first) or when the edge falls below ``tol``. Non-finite values count
-    as inf.
+    Coordinates are scaled so that each log-range is [0, 1]; the search is the ``cma``
+    package's CMA-ES with those bounds, started at ``start`` with step ``step`` and seeded by
+    ``seed`` (for one coordinate: scipy's bounded Powell search). It stops after ``budget``
+    evaluations (the start point first) or when CMA-ES converges. With ``vectorised``,
+    ``objective`` takes an (m, n) array of points (one CMA-ES generation) and returns m
+    values, so a batch engine can run them together. Non-finite values count as inf.
     """
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
@@ -106,45 +76,47 @@ def minimize_box(objective, start, lower, upper, budget: int, seed: int = 0,
             f'budget must be an integer >= 1, got {budget!r}')
     lo = np.log(lower)
     span = np.log(upper) - lo
-    rng = np.random.default_rng(seed)
     cache = {}
     history = []
 
-    def to_x(u):
-        return np.clip(np.exp(lo + u * span), lower, upper)
+    def evaluate(points) -> list:
+        points = np.clip(np.atleast_2d(np.asarray(points, dtype=float)), 0.0, 1.0)
+        keys = [tuple(np.round(u, 12)) for u in points]
+        new = [i for i, key in enumerate(keys) if key not in cache]
+        new = [i for j, i in enumerate(new) if keys[i] not in (keys[k] for k in new[:j])]
+        room = budget - len(history)
+        todo = new[:max(room, 0)]
+        if todo:
+            xs = np.clip(np.exp(lo + points[todo] * span), lower, upper)
+            values = objective(xs) if vectorised else [objective(x) for x in xs]
+            for i, value in zip(todo, values):
+                value = float(value)
+                cache[keys[i]] = value if math.isfinite(value) else math.inf
+                history.append(cache[keys[i]])
+        if len(todo) < len(new):
+            raise _Exhausted
+        return [cache[key] for key in keys]
 
-    def f(u):
-        u = np.clip(u, 0.0, 1.0)
-        key = tuple(np.round(u, 12))
-        if key not in cache:
-            if len(history) >= budget:
-                raise _Exhausted
-            value = float(objective(to_x(u)))
-            cache[key] = value if math.isfinite(value) else math.inf
-            history.append(cache[key])
-        return u, cache[key]
-
-    best = np.clip((np.log(x0) - lo) / span, 0.0, 1.0)
-    n = best.size
+    u0 = np.clip((np.log(x0) - lo) / span, 0.0, 1.0)
     try:
-        best = f(best)[0]
-        while step >= tol:
-            value = min(cache.values())
-            simplex = [best]
-            for direction in _rotation(rng, n).T * step:
-                ahead = np.clip(best + direction, 0.0, 1.0)
-                behind = np.clip(best - direction, 0.0, 1.0)
-                far = np.linalg.norm(ahead - best) >= np.linalg.norm(behind - best)
-                simplex.append(ahead if far else behind)
-            points = [f(u) for u in simplex]
-            _nelder_mead(np.array([p[0] for p in points]), np.array([p[1] for p in points]),
-                         f, tol)
-            best = np.array(min(cache, key=cache.get))
-            step = step if cache[tuple(best)] < value else 0.5 * step
+        evaluate(u0)
+        if u0.size == 1:
+            from scipy.optimize import minimize
+            minimize(lambda u: evaluate(u)[0], u0, method='Powell', bounds=[(0.0, 1.0)],
+                     options={'maxfev': 10 * budget, 'xtol': 1e-6})
+        else:
+            import cma
+            es = cma.CMAEvolutionStrategy(u0, step, {'bounds': [0.0, 1.0], 'seed': seed + 1,
+                                                     'verbose': -9, 'tolx': 1e-6,
+                                                     'maxfevals': 10 * budget})
+            while not es.stop():
+                points = es.ask()
+                es.tell(points, evaluate(points))
     except _Exhausted:
         pass
     key = min(cache, key=cache.get)
-    return Search(tuple(float(v) for v in to_x(np.array(key))), cache[key], tuple(history))
+    return Search(tuple(float(v) for v in np.clip(np.exp(lo + np.array(key) * span), lower,
+                                                  upper)), cache[key], tuple(history))
 
 
 def simulate(preset: str, gains, name: str, estimator: str = 'true',
@@ -349,3 +321,122 @@ def parse_runs(items, estimator: str = 'true') -> tuple:
                 f'unknown estimator {chosen!r}; choose one of {ESTIMATORS + ("true",)}')
         out.append((name, chosen))
     return tuple(out)
+
+
+DEFAULT_PLANT_DISTRIBUTION = ('plant.uncertainty_I0=uniform(-0.5,1.0)',
+                              'plant.uncertainty_m0=uniform(-0.5,1.0)',
+                              'plant.theta0=uniform(-0.3,0.3)')
+"""Plants of ``iwip tune --robust`` unless --dist is given: -50 % to +100 % on I0 and m0."""
+
+ROBUST_METRICS = {'tracking-iae': 'tracking_iae', 'tracking-ise': 'tracking_ise',
+                  'theta1-iae': 'theta1_iae', 'theta1-ise': 'theta1_ise', 'e-tau': 'e_tau'}
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustProblem:
+    """
+    Gains against a distribution of plants, on the batch engine (core.batch).
+
+    The objective of a gain set is mean(J) + mean(worst ``tail`` fraction of J) over the
+    plants, J the metric of each run, or FALL_PENALTY (2 - t_fall / duration) for a fall.
+    """
+
+    kind: str
+    preset: str
+    start: object
+    names: tuple
+    bounds: tuple
+    config: object
+    plants: tuple
+    dists: tuple
+    metric: str = 'tracking-iae'
+    tail: float = 0.1
+
+    def gains(self, x):
+        """Return the start gains with the tuned fields set to ``x``."""
+        return dataclasses.replace(self.start, **{n: float(v) for n, v in zip(self.names, x)})
+
+    def scores(self, gain_sets, plants=None) -> np.ndarray:
+        """Per-run scores, one row per gain set, one column per plant (one batch)."""
+        from .batch import run_batch
+        plants = self.plants if plants is None else plants
+        node = self.config.controller_node
+        runs = []
+        for gains in gain_sets:
+            tuned = {f'{node}.{n}': getattr(gains, n) for n in self.names}
+            runs += [self.config.run_values({**plant, **tuned}) for plant in plants]
+        out = run_batch(self.config, runs)
+        value = np.where(out['fell'], FALL_PENALTY * (2.0 - out['fall_time']
+                                                      / self.config.duration),
+                         out[ROBUST_METRICS[self.metric]])
+        return value.reshape(len(gain_sets), len(plants))
+
+    def combine(self, scores: np.ndarray) -> np.ndarray:
+        """Return mean + mean of the worst tail of each row of scores."""
+        worst = max(1, int(math.ceil(self.tail * scores.shape[1])))
+        tail = np.sort(scores, axis=1)[:, -worst:]
+        return scores.mean(axis=1) + tail.mean(axis=1)
+
+    def objective(self, xs) -> np.ndarray:
+        """Objective of each row of ``xs`` (tuned values), all plants in one batch."""
+        return self.combine(self.scores([self.gains(x) for x in xs]))
+
+    def report(self, gains, plants=None) -> dict:
+        """Objective, mean, worst-tail and worst metric, and falls of ``gains``."""
+        scores = self.scores([gains], plants)
+        fell = scores[0] >= FALL_PENALTY
+        kept = scores[0][~fell]
+        worst = max(1, int(math.ceil(self.tail * scores.shape[1])))
+        return {'objective': float(self.combine(scores)[0]), 'plants': int(scores.shape[1]),
+                'falls': int(fell.sum()),
+                'mean': float(kept.mean()) if kept.size else math.nan,
+                'worst_tail_mean': float(np.sort(scores[0])[-worst:].mean()),
+                'worst': float(kept.max()) if kept.size else math.nan}
+
+
+def make_robust_problem(kind=None, preset=None, names=None, bounds=None, estimator='levant',
+                        levant='standard', scenario_name='noisy', duration=5.0, plants=16,
+                        dists=DEFAULT_PLANT_DISTRIBUTION, seed=0, metric='tracking-iae',
+                        changes=None) -> RobustProblem:
+    """Check every input and build a :class:`RobustProblem` (ValueError if bad)."""
+    from .batch import base_config
+    from .sweep import parse_dist, plan
+    base = make_problem(kind, preset, (scenario_name,), names, metric, estimator, levant,
+                        bounds, changes=changes)
+    require(metric in ROBUST_METRICS, f'unknown metric {metric!r}')
+    require(int(plants) == plants and plants >= 1, f'plants must be >= 1, got {plants!r}')
+    config = base_config(preset=base.preset, estimator=estimator, levant=levant,
+                         scenario_name=scenario_name, duration=duration)
+    node = config.controller_node
+    config = dataclasses.replace(config, values={
+        **config.values, **{f'{node}.{k}': v for k, v in dataclasses.asdict(base.start).items()}})
+    parsed = tuple(parse_dist(d) for d in dists)
+    sampled = plan(config, (), parsed, int(plants), seed)
+    return RobustProblem(base.kind, base.preset, base.start, base.names, base.bounds, config,
+                         tuple(sampled), parsed, metric)
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustResult:
+    """Start and best gains, the search history, and both on fresh validation plants."""
+
+    problem: RobustProblem
+    best: object
+    objective_start: float
+    objective_best: float
+    history: tuple
+    before: dict
+    after: dict
+
+
+def tune_robust(problem: RobustProblem, budget: int = 120, seed: int = 0,
+                validation_seed: int = 1) -> RobustResult:
+    """CMA-ES over ``problem`` (a generation a batch); then start and best on fresh plants."""
+    from .sweep import plan
+    x0 = [getattr(problem.start, n) for n in problem.names]
+    lower, upper = zip(*problem.bounds)
+    search = minimize_box(problem.objective, x0, lower, upper, budget, seed, vectorised=True)
+    best = problem.gains(search.x)
+    fresh = plan(problem.config, (), problem.dists, len(problem.plants), validation_seed)
+    return RobustResult(problem, best, search.history[0], search.value, search.history,
+                        problem.report(problem.start, fresh), problem.report(best, fresh))

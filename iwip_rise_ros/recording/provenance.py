@@ -16,7 +16,7 @@ import subprocess
 
 PACKAGE = 'iwip_rise_ros'
 ROOT = Path(__file__).resolve().parents[2]
-LIBRARIES = ('rclpy', 'rosbags', 'numpy')
+LIBRARIES = ('rclpy', 'rosbags', 'numpy', 'scipy', 'cma', 'dask', 'distributed', 'pyarrow')
 UNKNOWN = 'unknown'
 CUSTOM_DATA_PREFIX = 'iwip_rise_ros.provenance.'
 

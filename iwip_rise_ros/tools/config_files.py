@@ -15,9 +15,8 @@ import textwrap
 import yaml
 
 from ..contract.parameters import NODE_TABLES
-from ..core.disturbances import BiasedSine, Sawtooth, Sum
 from ..core.presets import CONTROLLER_PRESETS, DEFAULT_PRESET, LEVANT_PRESETS
-from ..core.scenarios import Scenario, SCENARIOS
+from ..core.scenarios import scenario_parameters, SCENARIOS
 
 REPO = Path(__file__).resolve().parent.parent.parent
 CONFIG_DIR = REPO / 'config'
@@ -39,27 +38,6 @@ def levant_parameters(preset) -> dict:
     """Return the differentiator parameters of a Levant preset: L and the lambdas."""
     values = {'lipschitz': float(preset.lipschitz)}
     values.update({f'lambda{i}': float(v) for i, v in enumerate(preset.lambdas)})
-    return values
-
-
-def scenario_parameters(scenario: Scenario) -> dict:
-    """Plant parameters reproducing a core :class:`Scenario` (disturbances it knows)."""
-    values = {'theta0': scenario.theta0, 'uncertainty': scenario.uncertainty,
-              'noise_std': scenario.noise_std, 'encoder_cpr': scenario.encoder_cpr,
-              'duration': scenario.duration}
-    parts = scenario.disturbance.parts if isinstance(scenario.disturbance, Sum) \
-        else (scenario.disturbance,)
-    for part in parts:
-        if isinstance(part, Sawtooth):
-            values.update(sawtooth_amplitude=part.amplitude, sawtooth_start=part.start,
-                          sawtooth_duration=part.duration, sawtooth_period=part.period)
-        elif isinstance(part, BiasedSine):
-            values.update(sine_offset=part.offset, sine_amplitude=part.amplitude,
-                          sine_omega=part.omega, sine_start=part.start, sine_end=part.end)
-    mass = scenario.added_mass
-    if mass.mass > 0.0:
-        values.update(added_mass=mass.mass, added_mass_arm=mass.arm,
-                      added_mass_intervals=tuple(v for pair in mass.intervals for v in pair))
     return values
 
 

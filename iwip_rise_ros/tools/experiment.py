@@ -18,13 +18,12 @@ import sys
 import time
 
 from . import progress
-from .config_files import (gain_parameters, levant_parameters, ros_parameters,
-                           scenario_parameters)
+from .config_files import gain_parameters, levant_parameters, ros_parameters
 from .summary import format_table, json_ready
 from ..contract.stamps import stamp_ns, to_seconds
 from ..core.differentiators import ESTIMATORS
 from ..core.presets import levant_preset
-from ..core.scenarios import scenario, SCENARIOS
+from ..core.scenarios import scenario, scenario_parameters, SCENARIOS
 from ..core.simulation import resolve_controller, run_summary
 from ..recording.bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
 from ..recording.provenance import provenance
