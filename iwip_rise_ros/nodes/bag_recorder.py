@@ -19,7 +19,8 @@ for the others (std_msgs/Float64), the node's ROS clock at reception, which is s
 from /clock when ``use_sim_time`` is true. Offered QoS profiles are those DDS discovery
 reports for the topic's publishers when it first delivers (history ``unknown``, depth 0,
 as ``ros2 bag record`` writes them), else the subscription's. SIGINT and SIGTERM close
-the bag: metadata written, all readable.
+the bag: metadata written, all readable, with Jazzy's ``ros_distro`` and mcap
+``topic_type_hash`` (``bags.finish_bag``).
 """
 import datetime
 import importlib
@@ -27,6 +28,7 @@ from pathlib import Path
 import signal
 import struct
 import sys
+import time
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -107,6 +109,7 @@ class BagRecorder(Node):
         if storage == 'mcap' and flush_period > 0.0:
             self.create_timer(flush_period, self.flush,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.opened_ns = time.time_ns()
         self.writer = bags.open_writer(self.path, storage)
         self.get_logger().info(f'recording {len(topics)} topics into {self.path} ({storage})')
 
@@ -151,6 +154,7 @@ class BagRecorder(Node):
             if topic not in self.connections:
                 self.connections[topic] = self._connect(topic, msgtype, graph=False)
         self.writer.close()
+        bags.finish_bag(self.path, self.opened_ns)
         return sum(self.counts.values())
 
 

@@ -1,7 +1,8 @@
 """
 The ``iwip`` command line: one subcommand a module, imported only when used.
 
-Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int``.
+Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int``
+(``module:name``: ``add_name_arguments`` and ``run_name``, several commands a module).
 Bad names and impossible values print one line and return exit code 2.
 """
 import argparse
@@ -15,6 +16,11 @@ COMMANDS = {
     'recover': ('iwip_rise_ros.tools.recover', 'rebuild a readable bag from a killed recording'),
     'reproduce': ('iwip_rise_ros.tools.reproduce', "reproduce the paper's tables and figures"),
     'tune': ('iwip_rise_ros.tools.tune', 'automatic gain tuning on the offline simulator'),
+    'param': ('iwip_rise_ros.tools.param', 'list/get/set/describe/dump/load node parameters'),
+    'node': ('iwip_rise_ros.tools.graph:node', 'list the nodes of the ROS graph'),
+    'topic': ('iwip_rise_ros.tools.graph:topic', 'list/echo/hz/info of topics'),
+    'bag': ('iwip_rise_ros.tools.bag', 'info and play of rosbag2 bags'),
+    'replay': ('iwip_rise_ros.tools.replay', 'offline re-run of differentiator + controller'),
 }
 
 
@@ -39,12 +45,14 @@ def main(argv=None) -> int:
         print(f'iwip: unknown command {name!r}; choose one of {", ".join(COMMANDS)}',
               file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
+    module_name, _, part = COMMANDS[name][0].partition(':')
+    module = importlib.import_module(module_name)
+    suffix = f'_{part}' if part else ''
     parser = argparse.ArgumentParser(prog=f'iwip {name}', description=COMMANDS[name][1])
-    module.add_arguments(parser)
+    getattr(module, f'add{suffix}_arguments')(parser)
     try:
         args = parser.parse_args(argv[1:])
-        return module.run(args)
+        return getattr(module, f'run{suffix}')(args)
     except (UsageError, ValueError) as exc:
         print(f'iwip {name}: {exc}', file=sys.stderr)
         return 2

@@ -1,0 +1,140 @@
+"""
+``iwip bag info BAG`` and ``iwip bag play BAG``: the ``ros2 bag`` verbs on the pip route.
+
+``info`` prints the fields of ``ros2 bag info`` (files, size, storage, distro, duration,
+start, end, messages, and per topic type, count, serialisation format) plus each topic's
+offered QoS. ``play`` publishes the recorded serialised messages as they are (no
+deserialisation), with the first offered QoS of each topic (depth at least 1000), at the
+recorded pace divided by ``--rate``. ``--clock`` publishes ``/clock`` with the bag time
+of each message before it, so nodes with ``use_sim_time`` follow the bag.
+"""
+import time
+
+from .cli import UsageError
+from ..contract.topics import CLOCK, DATA_DEPTH
+from ..recording.bag_summary import messages, qos_text, summarize
+
+
+def add_arguments(parser):
+    """Declare ``iwip bag info|play``."""
+    parser.add_argument('verb', choices=('info', 'play'))
+    parser.add_argument('bag', help='rosbag2 directory')
+    parser.add_argument('--rate', type=float, default=1.0, help='play: speed factor')
+    parser.add_argument('--clock', action='store_true', help='play: publish /clock')
+    parser.add_argument('--topics', nargs='+', help='play: only these topics')
+    parser.add_argument('--loop', action='store_true', help='play: start over at the end')
+    parser.add_argument('--start-offset', type=float, default=0.0,
+                        help='play: skip this many seconds from the start')
+    parser.add_argument('--delay', type=float, default=0.0,
+                        help='play: wait this many seconds after creating the publishers '
+                             '(discovery)')
+
+
+def _size(n: int) -> str:
+    for unit in ('B', 'KiB', 'MiB', 'GiB'):
+        if n < 1024 or unit == 'GiB':
+            return f'{n} {unit}' if unit == 'B' else f'{n:.1f} {unit}'
+        n /= 1024
+
+
+def _time(ns: int) -> str:
+    sec, nsec = divmod(ns, 1_000_000_000)
+    text = time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))
+    return f'{text}.{nsec:09d} ({sec}.{nsec:09d})'
+
+
+def info_text(summary) -> str:
+    """Return the ``ros2 bag info`` text of a ``BagSummary`` (QoS added to each topic)."""
+    topics = [f'Topic: {t.name} | Type: {t.msgtype} | Count: {t.count} | Serialization '
+              f'Format: {t.serialization_format} | QoS: '
+              f'{"; ".join(qos_text(q) for q in t.qos) or "none"}' for t in summary.topics]
+    lines = [
+        f'Files:             {", ".join(summary.files)}',
+        f'Bag size:          {_size(summary.size)}',
+        f'Storage id:        {summary.storage}',
+        f'ROS Distro:        {summary.ros_distro}',
+        f'Duration:          {summary.duration_ns / 1e9:.9f}s',
+        f'Start:             {_time(summary.start_ns)}',
+        f'End:               {_time(summary.end_ns)}',
+        f'Messages:          {summary.message_count}',
+        'Topic information: ' + ('\n' + ' ' * 19).join(topics),
+    ]
+    return '\n'.join(lines)
+
+
+def run(args) -> int:
+    """Run ``info`` or ``play``."""
+    if args.verb == 'info':
+        print(info_text(summarize(args.bag)))
+        return 0
+    if not args.rate > 0.0:
+        raise UsageError(f'--rate must be > 0, got {args.rate}')
+    if args.start_offset < 0.0 or args.delay < 0.0:
+        raise UsageError('--start-offset and --delay must be >= 0')
+    topics = None if not args.topics else {t if t.startswith('/') else '/' + t
+                                           for t in args.topics}
+    summarize(args.bag)           # a broken bag fails here, before any publisher exists
+    return play(args.bag, args.rate, args.clock, topics, args.loop,
+                int(round(args.start_offset * 1e9)), args.delay)
+
+
+def _qos(offered):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DATA_DEPTH)
+    if offered:
+        first = offered[0]
+        profile.reliability = ReliabilityPolicy(int(first.reliability))
+        profile.durability = DurabilityPolicy(int(first.durability))
+        profile.depth = max(int(first.depth), DATA_DEPTH)
+    return profile
+
+
+def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int,
+         delay: float) -> int:
+    """Publish the bag's messages in real time / ``rate``; return the exit code."""
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+    from .graph import message_class
+    from .ros_session import RosSession
+    with RosSession() as session:
+        publishers = {}
+        clock_pub = session.node.create_publisher(
+            Clock, CLOCK.name, QoSProfile(depth=CLOCK.depth)) if clock else None
+        for topic in (t for t in summarize(bag).topics
+                      if topics is None or t.name in topics):
+            if clock and topic.name == CLOCK.name:
+                continue
+            publishers[topic.name] = session.node.create_publisher(
+                message_class(topic.msgtype), topic.name, _qos(topic.qos))
+        session.spin(delay)
+        total = 0
+        try:
+            while True:
+                total += _play_once(bag, rate, topics, start_offset_ns, publishers, clock_pub)
+                if not loop:
+                    break
+        except KeyboardInterrupt:
+            pass
+        session.spin(0.2)          # let reliable writers hand the last samples over
+        print(f'played {total} messages')
+    return 0
+
+
+def _play_once(bag, rate, topics, start_offset_ns, publishers, clock_pub) -> int:
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    start_wall, first, last_clock, count = time.monotonic(), None, None, 0
+    for topic, _, _, stamp, raw in messages(bag, topics, start_offset_ns):
+        if topic not in publishers:
+            continue
+        first = stamp if first is None else first
+        wait = start_wall + (stamp - first) * 1e-9 / rate - time.monotonic()
+        if wait > 0.0:
+            time.sleep(wait)
+        if clock_pub is not None and (last_clock is None or stamp > last_clock):
+            sec, nanosec = divmod(stamp, 1_000_000_000)
+            clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
+            last_clock = stamp
+        publishers[topic].publish(raw)
+        count += 1
+    return count

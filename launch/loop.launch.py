@@ -1,0 +1,77 @@
+"""
+Start the IWIP loop: plant, levant_differentiator and a controller (``ros2 launch``).
+
+    ros2 launch iwip_rise_ros loop.launch.py controller:=rise preset:=table2-theta0 \
+        scenario:=nominal mode:=realtime record:=false standby:=false
+
+Every node loads its defaults from ``config/<node>.yaml``; ``preset:=NAME`` adds
+``config/preset-NAME.yaml`` to the controller (a preset is for one kind: give the
+matching ``controller:=``), ``scenario:=NAME`` adds ``config/scenario-NAME.yaml`` to the
+plant, ``mode:=`` sets the plant's mode. ``record:=true`` starts ``bag_recorder``
+(default topics, bag ``rosbag2_<date>`` in the working directory). ``standby:=true``
+starts the other controller as a hot standby: it computes on the same estimates, its
+output remapped to ``standby/effort`` so it does not drive the plant.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = 'iwip_rise_ros'
+ARGUMENTS = {
+    'controller': ('rise', 'rise or smc'),
+    'preset': ('', 'controller preset: config/preset-NAME.yaml (empty: the node defaults)'),
+    'scenario': ('nominal', 'plant scenario: config/scenario-NAME.yaml'),
+    'mode': ('realtime', 'plant mode: realtime or lockstep'),
+    'record': ('false', 'true: also start bag_recorder'),
+    'standby': ('false', 'true: also start the other controller, output on standby/effort'),
+}
+CHOICES = {'controller': ('rise', 'smc'), 'mode': ('realtime', 'lockstep'),
+           'record': ('true', 'false'), 'standby': ('true', 'false')}
+
+
+def config(name: str) -> str:
+    """Return the installed path of ``config/<name>``."""
+    return os.path.join(get_package_share_directory(PACKAGE), 'config', name)
+
+
+def _nodes(context):
+    values = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
+    for name, allowed in CHOICES.items():
+        if values[name] not in allowed:
+            raise RuntimeError(f'{name}:={values[name]}: choose one of {", ".join(allowed)}')
+    kind = values['controller']
+    other = 'smc' if kind == 'rise' else 'rise'
+    controller_files = [config(f'{kind}_controller.yaml')]
+    if values['preset']:
+        controller_files.append(config(f'preset-{values["preset"]}.yaml'))
+    nodes = [
+        Node(package=PACKAGE, executable='plant', name='plant', output='screen',
+             parameters=[config('plant.yaml'), config(f'scenario-{values["scenario"]}.yaml'),
+                         {'mode': values['mode']}]),
+        Node(package=PACKAGE, executable='levant_differentiator',
+             name='levant_differentiator', output='screen',
+             parameters=[config('levant_differentiator.yaml')]),
+        Node(package=PACKAGE, executable=f'{kind}_controller', name=f'{kind}_controller',
+             output='screen', parameters=controller_files),
+    ]
+    if values['standby'] == 'true':
+        nodes.append(Node(package=PACKAGE, executable=f'{other}_controller',
+                          name=f'{other}_controller', output='screen',
+                          parameters=[config(f'{other}_controller.yaml')],
+                          remappings=[('effort', 'standby/effort')]))
+    if values['record'] == 'true':
+        nodes.append(Node(package=PACKAGE, executable='bag_recorder', name='bag_recorder',
+                          output='screen', parameters=[{'use_sim_time': True}]))
+    return nodes
+
+
+def generate_launch_description():
+    """Declare the arguments; the nodes follow from their values."""
+    return LaunchDescription(
+        [DeclareLaunchArgument(name, default_value=default, description=text)
+         for name, (default, text) in ARGUMENTS.items()]
+        + [OpaqueFunction(function=_nodes)])
