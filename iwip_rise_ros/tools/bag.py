@@ -73,7 +73,11 @@ def run(args) -> int:
         raise UsageError('--start-offset and --delay must be >= 0')
     topics = None if not args.topics else {t if t.startswith('/') else '/' + t
                                            for t in args.topics}
-    summarize(args.bag)           # a broken bag fails here, before any publisher exists
+    summary = summarize(args.bag)    # a broken bag fails here, before any publisher exists
+    missing = sorted((topics or set()) - {t.name for t in summary.topics})
+    if missing:
+        raise UsageError(f'{args.bag}: no topic {missing[0]} in the bag (it has '
+                         f'{", ".join(t.name for t in summary.topics)})')
     return play(args.bag, args.rate, args.clock, topics, args.loop,
                 int(round(args.start_offset * 1e9)), args.delay)
 

@@ -2,13 +2,15 @@
 ``iwip node`` and ``iwip topic``: the ``ros2 node list`` and ``ros2 topic`` verbs.
 
 ``node list``; ``topic list [-t]``, ``topic echo TOPIC [--once] [--field F]``,
-``topic hz TOPIC [--window N]`` (the lines ``ros2 topic hz`` prints, once a second) and
+``topic hz TOPIC [--window N]`` (the lines ``ros2 topic hz`` prints, once a second, from
+the middleware's reception times of the last N intervals) and
 ``topic info TOPIC [-v]`` (publisher and subscription counts; ``-v``: each endpoint's
 node and QoS). They work on any ROS 2 graph of ``ROS_DOMAIN_ID``: message classes are
 imported from the type names the graph reports.
 """
 import importlib
 import math
+import signal
 import sys
 import time
 
@@ -76,7 +78,8 @@ def field_of(msg, path: str):
 
 def hz_statistics(stamps, window: int) -> tuple:
     """Return (rate, min, max, std dev, n) of the last ``window`` intervals of ``stamps``."""
-    intervals = [b - a for a, b in zip(stamps[-window - 1:], stamps[-window:])]
+    last = stamps[-window - 1:]
+    intervals = [b - a for a, b in zip(last, last[1:])]
     if not intervals:
         return None
     mean = sum(intervals) / len(intervals)
@@ -114,6 +117,8 @@ def run_topic(args) -> int:
                 print(f'{name} [{", ".join(types)}]' if args.show_types else name)
             return 0
         topic = fully_qualified(args.topic)
+        if args.verb == 'info':
+            session.spin(args.spin_time)          # let discovery report every endpoint
         msgtype = _wait_for_type(session, topic, args.spin_time)
         if args.verb == 'info':
             return _info(session, topic, msgtype, args.verbose)
@@ -187,6 +192,7 @@ def _echo(session, topic: str, msgtype: str, args) -> int:
         sys.stdout.flush()
         received.append(True)
 
+    _interruptible()
     session.node.create_subscription(cls, topic, on_message, _subscription_qos(session, topic))
     end = math.inf if args.duration is None else time.monotonic() + args.duration
     try:
@@ -197,13 +203,22 @@ def _echo(session, topic: str, msgtype: str, args) -> int:
     return 0
 
 
+def _interruptible():
+    """Let SIGINT end echo and hz even when a non-interactive shell started us ignoring it."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def _hz(session, topic: str, msgtype: str, args) -> int:
+    """Rates from the middleware's reception stamps, so a busy CLI process does not bias them."""
     stamps = []
-    clock = session.node.get_clock()
-    session.node.create_subscription(
-        message_class(msgtype), topic,
-        lambda raw: stamps.append(clock.now().nanoseconds * 1e-9),
-        _subscription_qos(session, topic), raw=True)
+
+    def on_message(raw, info):
+        stamps.append(info['received_timestamp'] * 1e-9)
+
+    _interruptible()
+    session.node.create_subscription(message_class(msgtype), topic, on_message,
+                                     _subscription_qos(session, topic), raw=True)
     end = math.inf if args.duration is None else time.monotonic() + args.duration
     report = time.monotonic() + 1.0
     try:
