@@ -307,7 +307,8 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
         listener.spin_while(lambda: listener.node.count_publishers('effort') < 1, 30)
         play = subprocess.Popen(
             [sys.executable, '-m', 'iwip_rise_ros', 'bag', 'play', str(recorded / 'bag'),
-             '--clock', '--topics', '/joint_states', '--rate', '0.25', '--delay', '2'],
+             '--clock', '--topics', '/joint_states', '--rate', '0.25',
+             '--wait-for-subscribers', '30', '--delay', '0.5'],
             env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         listener.spin_while(lambda: play.poll() is None, 120)
         listener.spin_while(lambda: True, 1.0)
@@ -319,8 +320,10 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
     assert out.strip() == f'played {data.counts["joint_states"]} messages'
     recorded_efforts = _merged(list(data.get('effort').value))
     replayed = _merged(listener.values)
-    assert len(replayed) == len(recorded_efforts) > 1000
-    assert max(abs(a - b) for a, b in zip(replayed, recorded_efforts)) <= 1e-12
+    first_difference = next((k for k, (a, b) in enumerate(zip(replayed, recorded_efforts))
+                             if abs(a - b) > 1e-12), None)
+    assert first_difference is None and len(replayed) == len(recorded_efforts) > 1000, \
+        (first_difference, len(replayed), len(recorded_efforts))
 
 
 def test_bag_play_refuses_bad_input(children, tmp_path):
@@ -357,7 +360,8 @@ def test_replay_reproduces_the_recording_and_changes_with_other_gains(children, 
         report['recorded_rms_theta1_dot_error_vs_truth'], rel=1e-12)
     assert json.loads((tmp_path / 'same' / 'report.json').read_text()) == report
     replayed = bags.read_bag(tmp_path / 'same' / 'bag')
-    assert replayed.counts == {'estimated_joint_states': 1501, 'effort': 1501}
+    assert replayed.counts == {'estimated_joint_states': report['samples'],
+                               'effort': report['samples']}
     again = _replay(children, recorded / 'bag', tmp_path / 'again', *params, '--json')
     assert json.loads(again.stdout) == report                                # deterministic
 

@@ -4,8 +4,10 @@
 ``info`` prints the fields of ``ros2 bag info`` (files, size, storage, distro, duration,
 start, end, messages, and per topic type, count, serialisation format) plus each topic's
 offered QoS. ``play`` publishes the recorded serialised messages as they are (no
-deserialisation), with the first offered QoS of each topic (depth at least 1000), at the
-recorded pace divided by ``--rate``. ``--clock`` publishes ``/clock`` with the bag time
+deserialisation), with the first offered reliability and durability of each topic (keep
+last, depth at least 1000), at the recorded pace divided by ``--rate``; a player that
+falls behind (descheduled) slips its schedule instead of bursting, since a burst would
+overflow the nodes' depth-10 queues. ``--clock`` publishes ``/clock`` with the bag time
 of each message before it, so nodes with ``use_sim_time`` follow the bag.
 """
 import time
@@ -28,6 +30,9 @@ def add_arguments(parser):
     parser.add_argument('--delay', type=float, default=0.0,
                         help='play: wait this many seconds after creating the publishers '
                              '(discovery)')
+    parser.add_argument('--wait-for-subscribers', type=float, metavar='TIMEOUT',
+                        help='play: first wait (at most TIMEOUT s) until every topic has a '
+                             'matched subscription, so that no first message is lost')
 
 
 def _size(n: int) -> str:
@@ -79,7 +84,7 @@ def run(args) -> int:
         raise UsageError(f'{args.bag}: no topic {missing[0]} in the bag (it has '
                          f'{", ".join(t.name for t in summary.topics)})')
     return play(args.bag, args.rate, args.clock, topics, args.loop,
-                int(round(args.start_offset * 1e9)), args.delay)
+                int(round(args.start_offset * 1e9)), args.delay, args.wait_for_subscribers)
 
 
 def _qos(offered):
@@ -87,14 +92,17 @@ def _qos(offered):
     profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DATA_DEPTH)
     if offered:
         first = offered[0]
-        profile.reliability = ReliabilityPolicy(int(first.reliability))
-        profile.durability = DurabilityPolicy(int(first.durability))
+        reliability, durability = first.reliability.value, first.durability.value
+        if reliability in (ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT):
+            profile.reliability = ReliabilityPolicy(reliability)
+        if durability in (DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE):
+            profile.durability = DurabilityPolicy(durability)
         profile.depth = max(int(first.depth), DATA_DEPTH)
     return profile
 
 
 def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int,
-         delay: float) -> int:
+         delay: float, wait_for_subscribers: float = None) -> int:
     """Publish the bag's messages in real time / ``rate``; return the exit code."""
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
@@ -110,6 +118,13 @@ def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int
                 continue
             publishers[topic.name] = session.node.create_publisher(
                 message_class(topic.msgtype), topic.name, _qos(topic.qos))
+        if wait_for_subscribers is not None:
+            def matched():
+                return all(p.get_subscription_count() > 0 for p in publishers.values())
+            if not session.spin_until(matched, wait_for_subscribers):
+                lonely = [t for t, p in publishers.items() if not p.get_subscription_count()]
+                raise UsageError(f'no subscriber matched {", ".join(lonely)} within '
+                                 f'{wait_for_subscribers:g} s')
         session.spin(delay)
         total = 0
         try:
@@ -135,6 +150,8 @@ def _play_once(bag, rate, topics, start_offset_ns, publishers, clock_pub) -> int
         wait = start_wall + (stamp - first) * 1e-9 / rate - time.monotonic()
         if wait > 0.0:
             time.sleep(wait)
+        else:
+            start_wall -= wait        # late (descheduled): slip, rather than burst to catch up
         if clock_pub is not None and (last_clock is None or stamp > last_clock):
             sec, nanosec = divmod(stamp, 1_000_000_000)
             clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
