@@ -52,7 +52,7 @@ def children(tmp_path):
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """A 1.5 s lockstep run over the nodes, recorded by bag_recorder (mcap)."""
+    """Run 1.5 s in lockstep over the nodes, recorded by bag_recorder (mcap)."""
     out = tmp_path_factory.mktemp('experiment') / 'run'
     kids = Children(out.parent)
     proc = iwip(kids, 'experiment', '--duration', 1.5, '--scenario', 'noisy', '--out', out,
@@ -131,7 +131,7 @@ def test_param_verbs_against_running_nodes(children, tmp_path):
 
 def test_node_and_topic_verbs_on_the_realtime_loop(children):
     """
-    node list, topic list/info/echo; topic hz within 10 % of the rate the plant reports.
+    Node list, topic list/info/echo; topic hz within 10 % of the rate the plant reports.
 
     hz listens over the whole run with a window of the run's 12000 cycles, so its average
     covers the same samples as the plant's own cycles/s (not the repeats of sample 0 before

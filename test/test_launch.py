@@ -1,0 +1,97 @@
+"""
+launch/loop.launch.py without ``launch`` installed: parsed, and checked against the package.
+
+``launch`` and ``launch_ros`` are not on PyPI, so the file is never run here. The test
+parses it (ast) and checks that its arguments are the documented ones, that every
+executable it starts is a console script of setup.py, that every params file it can name
+exists in config/ for every allowed argument value, and that setup.py installs it.
+"""
+import ast
+from pathlib import Path
+import re
+
+from iwip_rise_ros.core.presets import CONTROLLER_PRESETS
+from iwip_rise_ros.core.scenarios import SCENARIOS
+
+REPO = Path(__file__).resolve().parent.parent
+LAUNCH = REPO / 'launch' / 'loop.launch.py'
+
+
+def _tree():
+    return ast.parse(LAUNCH.read_text(), str(LAUNCH))
+
+
+def _literal(tree, name: str):
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == name for t in node.targets):
+            return ast.literal_eval(node.value)
+    raise AssertionError(f'{name} not found in {LAUNCH.name}')
+
+
+def _console_scripts() -> set:
+    text = (REPO / 'setup.py').read_text()
+    return set(re.findall(r"'(\w+) = iwip_rise_ros\.", text))
+
+
+def _pattern(node) -> str:
+    """Return a str constant as is, an f-string with each placeholder as {}."""
+    if isinstance(node, ast.Constant):
+        return node.value
+    assert isinstance(node, ast.JoinedStr), ast.dump(node)
+    return ''.join(v.value if isinstance(v, ast.Constant) else '{}' for v in node.values)
+
+
+def _calls(tree, func: str) -> list:
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+            and isinstance(n.func, ast.Name) and n.func.id == func]
+
+
+def test_arguments_are_the_documented_ones():
+    tree = _tree()
+    arguments = _literal(tree, 'ARGUMENTS')
+    assert set(arguments) == {'controller', 'preset', 'scenario', 'mode', 'record', 'standby'}
+    choices = _literal(tree, 'CHOICES')
+    assert choices['controller'] == ('rise', 'smc')
+    assert choices['mode'] == ('realtime', 'lockstep')
+    for name, allowed in choices.items():
+        assert arguments[name][0] in allowed, name
+    assert arguments['scenario'][0] in SCENARIOS
+    assert 'DeclareLaunchArgument' in LAUNCH.read_text()
+    assert 'def generate_launch_description' in LAUNCH.read_text()
+
+
+def test_every_executable_is_a_console_script():
+    tree = _tree()
+    scripts = _console_scripts()
+    kinds = _literal(tree, 'CHOICES')['controller']
+    executables = [kw.value for call in _calls(tree, 'Node') for kw in call.keywords
+                   if kw.arg == 'executable']
+    assert len(executables) == 5
+    for value in executables:
+        pattern = _pattern(value)
+        names = [pattern.format(kind) for kind in kinds] if '{}' in pattern else [pattern]
+        for name in names:
+            assert name in scripts, (name, sorted(scripts))
+
+
+def test_every_params_file_exists_for_every_argument_value():
+    tree = _tree()
+    kinds = _literal(tree, 'CHOICES')['controller']
+    values = {'{}_controller.yaml': kinds, 'preset-{}.yaml': tuple(CONTROLLER_PRESETS),
+              'scenario-{}.yaml': tuple(SCENARIOS)}
+    patterns = {_pattern(call.args[0]) for call in _calls(tree, 'config')}
+    assert patterns == {'plant.yaml', 'levant_differentiator.yaml', *values}, patterns
+    for pattern in patterns:
+        for value in values.get(pattern, (None,)):
+            name = pattern.format(value) if value else pattern
+            assert (REPO / 'config' / name).is_file(), name
+
+
+def test_installed_and_declared():
+    setup = (REPO / 'setup.py').read_text()
+    assert "('share/' + package_name + '/launch', glob('launch/*.launch.py'))" in setup
+    package = (REPO / 'package.xml').read_text()
+    for dep in ('launch', 'launch_ros', 'ament_index_python'):
+        assert f'<exec_depend>{dep}</exec_depend>' in package
+    compile(LAUNCH.read_text(), str(LAUNCH), 'exec')
