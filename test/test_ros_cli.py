@@ -336,6 +336,21 @@ def test_bag_play_refuses_bad_input(children, tmp_path):
     assert_one_line_error(iwip(children, 'bag', 'play', bag, '--rate', '0'), '--rate')
 
 
+def test_player_messages_honour_topics_and_start_offset(tmp_path):
+    """What play publishes: in time order, only --topics, from start + --start-offset."""
+    columns = {k: [0.001 * i for i in range(10)] for k in _RUN_COLUMNS}
+    bag = bags.write_run_bag(tmp_path / 'ten', columns)
+    from iwip_rise_ros.recording.bag_summary import messages
+    every = list(messages(bag))
+    assert len(every) == 50 and [m[3] for m in every] == sorted(m[3] for m in every)
+    later = list(messages(bag, {'/joint_states'}, start_offset_ns=4_000_000))
+    assert [m[3] for m in later] == [k * 1_000_000 for k in range(4, 10)]
+    assert {m[0] for m in later} == {'/joint_states'}
+    assert later[0][1] == 'sensor_msgs/msg/JointState' and later[0][2][0].depth == 1000
+    with pytest.raises(bags.BagError, match='no topic /nope'):
+        list(messages(bag, {'/nope'}))
+
+
 _RUN_COLUMNS = ('t', 'theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'theta1_meas',
                 'theta1_est', 'theta1_dot_est', 'torque', 'disturbance')
 

@@ -452,6 +452,7 @@ def recover(bagdir) -> dict:
         shutil.rmtree(work)
         raise BagError(f'{bagdir}: no complete chunk of messages in {files[0].name}; '
                        'nothing to recover')
+    finish_bag(work / bagdir.name, time.time_ns())
     for file in files:
         file.rename(file.with_name(file.name + '.truncated'))
     for name in (f'{bagdir.name}.mcap', 'metadata.yaml'):
