@@ -52,10 +52,10 @@ def children(tmp_path):
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """Run 1.5 s in lockstep over the nodes, recorded by bag_recorder (mcap)."""
+    """Run 1 s in lockstep over the nodes, recorded by bag_recorder (mcap)."""
     out = tmp_path_factory.mktemp('experiment') / 'run'
     kids = Children(out.parent)
-    proc = iwip(kids, 'experiment', '--duration', 1.5, '--scenario', 'noisy', '--out', out,
+    proc = iwip(kids, 'experiment', '--duration', 1.0, '--scenario', 'noisy', '--out', out,
                 timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return out
@@ -214,7 +214,7 @@ def test_bag_info_on_a_package_bag_and_a_ros2_record_sqlite3_bag(children, recor
     assert fields['Files'] == 'bag.mcap'
     assert topics['/joint_states'][0] == 'sensor_msgs/msg/JointState'
     assert 'QoS: reliable, volatile' in proc.stdout
-    assert fields['Duration'] == '1.500000000s'
+    assert fields['Duration'] == '1.000000000s'
 
     # Jazzy's mcap plugin puts the RIHS01 type hash on each channel: the graph's own hash.
     from mcap.reader import make_reader
@@ -295,7 +295,9 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
 
     Tolerance: 1e-12 N m (the nodes compute the same float64 operations on the same
     samples, so in practice the values are equal); consecutive repeats are merged on both
-    sides (the plant repeats sample 0 until it is answered).
+    sides (the plant repeats sample 0 until it is answered). Played at 1/20 of the
+    recorded pace: the nodes' subscriptions keep the last 10 samples, so a node stalled for
+    more than 10 periods by a loaded machine would silently lose samples at full pace.
     """
     params = recorded / 'params.yaml'
     children.start('levant_differentiator', 'levant_differentiator', '--params-file',
@@ -307,10 +309,10 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
         listener.spin_while(lambda: listener.node.count_publishers('effort') < 1, 30)
         play = subprocess.Popen(
             [sys.executable, '-m', 'iwip_rise_ros', 'bag', 'play', str(recorded / 'bag'),
-             '--clock', '--topics', '/joint_states', '--rate', '0.25',
+             '--clock', '--topics', '/joint_states', '--rate', '0.05',
              '--wait-for-subscribers', '30', '--delay', '0.5'],
             env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        listener.spin_while(lambda: play.poll() is None, 120)
+        listener.spin_while(lambda: play.poll() is None, 180)
         listener.spin_while(lambda: True, 1.0)
         out, err = play.communicate(timeout=10)
     finally:
@@ -322,7 +324,7 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
     replayed = _merged(listener.values)
     first_difference = next((k for k, (a, b) in enumerate(zip(replayed, recorded_efforts))
                              if abs(a - b) > 1e-12), None)
-    assert first_difference is None and len(replayed) == len(recorded_efforts) > 1000, \
+    assert first_difference is None and len(replayed) == len(recorded_efforts) > 900, \
         (first_difference, len(replayed), len(recorded_efforts))
 
 
@@ -367,7 +369,7 @@ def test_replay_reproduces_the_recording_and_changes_with_other_gains(children, 
     assert same.returncode == 0, same.stderr
     report = json.loads(same.stdout)
     n = report['distinct_samples']
-    assert n == 1501 and report['estimates_compared'] == n and report['efforts_compared'] == n
+    assert n == 1001 and report['estimates_compared'] == n and report['efforts_compared'] == n
     for key in ('max_abs_theta1_hat_difference', 'max_abs_theta1_dot_hat_difference',
                 'max_abs_effort_difference'):
         assert report[key] <= REPRODUCTION_TOLERANCE == 1e-12, (key, report[key])

@@ -121,7 +121,10 @@ def run(args) -> int:
     if out.exists():
         raise UsageError(f'{out} exists already; not overwriting it')
     kind, diff, ctrl = resolve_parameters(args)
-    estimator, controller, first_dt, initial = build(kind, diff, ctrl)
+    try:
+        estimator, controller, first_dt, initial = build(kind, diff, ctrl)
+    except (TypeError, KeyError) as exc:
+        raise UsageError(f'bad parameter value: {exc}') from None
     data, recorded = load_measurements(args.bag, args.pendulum_joint, args.wheel_joint,
                                        args.topic)
     try:
