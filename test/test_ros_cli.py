@@ -21,6 +21,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from test_bags import ros2_style_bag
 from test_nodes import Children
@@ -270,8 +271,13 @@ class EffortListener:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.values = []
+        self.estimate_stamps = set()
         self.node.create_subscription(Float64, 'effort', lambda m: self.values.append(m.data),
                                       QoSProfile(depth=10000))
+        self.node.create_subscription(
+            JointState, 'estimated_joint_states',
+            lambda m: self.estimate_stamps.add((m.header.stamp.sec, m.header.stamp.nanosec)),
+            QoSProfile(depth=10000))
 
     def spin_while(self, predicate, timeout: float):
         """Spin while ``predicate()``, at most ``timeout`` seconds."""
@@ -325,7 +331,8 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
     first_difference = next((k for k, (a, b) in enumerate(zip(replayed, recorded_efforts))
                              if abs(a - b) > 1e-12), None)
     assert first_difference is None and len(replayed) == len(recorded_efforts) > 900, \
-        (first_difference, len(replayed), len(recorded_efforts))
+        (first_difference, len(replayed), len(recorded_efforts),
+         f'{len(listener.estimate_stamps)} samples answered by the differentiator')
 
 
 def test_bag_play_refuses_bad_input(children, tmp_path):
