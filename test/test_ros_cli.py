@@ -145,8 +145,10 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
                            '/joint_states', '--window', '12000', '--spin-time', '30'],
                           env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True)
-    try:
-        time.sleep(3.0)                               # hz subscribed before the run starts
+    listener = EffortListener()
+    try:                                              # hz subscribed before the run starts
+        listener.spin_while(lambda: listener.node.count_subscribers('/joint_states') < 2, 60)
+        listener.close()
         plant = children.start('plant', 'plant', '-p', 'duration:=12.0',
                                '-p', 'exit_when_done:=true')
         children.wait_log('plant', 'realtime at')
@@ -163,7 +165,8 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
         assert lines[:2] == ['Type: std_msgs/msg/Float64', 'Publisher count: 1'], lines
         assert 'Subscription count: 1' in lines and '  Node name: rise_controller' in lines
         assert any(line.startswith('  QoS profile: Reliability: reliable') for line in lines)
-        echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name')
+        echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name',
+                    '--spin-time', 5)
         assert echo.stdout == '- pendulum_joint\n- wheel_joint\n---\n', echo.stderr
         assert_one_line_error(iwip(children, 'topic', 'info', '/nothing', '--spin-time', 1),
                               'topic /nothing not found')

@@ -165,14 +165,14 @@ def _info(session, topic: str, msgtype: str, verbose: bool) -> int:
     return 0
 
 
-def _subscription_qos(session, topic: str):
+def _subscription_qos(session, topic: str, depth: int = 1000):
     """Reliable unless a publisher is best effort; transient local if every one is."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     pubs = session.node.get_publishers_info_by_topic(topic)
     best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs)
     latched = pubs and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                            for p in pubs)
-    return QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
                       else ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                       else DurabilityPolicy.VOLATILE)
@@ -217,8 +217,9 @@ def _hz(session, topic: str, msgtype: str, args) -> int:
         stamps.append(info['received_timestamp'] * 1e-9)
 
     _interruptible()
+    # A deep queue: a CLI process descheduled for a while loses no sample it should count.
     session.node.create_subscription(message_class(msgtype), topic, on_message,
-                                     _subscription_qos(session, topic), raw=True)
+                                     _subscription_qos(session, topic, 10000), raw=True)
     end = math.inf if args.duration is None else time.monotonic() + args.duration
     report = time.monotonic() + 1.0
     try:
