@@ -16,6 +16,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     # What the package imports outside ROS; rosbags <0.12: bags.flush_mcap relies on its
     # mcap writer (test_bags checks it). Tested versions: constraints.txt.

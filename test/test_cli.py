@@ -1,6 +1,4 @@
 """The ``iwip`` command line's edges: version, usage, pipes, --json, provenance, params files."""
-import argparse
-import importlib
 import json
 import math
 import os
@@ -47,9 +45,8 @@ def test_bare_iwip_prints_its_usage_to_stderr_and_exits_two(capsys):
 def test_json_is_a_flag_printing_one_object_in_every_command():
     """One meaning of --json: a flag (no value) wherever a command has it."""
     with_json = []
-    for name, (module, _) in cli.COMMANDS.items():
-        parser = argparse.ArgumentParser()
-        importlib.import_module(module).add_arguments(parser)
+    for name in cli.COMMANDS:
+        parser, _ = cli.load_command(name)
         actions = [a for a in parser._actions if '--json' in a.option_strings]
         if actions:
             with_json.append(name)

@@ -1,7 +1,8 @@
 """
 The ``iwip`` command line: one subcommand a module, imported only when used.
 
-Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int``.
+Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int``
+(``module:name``: ``add_name_arguments`` and ``run_name``, several commands a module).
 Bad names and impossible values print one line and return exit code 2; Ctrl-C ends with
 one line and 130 (after the ``finally`` blocks stopped any child node); a closed stdout
 pipe (``iwip report --json BAG | head``) ends quietly with 141, as SIGPIPE would.
@@ -21,6 +22,11 @@ COMMANDS = {
     'tune': ('iwip_rise_ros.tools.tune', 'automatic gain tuning on the offline simulator'),
     'sweep': ('iwip_rise_ros.tools.sweep', 'many closed loops over grids or Monte Carlo'),
     'robustness': ('iwip_rise_ros.tools.robustness', 'robustness maps: docs/robustness.md'),
+    'param': ('iwip_rise_ros.tools.param', 'list/get/set/describe/dump/load node parameters'),
+    'node': ('iwip_rise_ros.tools.graph:node', 'list the nodes of the ROS graph'),
+    'topic': ('iwip_rise_ros.tools.graph:topic', 'list/echo/hz/info of topics'),
+    'bag': ('iwip_rise_ros.tools.bag', 'info and play of rosbag2 bags'),
+    'replay': ('iwip_rise_ros.tools.replay', 'offline re-run of differentiator + controller'),
 }
 
 
@@ -33,6 +39,16 @@ def _usage() -> str:
              'commands:']
     lines += [f'  {name:<11} {help_}' for name, (_, help_) in COMMANDS.items()]
     return '\n'.join(lines)
+
+
+def load_command(name: str) -> tuple:
+    """Return the argument parser and the run function of command ``name``."""
+    module_name, _, part = COMMANDS[name][0].partition(':')
+    module = importlib.import_module(module_name)
+    suffix = f'_{part}' if part else ''
+    parser = argparse.ArgumentParser(prog=f'iwip {name}', description=COMMANDS[name][1])
+    getattr(module, f'add{suffix}_arguments')(parser)
+    return parser, getattr(module, f'run{suffix}')
 
 
 def main(argv=None) -> int:
@@ -50,14 +66,12 @@ def main(argv=None) -> int:
         print(f'iwip: unknown command {name!r}; choose one of {", ".join(COMMANDS)}',
               file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
-    parser = argparse.ArgumentParser(prog=f'iwip {name}', description=COMMANDS[name][1])
-    module.add_arguments(parser)
+    parser, run = load_command(name)
     # Ctrl-C must work even where a non-interactive shell started us with SIGINT ignored.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         args = parser.parse_args(argv[1:])
-        code = module.run(args)
+        code = run(args)
         sys.stdout.flush()  # a closed pipe fails here, not at exit
         return code
     except (UsageError, ValueError) as exc:
