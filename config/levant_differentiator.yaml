@@ -10,3 +10,10 @@ levant_differentiator:
     lambda2: 2.0
     use_initial_estimate: false
     initial_estimate: 0.16
+    rate: 1000.0
+    max_angle: 1.5707963267948966
+    max_velocity: 100.7
+    max_wheel_speed: 11970.0
+    max_torque: 10.0
+    future_tolerance: 0.05
+    max_stamp_jump: 50

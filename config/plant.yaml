@@ -42,3 +42,4 @@ plant:
     ground_truth_subscribers: 0
     lockstep_timeout: 1.0
     command_timeout: 0.05
+    max_torque: 10.0

@@ -16,3 +16,12 @@ rise_controller:
     model_g: 9.8
     rate: 1000.0
     input_timeout: 0.05
+    max_angle: 1.5707963267948966
+    max_velocity: 100.7
+    max_wheel_speed: 11970.0
+    max_torque: 10.0
+    future_tolerance: 0.05
+    max_stamp_jump: 50
+    estimate_timeout: 0.03
+    handback_time: 0.2
+    handback_tolerance: 0.01

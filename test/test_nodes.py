@@ -442,7 +442,8 @@ def test_malformed_input_is_dropped_and_nothing_crashes(children, monitor):
         monitor.spin(0.2)
         if all('dropped' in children.log(label) for label in logs):
             break
-    monitor.effort_pub.publish(Float64(data=1e30))
+    monitor.effort_pub.publish(Float64(data=7.0))     # plausible: clamped
+    monitor.effort_pub.publish(Float64(data=1e30))    # implausible: dropped
     monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
     monitor.spin(0.5)
     assert plant.returncode == 0, children.log('plant')
@@ -452,7 +453,7 @@ def test_malformed_input_is_dropped_and_nothing_crashes(children, monitor):
     assert 'dropped effort' in children.log('plant')
     assert monitor.applied and all(math.isfinite(v) and abs(v) <= 5.0
                                    for v in monitor.applied)
-    assert 5.0 in monitor.applied, 'the 1e30 effort was not clamped to the limit'
+    assert 5.0 in monitor.applied, 'the 7 N m effort was not clamped to the limit'
     assert monitor.fallen is False
 
 

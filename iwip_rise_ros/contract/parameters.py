@@ -175,6 +175,37 @@ _P = {spec.name: spec.default for spec in PHYSICAL}
 NOMINAL_LUMPED = {'I0': _P['m'] * _P['l'] ** 2 + _P['M'] * _P['L'] ** 2 + _P['i1'],
                   'm0': _P['m'] * _P['l'] + _P['M'] * _P['L'], 'i2': _P['i2'], 'g': _P['g']}
 
+# --- Input admission (every node reading joint states; contract.topics) --------------------
+
+# Free-fall speed of the body from upright to horizontal, sqrt(2 m0 g / I0) (eqs. 29-30).
+_FREE_FALL_SPEED = math.sqrt(2.0 * NOMINAL_LUMPED['m0'] * NOMINAL_LUMPED['g']
+                             / NOMINAL_LUMPED['I0'])
+_TORQUE_LIMIT = 5.0      # N m, the default actuator limit (plant and controllers)
+
+PLAUSIBILITY = (
+    Spec('max_angle', math.pi / 2, 'plausible |theta1| of an input sample [rad] (pi/2: the '
+         'body on the floor); a sample beyond it is dropped, counted and logged.', 1e-3, 10.0),
+    Spec('max_velocity', round(10.0 * _FREE_FALL_SPEED, 1), 'plausible |theta1_dot| of an '
+         'input sample [rad/s] (10 x the free-fall speed sqrt(2 m0 g / I0) of eqs. 29-30).',
+         1e-3, 1e6),
+    Spec('max_wheel_speed', round(_TORQUE_LIMIT / _P['i2'], -1), 'plausible |theta2_dot| of '
+         'an input sample [rad/s] (what the 5 N m torque limit gives the wheel in 1 s, '
+         'torque_limit / i2).', 1e-3, 1e7),
+    Spec('max_torque', 2.0 * _TORQUE_LIMIT, 'plausible |torque| of an input effort [N m] (2 x '
+         'the 5 N m torque limit; efforts in between are clamped by the plant).', 1e-6, 1e5),
+)
+
+STAMP_RULES = (
+    Spec('future_tolerance', 0.05, 'with use_sim_time: drop a sample stamped more than this '
+         'ahead of the clock [s] (cover clock_decimation periods and the lag of /clock under '
+         'load: 16 ms seen on a loaded 2-core machine).', 0.0, 3600.0),
+    Spec('max_stamp_jump', 50, 'drop a sample stamped more than this many periods after the '
+         'last one; 10 consistent such samples in a row start the stamps over.', 1, 1 << 30),
+)
+
+SAMPLE_RATE = Spec('rate', 1000.0, 'nominal sample rate [Hz]; gives dt of the first sample '
+                   'and the period of max_stamp_jump.', 1.0, 1e5, read_only=True)
+
 PLANT = Table('plant', PHYSICAL, (
     Spec('theta0', 0.2, 'initial pendulum angle [rad] (paper: 0.2).', -math.pi, math.pi,
          read_only=True),
@@ -231,7 +262,7 @@ PLANT = Table('plant', PHYSICAL, (
          'time [s], holding the last torque.', 1e-3, 3600.0),
     Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
          'this (sim time) [s].', 0.0, 3600.0),
-))
+), PLAUSIBILITY[3:])
 
 # --- Differentiator ------------------------------------------------------------------------
 
@@ -249,7 +280,8 @@ LEVANT = Table('levant_differentiator', (
          'first sample.', read_only=True),
     Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
          read_only=True),
-))
+    SAMPLE_RATE,
+), PLAUSIBILITY, STAMP_RULES)
 
 # --- Controller nodes ----------------------------------------------------------------------
 
@@ -258,14 +290,25 @@ CONTROLLER_MODEL = tuple(
          1e-9, 1e3, read_only=True) for name, value in NOMINAL_LUMPED.items())
 
 CONTROLLER_TIMING = (
-    Spec('rate', 1000.0, 'nominal sample rate [Hz]; gives dt of the first sample only.',
-         1.0, 1e5, read_only=True),
+    SAMPLE_RATE,
     Spec('input_timeout', 0.05, 'with use_sim_time: stop commanding when a sample is '
          'older than this [s] (0: no check).', 0.0, 3600.0),
 )
 
-RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
-SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
+# The controller's own estimator on joint_states (LEVANT defaults), for a lost differentiator.
+FALLBACK = (
+    Spec('estimate_timeout', 0.03, 'take over with the fallback estimator on joint_states when '
+         'estimated_joint_states lags joint_states by more than this (stamps) [s] '
+         '(0: never; keep it under the plant command_timeout).', 0.0, 3600.0),
+    Spec('handback_time', 0.2, 'hand back to estimated_joint_states once its estimates agree '
+         'with the fallback for this long [s].', 0.0, 3600.0),
+    Spec('handback_tolerance', 0.01, 'agreement of the hand-back: |theta1 difference| [rad] '
+         'and |theta1_dot difference| [rad/s] both below this.', 1e-9, 1e3),
+)
+
+CONTROLLER_INPUT = (*CONTROLLER_TIMING, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK)
+RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT)
+SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT)
 GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS}
 CONTROLLER_TABLES = {'rise': RISE_CONTROLLER, 'smc': SMC_CONTROLLER}
 

@@ -60,8 +60,34 @@ until the next timeout). In realtime mode the plant applies, at each tick, the l
 effort received (normally the answer to the previous sample: one period of delay).
 
 Malformed input (NaN or inf where a number is needed, unknown or missing joint names,
-mismatched array lengths, stamps going backwards) is dropped, counted and warned about,
-at most once a second.
+mismatched array lengths) and implausible input (beyond the node's ``max_angle``,
+``max_velocity``, ``max_wheel_speed`` or ``max_torque``: physical bounds from the model
+and the torque limit) is dropped, counted by kind and warned about, at most once a second
+per kind, the bad input quoted truncated. The controller never turns such a sample into a
+torque; the plant drops an effort beyond ``max_torque`` and clamps one within it.
+
+Stamp rules (``core.admission.StampGate``; every node reading joint states). A sample is
+admitted when its stamp is after the last admitted one by at most ``max_stamp_jump``
+periods (1/``rate``); the same stamp again is a repeat (answered again, no update). With
+``use_sim_time``, a stamp more than ``future_tolerance`` ahead of the node's clock is
+rejected whatever came before, so a future-stamped sample never becomes the reference
+that makes the real ones look backwards. Other samples (backwards, or jumping ahead) are
+rejected, except that ``RUN`` = 10 rejected samples in a row that are consistent (each
+after the previous by at most ``max_stamp_jump`` periods) and, with a clock, no more
+than that many periods behind it, start the stamps over: a **restart** when they went
+back (a restarted plant or a replayed bag; their /clock went back too: the algorithm is
+reset, once), a **resync** when they are ahead (a stream resuming after a gap). Junk
+cannot move the clock, so it can neither fake a restart nor starve a node by running the
+reference ahead by more than ``future_tolerance``; without ``use_sim_time`` only the
+consistency of the run guards restarts. Bursts of rejected input are logged as a flood
+(over 200 rejected messages/s on one input); the counters (``SampleInput.drops.counts``,
+``rate``, ``junk_rate``) are node attributes for diagnostics.
+
+Lost differentiator. The controllers also subscribe ``joint_states`` and run their own
+Levant estimator; when ``estimated_joint_states`` lags ``joint_states`` by more than
+``estimate_timeout``, that fallback drives the controller (which keeps its state); the
+estimates drive it again once they agree with the fallback within
+``handback_tolerance`` for ``handback_time``.
 """
 from dataclasses import dataclass
 

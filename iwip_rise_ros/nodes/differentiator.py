@@ -37,7 +37,9 @@ class DifferentiatorNode(Node):
             self, JOINT_STATES.name,
             self.create_publisher(JointState, ESTIMATED_JOINT_STATES.name,
                                   ESTIMATED_JOINT_STATES.depth),
-            restart=self._restart, velocity_required=('wheel_joint',))
+            restart=self._restart, resync=self._restart, velocity_required=('wheel_joint',),
+            values={**v, 'use_sim_time': self.get_parameter('use_sim_time').value})
+        self.first_dt = 1.0 / v['rate']
         self.create_subscription(JointState, JOINT_STATES.name, self._on_sample,
                                  SUBSCRIPTION_DEPTH)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
@@ -48,9 +50,10 @@ class DifferentiatorNode(Node):
         self.estimator.reset(self.initial)
 
     def _apply(self, settings: tuple):
-        """Swap L and the lambdas together; the estimator keeps its state."""
+        """Swap L and the lambdas together (the estimator keeps its state); new input rules."""
         if isinstance(self.estimator, LevantDifferentiator):
             self.estimator.lipschitz, self.estimator.lambdas = settings
+        self.input.configure(self.params.values)
 
     def _on_sample(self, msg: JointState):
         sample = self.input.admit(msg)
@@ -58,7 +61,8 @@ class DifferentiatorNode(Node):
             return
         ns, pos, vel, dt = sample
         try:
-            theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'], dt or 1.0)
+            theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'],
+                                                          dt or self.first_dt)
             finite_estimate(theta1, theta1_dot)
         except (ValueError, ArithmeticError) as exc:
             # An absurd (huge) angle can overflow the estimator: restart it from the next

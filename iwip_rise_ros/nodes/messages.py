@@ -2,13 +2,16 @@
 Message handling shared by the nodes.
 
 Stamps, JointState parsing, dropped-input counting, and the admission of samples
-answered once each, in order (contract.topics).
+answered once each, in order, within physical bounds and the stamp rules (contract.topics;
+the rules themselves are ROS-free, in core.admission).
 """
 import math
+import time
 
 from builtin_interfaces.msg import Time
 
 from ..contract.topics import JOINTS
+from ..core.admission import Bounds, quote, RateMeter, StampGate
 
 
 def stamp_ns(stamp) -> int:
@@ -25,13 +28,15 @@ def parse_joint_state(msg, velocity_required=JOINTS) -> tuple:
     """
     Check a JointState of the contract; return (stamp_ns, positions, velocities).
 
-    Positions and velocities are dicts by joint name. Raises ValueError naming the fault:
-    names other than exactly pendulum_joint and wheel_joint, array lengths that do not
-    match the names, or a non-finite value (velocities only for ``velocity_required``).
+    Positions and velocities are dicts by joint name. Raises ValueError naming the fault
+    (the first word is the kind it is counted under): names other than exactly
+    pendulum_joint and wheel_joint, array lengths that do not match the names, or a
+    non-finite value (velocities only for ``velocity_required``). The cheap checks come
+    first, so that a flood of foreign messages costs little; bad input is quoted truncated.
     """
-    names = list(msg.name)
-    if sorted(names) != sorted(JOINTS):
-        raise ValueError(f'joint names {names!r}, expected {list(JOINTS)!r}')
+    names = msg.name
+    if len(names) != len(JOINTS) or sorted(names) != sorted(JOINTS):
+        raise ValueError(f'joint names {quote(list(names))}, expected {list(JOINTS)!r}')
     n = len(names)
     if len(msg.position) != n or len(msg.velocity) != n or len(msg.effort) not in (0, n):
         raise ValueError(f'array lengths position {len(msg.position)}, velocity '
@@ -50,109 +55,168 @@ def parse_joint_state(msg, velocity_required=JOINTS) -> tuple:
 def finite_estimate(*values):
     """Raise ArithmeticError unless every value is finite (a core output gone to inf/NaN)."""
     if not all(math.isfinite(v) for v in values):
-        raise ArithmeticError(f'non-finite output {values!r}')
+        raise ArithmeticError(f'non-finite output {quote(values)}')
+
+
+def reason_kind(reason: str) -> str:
+    """Return the kind a drop is counted under: the reason up to a colon, digit or quote."""
+    for i, char in enumerate(reason):
+        if char.isdigit() or char in ':[(\'"|':
+            return reason[:i].strip() or 'other'
+    return reason
 
 
 class DropCounter:
-    """Counts dropped messages by reason and warns, at most once a second per node."""
+    """
+    Counts dropped messages by kind and warns, at most once a second per kind.
+
+    ``counts`` is keyed by the reason's kind (``reason_kind``), at most ``MAX_KINDS`` of
+    them, so its size stays bounded whatever the input; the warning quotes the reason.
+    """
+
+    MAX_KINDS = 64
+    THROTTLE = 1.0      # s between two warnings of one kind
 
     def __init__(self, node):
         """Warn through ``node``'s logger."""
         self._logger = node.get_logger()
         self.counts = {}
-
-    @property
-    def total(self) -> int:
-        """Return the number of messages dropped so far."""
-        return sum(self.counts.values())
+        self.total = 0
+        self._warned = {}
 
     def drop(self, what: str, reason: str):
         """Count one dropped ``what`` message, for ``reason``."""
-        self.counts[reason] = self.counts.get(reason, 0) + 1
-        self._logger.warning(f'dropped {what}: {reason} ({self.total} dropped so far)',
-                             throttle_duration_sec=1.0)
-
-
-class SampleOrder:
-    """
-    Stamp bookkeeping shared by the differentiator and the controllers.
-
-    ``classify(ns)`` returns ``('first', None)``, ``('new', dt)``, ``('repeat', None)`` for
-    the stamp already answered, or ``('backwards', None)``.
-    """
-
-    def __init__(self):
-        """No sample seen yet."""
-        self.last_ns = None
-
-    def classify(self, ns: int) -> tuple:
-        """Place sample stamp ``ns`` relative to the last one accepted."""
-        if self.last_ns is None:
-            return 'first', None
-        if ns == self.last_ns:
-            return 'repeat', None
-        if ns < self.last_ns:
-            return 'backwards', None
-        return 'new', (ns - self.last_ns) * 1e-9
+        kind = reason_kind(reason)
+        if kind not in self.counts and len(self.counts) >= self.MAX_KINDS:
+            kind = 'other'
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        self.total += 1
+        now = time.monotonic()
+        if now - self._warned.get(kind, -math.inf) >= self.THROTTLE:
+            self._warned[kind] = now
+            self._logger.warning(f'dropped {what}: {reason} ({self.counts[kind]} of this '
+                                 f'kind, {self.total} dropped so far)')
 
 
 class SampleInput:
     """
     Admits the JointState samples of a node that answers each sample once, in order.
 
-    Malformed and backwards samples are dropped (counted, warned); a repeated sample gets the
-    last answer again without a second update. ``RESTART_AFTER`` backwards samples in a row
-    mean the source restarted (a new plant, a replayed bag): ``restart()`` is called and the
-    stamps start over.
+    Malformed, implausible (``Bounds``) and mis-stamped samples (``StampGate``: ahead of
+    the clock, jumping ahead, going backwards) are dropped, counted by kind and warned
+    about; a repeated sample gets the last answer again without a second update. A
+    consistent run of backwards samples within the clock is a restart of the source (a
+    new plant, a replayed bag): ``restart()`` is called and the stamps start over; a
+    consistent run far ahead is a stream resuming after a gap (stamps start over, no
+    restart). ``rate``/``junk_rate`` (messages/s) and ``drops.counts`` are the counters
+    for diagnostics; a junk rate above ``JUNK_WARN`` is logged as a flood.
     """
 
-    RESTART_AFTER = 10
+    JUNK_WARN = 200.0   # rejected messages/s logged as a flood (twice the survivable rate)
 
-    def __init__(self, node, topic: str, publisher, restart, velocity_required=JOINTS):
-        """Read ``topic``; answers go out on ``publisher``; ``restart`` resets the algorithm."""
+    def __init__(self, node, topic: str, publisher, restart, velocity_required=JOINTS,
+                 values: dict = None, resync=None):
+        """
+        Read ``topic``; answers go out on ``publisher``; ``restart`` resets the algorithm.
+
+        ``resync`` (if given) is called when the stream resumes after a gap; ``values``
+        are the node's parameter values (PLAUSIBILITY, STAMP_RULES, ``rate``,
+        ``use_sim_time``); the defaults without them.
+        """
         self.node = node
         self.restart = restart
-        self.backwards = 0
+        self.resync = resync
         self.topic = topic
         self.publisher = publisher
         self.velocity_required = velocity_required
-        self.order = SampleOrder()
         self.drops = DropCounter(node)
+        self.meter = RateMeter()
         self.last_out = None
+        self.gate = StampGate()
+        self.bounds = Bounds()
+        self.sim_time = False
+        self.configure(values or {})
+
+    def configure(self, values: dict):
+        """Take the bounds and stamp rules from parameter ``values`` (missing: unchanged)."""
+        if 'max_angle' in values:
+            self.bounds = Bounds.from_values(values)
+        gate = self.gate
+        if 'rate' in values:
+            gate.period_ns = int(round(1e9 / values['rate']))
+        if 'future_tolerance' in values:
+            gate.future_ns = int(round(values['future_tolerance'] * 1e9))
+            gate.max_jump = values['max_stamp_jump']
+        if 'use_sim_time' in values:
+            self.sim_time = values['use_sim_time']
+
+    @property
+    def rate(self) -> float:
+        """Return the messages/s received over the last second."""
+        return self.meter.rate
+
+    @property
+    def junk_rate(self) -> float:
+        """Return the dropped messages/s over the last second."""
+        return self.meter.junk_rate
+
+    def _now(self):
+        if not self.sim_time:
+            return None
+        return self.node.get_clock().now().nanoseconds
 
     def admit(self, msg):
         """Return (stamp_ns, positions, velocities, dt) of a new sample, else None."""
         try:
             ns, pos, vel = parse_joint_state(msg, self.velocity_required)
         except ValueError as exc:
-            self.drop(str(exc))
-            return None
-        kind, dt = self.order.classify(ns)
-        if kind == 'backwards':
-            self.backwards += 1
-            if self.backwards < self.RESTART_AFTER:
-                self.drop('stamp went backwards')
-                return None
+            return self.drop(str(exc))
+        reason = self.bounds.violation(pos['pendulum_joint'], vel['pendulum_joint'],
+                                       vel['wheel_joint'], msg.effort)
+        if reason:
+            return self.drop(f'implausible {reason}')
+        kind, value = self.gate.classify(ns, self._now())
+        if kind == 'reject':
+            return self.drop(value)
+        self._count(False)
+        if kind == 'restart':
             self.node.get_logger().warning(
-                f'{self.topic}: {self.backwards} samples in a row went backwards; '
-                'taking it for a restart of the source')
+                f'{self.topic}: {StampGate.RUN} consistent samples in a row went backwards '
+                'with the clock; taking it for a restart of the source')
             self.restart()
-            self.order = SampleOrder()
+            self.gate.forget()
             self.last_out = None
-            kind, dt = self.order.classify(ns)
-        self.backwards = 0
-        if kind == 'repeat':
+        elif kind == 'resync':
+            self.node.get_logger().warning(
+                f'{self.topic}: {StampGate.RUN} consistent samples in a row far ahead; '
+                'the stream resumed after a gap, its stamps start over')
+            if self.resync is not None:
+                self.resync()
+            self.gate.forget()
+            self.last_out = None
+        elif kind == 'repeat':
             if self.last_out is not None:
                 self.publisher.publish(self.last_out)
             return None
-        return ns, pos, vel, dt
+        return ns, pos, vel, value if kind == 'new' else None
+
+    def _count(self, junk: bool):
+        if self.meter.count(time.monotonic(), junk) and self.meter.junk_rate > self.JUNK_WARN:
+            self.node.get_logger().warning(
+                f'{self.topic}: flood of {self.meter.junk_rate:.0f} rejected messages/s '
+                f'({self.meter.rate:.0f} messages/s in all); the loop may degrade')
 
     def drop(self, reason: str):
-        """Count and warn about one dropped sample."""
+        """Count and warn about one dropped sample; return None."""
+        self._count(True)
         self.drops.drop(self.topic, reason)
+
+    def seen(self, ns: int):
+        """Record sample ``ns`` as accepted without an answer of this input."""
+        self.gate.accept(ns)
 
     def answer(self, ns: int, out):
         """Publish the answer to sample ``ns`` and remember it for repeats."""
-        self.order.last_ns = ns
+        self.gate.accept(ns)
         self.last_out = out
         self.publisher.publish(out)

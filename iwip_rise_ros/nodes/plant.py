@@ -85,6 +85,11 @@ class PlantNode(Node):
         if not math.isfinite(value):
             self.drops.drop('effort', f'non-finite value {value!r}')
             return
+        limit = self.params.values['max_torque']
+        if abs(value) > limit:
+            self.drops.drop('effort', f'implausible torque: |{value:.3g}| N m > max_torque '
+                            f'{limit:g}')
+            return
         self.torque = value
         self.torque_k = self.k
         if self.published_at is not None and len(self.latencies) < MAX_LATENCIES:

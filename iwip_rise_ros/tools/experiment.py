@@ -81,7 +81,7 @@ def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_pat
                  ground_truth_subscribers=1, pendulum_rate_sensor=estimator == 'true')
     differentiator = {
         'use_sim_time': True, 'method': estimator if estimator != 'true' else 'levant',
-        **levant_parameters(levant_preset(levant)),
+        'rate': 1.0 / period, **levant_parameters(levant_preset(levant)),
         'use_initial_estimate': scen.theta1_hat0 is not None,
         'initial_estimate': scen.theta1_hat0 if scen.theta1_hat0 is not None else 0.0}
     controller = {'use_sim_time': True, 'rate': 1.0 / period, **gain_parameters(preset.gains)}
@@ -89,6 +89,42 @@ def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_pat
                 'topics': list(DEFAULT_TOPICS)}
     return {'plant': plant, 'levant_differentiator': differentiator,
             f'{kind}_controller': controller, 'bag_recorder': recorder}
+
+
+def check_params_file(path) -> dict:
+    """
+    Load a ROS params file safely and check it against the nodes' tables; return it.
+
+    Raises ValueError with one line: a missing file, malformed YAML, an unsafe tag (no
+    Python objects: ``yaml.safe_load``), a layout other than ``node: {ros__parameters:
+    {...}}``, or a value a node would refuse. Checked before any node starts, so that a
+    bad file is not first found out by the nodes (or ignored).
+    """
+    import yaml
+    from ..contract.parameters import NODE_TABLES
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise ValueError(f'--params-file {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        where = getattr(exc, 'problem_mark', None)
+        at = f' at line {where.line + 1}' if where is not None else ''
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise ValueError(f'--params-file {path}: not valid safe YAML{at}: {problem}') from None
+    if not isinstance(doc, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get('ros__parameters'), dict)
+            for v in doc.values()):
+        raise ValueError(f'--params-file {path}: expected node: {{ros__parameters: {{...}}}}')
+    for node, body in doc.items():
+        table = NODE_TABLES.get(str(node).strip('/'))
+        if table is not None:
+            values = dict(body['ros__parameters'])
+            values.pop('use_sim_time', None)
+            try:
+                table.check(values)
+            except ValueError as exc:
+                raise ValueError(f'--params-file {path}: {exc}') from None
+    return doc
 
 
 def write_params(path: Path, params: dict):
@@ -205,6 +241,8 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
     scen = scenario(scenario_name).with_overrides(duration=duration)
     if not (math.isfinite(scen.duration) and scen.duration > 0.0):
         raise ValueError(f'--duration must be > 0, got {scen.duration!r}')
+    if params_file:
+        check_params_file(params_file)
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'{out} exists and is not empty; choose a new --out')
@@ -220,8 +258,6 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
     write_params(params_path, params)
     ros_args = ['--ros-args', '--params-file', str(params_path)]
     if params_file:
-        if not Path(params_file).is_file():
-            raise ValueError(f'--params-file {params_file}: no such file')
         ros_args += ['--params-file', str(Path(params_file).resolve())]
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
@@ -300,6 +336,10 @@ def run(args) -> int:
     except ExperimentError as exc:
         print(f'iwip experiment: {exc}', file=sys.stderr)
         return 1
+    except OSError as exc:      # a read-only or missing output directory, a full disk
+        print(f'iwip experiment: cannot write {exc.filename or out}: {exc.strerror or exc}',
+              file=sys.stderr)
+        return 2
     if args.json:
         print(json.dumps(json_ready(summary)))
     else:

@@ -1,0 +1,168 @@
+"""
+Admission of joint-state samples: physical plausibility and stamp rules (contract.topics).
+
+ROS-free: the nodes (``nodes.messages.SampleInput``) feed it stamps in integer
+nanoseconds, the values of a parsed JointState and, with ``use_sim_time``, their clock.
+"""
+from dataclasses import dataclass
+import math
+
+from ..contract.parameters import PLAUSIBILITY, STAMP_RULES
+
+SHOWN = 80   # characters of bad input quoted in a reason (a 10,000-name message stays short)
+
+
+def quote(value) -> str:
+    """Return ``repr(value)`` cut to SHOWN characters, with the full length if cut."""
+    text = repr(value)
+    if len(text) <= SHOWN:
+        return text
+    return f'{text[:SHOWN]}... ({len(text)} characters)'
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Physical bounds of a sample; defaults from ``contract.parameters.PLAUSIBILITY``."""
+
+    max_angle: float = PLAUSIBILITY[0].default
+    max_velocity: float = PLAUSIBILITY[1].default
+    max_wheel_speed: float = PLAUSIBILITY[2].default
+    max_torque: float = PLAUSIBILITY[3].default
+
+    @classmethod
+    def from_values(cls, values: dict) -> 'Bounds':
+        """Build from a node's parameter values (the PLAUSIBILITY rows)."""
+        return cls(**{spec.name: values[spec.name] for spec in PLAUSIBILITY})
+
+    def violation(self, theta1: float, theta1_dot: float, wheel_speed: float,
+                  efforts=()) -> str:
+        """
+        Return why the sample is implausible ('' if it is not).
+
+        ``theta1_dot`` may be NaN (joint_states carries no pendulum speed): then unchecked.
+        The reason names the kind first ('angle', 'velocity', 'wheel speed', 'torque'),
+        so that drops are counted by kind.
+        """
+        if not abs(theta1) <= self.max_angle:
+            return f'angle: |theta1| = {abs(theta1):.3g} rad > max_angle {self.max_angle:g}'
+        if not math.isnan(theta1_dot) and not abs(theta1_dot) <= self.max_velocity:
+            return (f'velocity: |theta1_dot| = {abs(theta1_dot):.3g} rad/s > max_velocity '
+                    f'{self.max_velocity:g}')
+        if not abs(wheel_speed) <= self.max_wheel_speed:
+            return (f'wheel speed: {abs(wheel_speed):.3g} rad/s > max_wheel_speed '
+                    f'{self.max_wheel_speed:g}')
+        for value in efforts:
+            if not abs(value) <= self.max_torque:
+                return f'torque: |{value:.3g}| N m > max_torque {self.max_torque:g}'
+        return ''
+
+
+class StampGate:
+    """
+    Places sample stamps (integer ns) against the last one accepted and the node's clock.
+
+    ``classify(ns, now)`` returns ``(kind, value)``: ``('first', None)``, ``('new', dt)``,
+    ``('repeat', None)`` for the stamp already accepted, ``('restart', None)`` when the
+    source restarted (a new plant, a replayed bag: the stamps went back and the clock with
+    them), ``('resync', None)`` when a stream resumed after a gap (stamps far ahead, but
+    consistent and within the clock), or ``('reject', reason)``. The rules are those of the
+    topic contract (contract.topics): with a clock (``now`` not None), a stamp ahead of it
+    by more than ``future_tolerance`` or older than ``max_age`` is rejected; a stamp ahead
+    of the last accepted by more than ``max_jump`` periods is rejected; a stamp behind it is
+    rejected, unless ``RUN`` rejected samples in a row form a consistent run (each after
+    the previous by at most ``max_jump`` periods and, with a clock, no more than that
+    behind it):
+    then the run's last sample starts the stamps over ('restart' if they went back,
+    'resync' if ahead). One real restart gives one 'restart': junk cannot move the clock.
+    """
+
+    RUN = 10
+
+    def __init__(self, period: float = 1e-3, future_tolerance: float = STAMP_RULES[0].default,
+                 max_jump: int = STAMP_RULES[1].default, max_age: float = 0.0):
+        """Period and tolerances in seconds; ``max_age`` 0: no age check."""
+        self.period_ns = int(round(period * 1e9))
+        self.future_ns = int(round(future_tolerance * 1e9))
+        self.max_jump = max_jump
+        self.max_age_ns = int(round(max_age * 1e9))
+        self.last_ns = None
+        self._run = []          # stamps of the consecutive rejected samples, a candidate run
+
+    @property
+    def jump_ns(self) -> int:
+        """Return the largest admitted step between consecutive stamps [ns]."""
+        return self.max_jump * self.period_ns
+
+    def _clock_reason(self, ns: int, now) -> str:
+        if now is None:
+            return ''
+        if ns > now + self.future_ns:
+            return (f'stamp ahead of the clock: {quote(ns * 1e-9)} s > clock {now * 1e-9:.6f} '
+                    f's + future_tolerance {self.future_ns * 1e-9:g} s')
+        if self.max_age_ns and now - ns > self.max_age_ns:
+            return f'older than input_timeout {self.max_age_ns * 1e-9:g} s'
+        return ''
+
+    def classify(self, ns: int, now=None) -> tuple:
+        """Place stamp ``ns`` (clock ``now`` in ns, None without one); see the class doc."""
+        reason = self._clock_reason(ns, now)
+        if reason:
+            self._run.clear()   # a sample outside the clock breaks any run
+            return 'reject', reason
+        last = self.last_ns
+        if last is None:
+            return 'first', None
+        if ns == last:
+            return 'repeat', None
+        if last < ns <= last + self.jump_ns:
+            self._run.clear()
+            return 'new', (ns - last) * 1e-9
+        run = self._run
+        if now is not None and now - ns > self.jump_ns:
+            run.clear()     # far behind the clock: not a restart (the clock did not go back)
+            return 'reject', ('stamp went backwards' if ns < last else
+                              f'stamp behind the clock: {ns * 1e-9:.6f} s')
+        if run and not run[-1] <= ns <= run[-1] + self.jump_ns:
+            run.clear()
+        run.append(ns)
+        if len(run) >= self.RUN:
+            run.clear()
+            return ('restart' if ns < last else 'resync'), None
+        if ns < last:
+            return 'reject', 'stamp went backwards'
+        return 'reject', (f'stamp jumped ahead: {(ns - last) * 1e-9:.6f} s, more than '
+                          f'max_stamp_jump {self.max_jump} periods')
+
+    def accept(self, ns: int):
+        """Record ``ns`` as the last accepted stamp."""
+        self.last_ns = ns
+
+    def forget(self):
+        """Start over: the next stamp is a first one."""
+        self.last_ns = None
+        self._run.clear()
+
+
+class RateMeter:
+    """Messages and rejected messages per second over the last whole second (fixed memory)."""
+
+    def __init__(self):
+        """Nothing counted yet."""
+        self.rate = 0.0         # messages/s over the last complete window
+        self.junk_rate = 0.0    # rejected messages/s over the last complete window
+        self._start = None
+        self._count = 0
+        self._junk = 0
+
+    def count(self, now: float, junk: bool) -> bool:
+        """Count one message at wall time ``now`` [s]; True when a window just closed."""
+        if self._start is None:
+            self._start = now
+        self._count += 1
+        self._junk += junk
+        elapsed = now - self._start
+        if elapsed < 1.0:
+            return False
+        self.rate, self.junk_rate = self._count / elapsed, self._junk / elapsed
+        self._start, self._count, self._junk = now, 0, 0
+        return True
