@@ -62,3 +62,10 @@ def test_rate_meter_and_quote_are_bounded():
     assert 990 < meter.rate < 1010 and 490 < meter.junk_rate < 510
     text = quote(['x'] * 10_000)
     assert len(text) < 120 and '50000 characters' in text
+
+
+def test_with_a_clock_a_gap_resyncs_at_once_and_far_junk_is_still_refused():
+    gate = StampGate(1e-3, future_tolerance=0.05, max_jump=50)
+    gate.accept(1000 * MS)
+    assert gate.classify(2000 * MS, now=2000 * MS) == ('resync', 1.0)
+    assert gate.classify(2100 * MS, now=2000 * MS)[0] == 'reject'

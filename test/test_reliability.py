@@ -51,7 +51,7 @@ def monitor():
 
 @pytest.fixture
 def loop(tmp_path, monitor):
-    """A settled realtime loop: |theta1| < 1e-3 rad for the last 0.2 s."""
+    """Start a realtime loop and settle it: |theta1| < 1e-3 rad for the last 0.2 s."""
     kids = Children(tmp_path)
     monitor.reset()
     kids.start('levant_differentiator', 'levant_differentiator', *SIM)
@@ -137,3 +137,26 @@ def test_a_killed_differentiator_is_replaced_by_the_fallback_and_rejoins_smoothl
     assert step < max(0.02, 5 * max(steps_before)), f'torque step {step:.3g} N m'
     assert _lines(loop, 'rise', 'takes over') == 1
     time.sleep(0.1)
+
+
+FLOOD_RATE = 4000   # foreign JointStates/s on joint_states the loop survives (docs/reliability.md)
+
+
+def test_a_flood_at_the_survivable_rate_keeps_the_pendulum_up_and_is_logged(loop, monitor):
+    """2 s of foreign JointStates at FLOOD_RATE: |theta1| < 1e-2 rad, a flood warning."""
+    junk = _sample(monitor.stamp)
+    junk.name = ['foreign_a', 'foreign_b']
+    since = monitor.now()
+    start, sent = time.monotonic(), 0
+    while time.monotonic() < start + 2.0:
+        due = int((time.monotonic() - start) * FLOOD_RATE)
+        while sent < due:
+            monitor.js_pub.publish(junk)
+            sent += 1
+        monitor.executor.spin_once(timeout_sec=0.0)
+    assert sent > 0.5 * 2.0 * FLOOD_RATE, f'the flood reached only {sent / 2.0:.0f}/s'
+    monitor.spin_until(lambda: monitor.now() > since + 1.0, 30.0, 'sim time')
+    assert max(abs(th) for t, th in monitor.truth if t >= since) < RECOVERED
+    for label in ('levant_differentiator', 'rise'):
+        assert 'flood of' in loop.log(label), loop.log(label)
+        assert _lines(loop, label, 'joint names') <= 4, loop.log(label)   # once a second

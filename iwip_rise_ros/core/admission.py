@@ -64,19 +64,24 @@ class StampGate:
     ``classify(ns, now)`` returns ``(kind, value)``: ``('first', None)``, ``('new', dt)``,
     ``('repeat', None)`` for the stamp already accepted, ``('restart', None)`` when the
     source restarted (a new plant, a replayed bag: the stamps went back and the clock with
-    them), ``('resync', None)`` when a stream resumed after a gap (stamps far ahead, but
-    consistent and within the clock), or ``('reject', reason)``. The rules are those of the
-    topic contract (contract.topics): with a clock (``now`` not None), a stamp ahead of it
-    by more than ``future_tolerance`` or older than ``max_age`` is rejected; a stamp ahead
-    of the last accepted by more than ``max_jump`` periods is rejected; a stamp behind it is
+    them), ``('resync', dt)`` when a stream resumed after a gap, or ``('reject', reason)``.
+    The rules are those of the topic contract (contract.topics): with a clock (``now``
+    not None: the node's sim time, ``stalled`` allowing for a /clock that stopped), a
+    stamp ahead of both the clock and the last accepted stamp by more than
+    ``future_tolerance``, ahead of the clock by more than ``CLOCK_LAG_NS``, or older than
+    ``max_age`` is rejected, and a stamp ahead of the last accepted by more than
+    ``max_jump`` periods is a resync; without one, it is rejected. A stamp behind the last accepted is
     rejected, unless ``RUN`` rejected samples in a row form a consistent run (each after
     the previous by at most ``max_jump`` periods and, with a clock, no more than that
-    behind it):
-    then the run's last sample starts the stamps over ('restart' if they went back,
-    'resync' if ahead). One real restart gives one 'restart': junk cannot move the clock.
+    behind it): then the run's last sample starts the stamps over ('restart' if they went
+    back, 'resync' if ahead). One real restart gives one 'restart': junk cannot move the
+    clock.
     """
 
     RUN = 10
+    # The furthest a stamp may be ahead of the clock however it was reached: a node that
+    # stalled handles queued samples before the queued /clock (0.6 s lag seen under load).
+    CLOCK_LAG_NS = 1_000_000_000
 
     def __init__(self, period: float = 1e-3, future_tolerance: float = STAMP_RULES[0].default,
                  max_jump: int = STAMP_RULES[1].default, max_age: float = 0.0):
@@ -93,19 +98,27 @@ class StampGate:
         """Return the largest admitted step between consecutive stamps [ns]."""
         return self.max_jump * self.period_ns
 
-    def _clock_reason(self, ns: int, now) -> str:
+    def _clock_reason(self, ns: int, now, stalled: int) -> str:
         if now is None:
             return ''
-        if ns > now + self.future_ns:
-            return (f'stamp ahead of the clock: {quote(ns * 1e-9)} s > clock {now * 1e-9:.6f} '
-                    f's + future_tolerance {self.future_ns * 1e-9:g} s')
+        clock = now + stalled
+        ahead = max(clock, self.last_ns if self.last_ns is not None else clock)
+        if ns > ahead + self.future_ns or ns > clock + self.CLOCK_LAG_NS:
+            return (f'stamp ahead of the clock: {quote(ns * 1e-9)} s > clock '
+                    f'{now * 1e-9:.6f} s (or the last sample) + future_tolerance '
+                    f'{self.future_ns * 1e-9:g} s')
         if self.max_age_ns and now - ns > self.max_age_ns:
             return f'older than input_timeout {self.max_age_ns * 1e-9:g} s'
         return ''
 
-    def classify(self, ns: int, now=None) -> tuple:
-        """Place stamp ``ns`` (clock ``now`` in ns, None without one); see the class doc."""
-        reason = self._clock_reason(ns, now)
+    def classify(self, ns: int, now=None, stalled: int = 0) -> tuple:
+        """
+        Place stamp ``ns`` (clock ``now`` in ns, None without one); see the class doc.
+
+        ``stalled``: wall ns since the clock last moved; the future check allows for it
+        (after a stall a node handles queued samples before the queued /clock).
+        """
+        reason = self._clock_reason(ns, now, stalled)
         if reason:
             self._run.clear()   # a sample outside the clock breaks any run
             return 'reject', reason
@@ -117,17 +130,19 @@ class StampGate:
         if last < ns <= last + self.jump_ns:
             self._run.clear()
             return 'new', (ns - last) * 1e-9
+        if last < ns and now is not None:
+            self._run.clear()   # a gap, but within the clock: the stream resumes
+            return 'resync', (ns - last) * 1e-9
         run = self._run
         if now is not None and now - ns > self.jump_ns:
             run.clear()     # far behind the clock: not a restart (the clock did not go back)
-            return 'reject', ('stamp went backwards' if ns < last else
-                              f'stamp behind the clock: {ns * 1e-9:.6f} s')
+            return 'reject', 'stamp went backwards'
         if run and not run[-1] <= ns <= run[-1] + self.jump_ns:
             run.clear()
         run.append(ns)
         if len(run) >= self.RUN:
             run.clear()
-            return ('restart' if ns < last else 'resync'), None
+            return ('restart', None) if ns < last else ('resync', (ns - last) * 1e-9)
         if ns < last:
             return 'reject', 'stamp went backwards'
         return 'reject', (f'stamp jumped ahead: {(ns - last) * 1e-9:.6f} s, more than '

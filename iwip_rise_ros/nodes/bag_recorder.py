@@ -17,7 +17,9 @@ as ``ros2 bag record`` writes them), else the subscription's. SIGINT and SIGTERM
 the bag: metadata written, all readable.
 """
 import datetime
+import errno
 import importlib
+import os
 from pathlib import Path
 import signal
 import struct
@@ -101,6 +103,7 @@ class BagRecorder(Node):
             self.create_timer(flush_period, self.flush,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.writer = bags.open_writer(self.path, storage)
+        self.stopped = ''           # why recording stopped early (a full disk), '' if not
         self.get_logger().info(f'recording {len(topics)} topics into {self.path} ({storage})')
 
     def _callback(self, topic: str, msgtype: str, has_header: bool):
@@ -114,12 +117,38 @@ class BagRecorder(Node):
         return record
 
     def write(self, topic: str, msgtype: str, stamp: int, raw: bytes) -> None:
-        """Write one serialized message (registering its topic on first use)."""
+        """
+        Write one serialized message (registering its topic on first use).
+
+        Every ``SPACE_CHECK`` messages the free space is checked: under ``RESERVE`` bytes
+        (a pending 1 MiB chunk, the summary and metadata.yaml must still fit), recording
+        stops and main() closes the bag; an ENOSPC from the writer stops it too.
+        """
+        if self.stopped:
+            return
+        total = sum(self.counts.values())
+        if total % self.SPACE_CHECK == 0:
+            stat = os.statvfs(self.path)
+            free = stat.f_bavail * stat.f_frsize
+            if free < self.RESERVE:
+                return self._stop(f'{self.path}: disk nearly full ({free / 2**20:.1f} MiB '
+                                  'free)')
         conn = self.connections.get(topic)
-        if conn is None:
-            conn = self.connections[topic] = self._connect(topic, msgtype)
-        self.writer.write(conn, stamp, raw)
+        try:
+            if conn is None:
+                conn = self.connections[topic] = self._connect(topic, msgtype)
+            self.writer.write(conn, stamp, raw)
+        except OSError as exc:
+            if exc.errno != errno.ENOSPC:
+                raise
+            return self._stop(f'{self.path}: no space left on device')
         self.counts[topic] += 1
+
+    SPACE_CHECK = 20
+    RESERVE = 4 * 2**20
+
+    def _stop(self, reason: str):
+        self.stopped = reason
 
     def _connect(self, topic: str, msgtype: str, graph: bool = True):
         offered = [bag_qos(info.qos_profile)
@@ -130,7 +159,7 @@ class BagRecorder(Node):
     def flush(self) -> None:
         """Write the pending mcap chunk to disk (rosbags' McapWriter internals)."""
         storage = self.writer.storage
-        if storage is not None and storage.chunk.bio.tell():
+        if storage is not None and storage.chunk.bio.tell() and not self.stopped:
             storage.close_chunk()
             storage.bio.flush()
 
@@ -163,20 +192,39 @@ def main(args=None) -> int:
         node = BagRecorder()
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop:  # spin() of this EventsExecutor busy-waits
+        while rclpy.ok() and not stop and not node.stopped:  # spin() busy-waits
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
     except ValueError as exc:  # a bad parameter or an existing bag (bags.BagError)
         print(f'bag_recorder: {exc}', file=sys.stderr)
         code = 2
+    except OSError as exc:     # a read-only or missing output directory
+        print(f'bag_recorder: cannot write {exc.filename or ""}: {exc.strerror or exc}',
+              file=sys.stderr)
+        code = 2
     finally:
         if node is not None:
-            total = node.close()
-            print(f'bag_recorder: closed {node.path}: {total} messages', file=sys.stderr)
+            code = _close(node) or code
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _close(node) -> int:
+    """Close the bag (metadata for what was written); print one line; return 1 on trouble."""
+    try:
+        total = node.close()
+    except OSError as exc:
+        print(f'bag_recorder: could not close {node.path}: {exc.strerror or exc}',
+              file=sys.stderr)
+        return 1
+    if node.stopped:
+        print(f'bag_recorder: {node.stopped}: stopped recording; closed the bag with the '
+              f'{total} messages written', file=sys.stderr)
+        return 1
+    print(f'bag_recorder: closed {node.path}: {total} messages', file=sys.stderr)
+    return 0
 
 
 if __name__ == '__main__':

@@ -37,7 +37,7 @@ class DifferentiatorNode(Node):
             self, JOINT_STATES.name,
             self.create_publisher(JointState, ESTIMATED_JOINT_STATES.name,
                                   ESTIMATED_JOINT_STATES.depth),
-            restart=self._restart, resync=self._restart, velocity_required=('wheel_joint',),
+            restart=self._restart, velocity_required=('wheel_joint',),
             values={**v, 'use_sim_time': self.get_parameter('use_sim_time').value})
         self.first_dt = 1.0 / v['rate']
         self.create_subscription(JointState, JOINT_STATES.name, self._on_sample,

@@ -84,6 +84,14 @@ class DropCounter:
         self.total = 0
         self._warned = {}
 
+    def note(self, kind: str, text: str):
+        """Count an event of ``kind`` that is not a drop; log ``text`` once a second."""
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        now = time.monotonic()
+        if now - self._warned.get(kind, -math.inf) >= self.THROTTLE:
+            self._warned[kind] = now
+            self._logger.warning(f'{text} ({self.counts[kind]} times so far)')
+
     def drop(self, what: str, reason: str):
         """Count one dropped ``what`` message, for ``reason``."""
         kind = reason_kind(reason)
@@ -112,20 +120,18 @@ class SampleInput:
     for diagnostics; a junk rate above ``JUNK_WARN`` is logged as a flood.
     """
 
-    JUNK_WARN = 200.0   # rejected messages/s logged as a flood (twice the survivable rate)
+    JUNK_WARN = 200.0   # rejected messages/s logged as a flood (docs/reliability.md)
 
     def __init__(self, node, topic: str, publisher, restart, velocity_required=JOINTS,
-                 values: dict = None, resync=None):
+                 values: dict = None):
         """
         Read ``topic``; answers go out on ``publisher``; ``restart`` resets the algorithm.
 
-        ``resync`` (if given) is called when the stream resumes after a gap; ``values``
-        are the node's parameter values (PLAUSIBILITY, STAMP_RULES, ``rate``,
+        ``values`` are the node's parameter values (PLAUSIBILITY, STAMP_RULES, ``rate``,
         ``use_sim_time``); the defaults without them.
         """
         self.node = node
         self.restart = restart
-        self.resync = resync
         self.topic = topic
         self.publisher = publisher
         self.velocity_required = velocity_required
@@ -135,6 +141,7 @@ class SampleInput:
         self.gate = StampGate()
         self.bounds = Bounds()
         self.sim_time = False
+        self._clock = (None, 0)     # (sim time, wall time when it last changed) [ns]
         self.configure(values or {})
 
     def configure(self, values: dict):
@@ -160,10 +167,19 @@ class SampleInput:
         """Return the dropped messages/s over the last second."""
         return self.meter.junk_rate
 
-    def _now(self):
+    def _now(self) -> tuple:
+        """
+        Return (sim time, wall ns since it last moved), or (None, 0) without sim time.
+
+        After a stall a node handles queued samples before the queued /clock: its clock
+        then lags the samples by the stall (0.6 s seen under load), not by their age.
+        """
         if not self.sim_time:
-            return None
-        return self.node.get_clock().now().nanoseconds
+            return None, 0
+        now, wall = self.node.get_clock().now().nanoseconds, time.monotonic_ns()
+        if now != self._clock[0]:
+            self._clock = (now, wall)
+        return now, wall - self._clock[1]
 
     def admit(self, msg):
         """Return (stamp_ns, positions, velocities, dt) of a new sample, else None."""
@@ -175,7 +191,7 @@ class SampleInput:
                                        vel['wheel_joint'], msg.effort)
         if reason:
             return self.drop(f'implausible {reason}')
-        kind, value = self.gate.classify(ns, self._now())
+        kind, value = self.gate.classify(ns, *self._now())
         if kind == 'reject':
             return self.drop(value)
         self._count(False)
@@ -187,18 +203,14 @@ class SampleInput:
             self.gate.forget()
             self.last_out = None
         elif kind == 'resync':
-            self.node.get_logger().warning(
-                f'{self.topic}: {StampGate.RUN} consistent samples in a row far ahead; '
-                'the stream resumed after a gap, its stamps start over')
-            if self.resync is not None:
-                self.resync()
-            self.gate.forget()
+            self.drops.note('resync', f'{self.topic}: the stream resumed after a gap of '
+                                      f'{value:.3f} s')
             self.last_out = None
         elif kind == 'repeat':
             if self.last_out is not None:
                 self.publisher.publish(self.last_out)
             return None
-        return ns, pos, vel, value if kind == 'new' else None
+        return ns, pos, vel, value if kind in ('new', 'resync') else None
 
     def _count(self, junk: bool):
         if self.meter.count(time.monotonic(), junk) and self.meter.junk_rate > self.JUNK_WARN:
