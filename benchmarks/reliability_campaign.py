@@ -12,6 +12,7 @@ over a 3 s flood). A benchmark, not a test: it prints and writes figures of this
 """
 import argparse
 import datetime
+import os
 from pathlib import Path
 import signal
 import sys
@@ -46,6 +47,7 @@ class Campaign:
 
     def __init__(self, log_dir: Path):
         """Start the loop and settle it."""
+        os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'        # see test_reliability
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.mon = LoopMonitor(self.context)
@@ -60,6 +62,7 @@ class Campaign:
         log_dir = self.log_dir / f'loop{self.loops}'
         log_dir.mkdir()
         self.kids = Children(log_dir)
+        self.kids.env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'    # see test_reliability
         self.mon.reset()
         self.kids.start('levant_differentiator', 'levant_differentiator', *SIM)
         self.kids.start('rise', 'rise_controller', *SIM)

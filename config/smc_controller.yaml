@@ -17,7 +17,7 @@ smc_controller:
     max_velocity: 100.7
     max_wheel_speed: 11970.0
     max_torque: 10.0
-    future_tolerance: 0.05
+    future_tolerance: 1.0
     max_stamp_jump: 50
     estimate_timeout: 0.03
     handback_time: 0.2

@@ -69,3 +69,13 @@ def test_with_a_clock_a_gap_resyncs_at_once_and_far_junk_is_still_refused():
     gate.accept(1000 * MS)
     assert gate.classify(2000 * MS, now=2000 * MS) == ('resync', 1.0)
     assert gate.classify(2100 * MS, now=2000 * MS)[0] == 'reject'
+
+
+def test_going_back_below_junk_ahead_is_a_resync_not_a_restart():
+    gate = StampGate(1e-3, future_tolerance=1.0, max_jump=50)
+    gate.accept(1000 * MS)
+    assert gate.classify(1500 * MS, now=1000 * MS)[0] == 'resync'      # junk within the clock
+    gate.accept(1500 * MS)
+    kinds = [gate.classify((1001 + k) * MS, now=(1001 + k) * MS)[0]
+             for k in range(StampGate.RUN)]
+    assert kinds[-1] == 'resync' and 'restart' not in kinds

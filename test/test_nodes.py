@@ -505,7 +505,7 @@ def test_stale_effort_and_stale_input_stop_the_torque(children, monitor):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
-    """Each node process exits with status 0 soon after SIGINT or SIGTERM."""
+    """Each node process exits with status 0 soon after SIGINT or SIGTERM, no FATAL."""
     ready = {'plant': 'realtime at', 'levant_differentiator': 'levant with',
              'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:'}
     for node in ready:
@@ -516,3 +516,5 @@ def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
         children.wait_log(node, text)
     for node in ready:
         assert children.stop(node, sig) == 0, children.log(node)
+        log = children.log(node)
+        assert 'FATAL' not in log and 'Traceback' not in log, log

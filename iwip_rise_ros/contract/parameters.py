@@ -196,9 +196,9 @@ PLAUSIBILITY = (
 )
 
 STAMP_RULES = (
-    Spec('future_tolerance', 0.05, 'with use_sim_time: drop a sample stamped more than this '
-         'ahead of the clock [s] (cover clock_decimation periods and the lag of /clock under '
-         'load: 16 ms seen on a loaded 2-core machine).', 0.0, 3600.0),
+    Spec('future_tolerance', 1.0, 'with use_sim_time: drop a sample stamped more than this '
+         'ahead of the clock [s] (a node that stalled handles queued samples before the '
+         'queued /clock: 0.6 s behind seen on a loaded 2-core machine).', 0.0, 3600.0),
     Spec('max_stamp_jump', 50, 'drop a sample stamped more than this many periods after the '
          'last one; 10 consistent such samples in a row start the stamps over.', 1, 1 << 30),
 )

@@ -70,18 +70,23 @@ Stamp rules (``core.admission.StampGate``; every node reading joint states). A s
 admitted when its stamp is after the last admitted one by at most ``max_stamp_jump``
 periods (1/``rate``); the same stamp again is a repeat (answered again, no update). With
 ``use_sim_time``, a stamp more than ``future_tolerance`` ahead of the node's clock is
-rejected whatever came before, so a future-stamped sample never becomes the reference
-that makes the real ones look backwards. Other samples (backwards, or jumping ahead) are
-rejected, except that ``RUN`` = 10 rejected samples in a row that are consistent (each
-after the previous by at most ``max_stamp_jump`` periods) and, with a clock, no more
-than that many periods behind it, start the stamps over: a **restart** when they went
-back (a restarted plant or a replayed bag; their /clock went back too: the algorithm is
-reset, once), a **resync** when they are ahead (a stream resuming after a gap). Junk
-cannot move the clock, so it can neither fake a restart nor starve a node by running the
-reference ahead by more than ``future_tolerance``; without ``use_sim_time`` only the
-consistency of the run guards restarts. Bursts of rejected input are logged as a flood
-(over 200 rejected messages/s on one input); the counters (``SampleInput.drops.counts``,
-``rate``, ``junk_rate``) are node attributes for diagnostics.
+rejected whatever came before, so a far-future sample (sec = 2^31 - 1) never becomes the
+reference that makes the real ones look backwards (the default 1 s allows for a node that
+stalled: it handles queued samples before the queued /clock, 0.6 s behind seen under
+load); a stamp further ahead than ``max_stamp_jump`` periods but within the clock is a
+resync (a stream resuming after a gap, dt = the gap). Other samples (backwards; without a
+clock, also jumping ahead) are rejected, except that ``RUN`` = 10 rejected samples in a
+row that are consistent (each after the previous by at most ``max_stamp_jump`` periods)
+and, with a clock, no more than that many periods behind it, start the stamps over: a
+**restart** (the algorithm reset) only when the clock went back too (a restarted plant or
+a replayed bag) or without a clock; otherwise a resync (the stamp they went back below was
+junk ahead: 10 samples lost, no reset). Junk cannot move the clock, so one real restart
+gives one reset; a stream of plausible junk stamped within ``future_tolerance`` ahead can
+still make real samples look backwards, as on any unauthenticated topic (use SROS2).
+Without ``use_sim_time`` only the consistency of the run guards restarts. Bursts of
+rejected input are logged as a flood (over 200 rejected messages/s on one input); the
+counters (``SampleInput.drops.counts``, ``rate``, ``junk_rate``) are node attributes for
+diagnostics.
 
 Lost differentiator. The controllers also subscribe ``joint_states`` and run their own
 Levant estimator; when ``estimated_joint_states`` lags ``joint_states`` by more than

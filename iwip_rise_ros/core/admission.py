@@ -65,23 +65,20 @@ class StampGate:
     ``('repeat', None)`` for the stamp already accepted, ``('restart', None)`` when the
     source restarted (a new plant, a replayed bag: the stamps went back and the clock with
     them), ``('resync', dt)`` when a stream resumed after a gap, or ``('reject', reason)``.
-    The rules are those of the topic contract (contract.topics): with a clock (``now``
-    not None: the node's sim time, ``stalled`` allowing for a /clock that stopped), a
-    stamp ahead of both the clock and the last accepted stamp by more than
-    ``future_tolerance``, ahead of the clock by more than ``CLOCK_LAG_NS``, or older than
+    The rules are those of the topic contract (contract.topics): with a clock (``now`` not
+    None: the node's sim time, ``stalled`` the wall time since it last moved), a stamp
+    ahead of it by more than ``future_tolerance`` (plus ``stalled``) or older than
     ``max_age`` is rejected, and a stamp ahead of the last accepted by more than
-    ``max_jump`` periods is a resync; without one, it is rejected. A stamp behind the last accepted is
-    rejected, unless ``RUN`` rejected samples in a row form a consistent run (each after
-    the previous by at most ``max_jump`` periods and, with a clock, no more than that
-    behind it): then the run's last sample starts the stamps over ('restart' if they went
-    back, 'resync' if ahead). One real restart gives one 'restart': junk cannot move the
-    clock.
+    ``max_jump`` periods is a resync; without a clock, it is rejected. A stamp behind the
+    last accepted is rejected, unless ``RUN`` rejected samples in a row form a consistent
+    run (each after the previous by at most ``max_jump`` periods and, with a clock, no
+    more than that behind it): the run's last sample then starts the stamps over, as a
+    'restart' if the clock went back too (or without a clock), else as a 'resync' (the
+    accepted stamp it went back below was junk ahead). Junk cannot move the clock, so one
+    real restart gives one 'restart'.
     """
 
     RUN = 10
-    # The furthest a stamp may be ahead of the clock however it was reached: a node that
-    # stalled handles queued samples before the queued /clock (0.6 s lag seen under load).
-    CLOCK_LAG_NS = 1_000_000_000
 
     def __init__(self, period: float = 1e-3, future_tolerance: float = STAMP_RULES[0].default,
                  max_jump: int = STAMP_RULES[1].default, max_age: float = 0.0):
@@ -91,6 +88,7 @@ class StampGate:
         self.max_jump = max_jump
         self.max_age_ns = int(round(max_age * 1e9))
         self.last_ns = None
+        self.max_clock = None   # the latest clock seen since the stamps started over
         self._run = []          # stamps of the consecutive rejected samples, a candidate run
 
     @property
@@ -101,12 +99,9 @@ class StampGate:
     def _clock_reason(self, ns: int, now, stalled: int) -> str:
         if now is None:
             return ''
-        clock = now + stalled
-        ahead = max(clock, self.last_ns if self.last_ns is not None else clock)
-        if ns > ahead + self.future_ns or ns > clock + self.CLOCK_LAG_NS:
+        if ns > now + stalled + self.future_ns:
             return (f'stamp ahead of the clock: {quote(ns * 1e-9)} s > clock '
-                    f'{now * 1e-9:.6f} s (or the last sample) + future_tolerance '
-                    f'{self.future_ns * 1e-9:g} s')
+                    f'{now * 1e-9:.6f} s + future_tolerance {self.future_ns * 1e-9:g} s')
         if self.max_age_ns and now - ns > self.max_age_ns:
             return f'older than input_timeout {self.max_age_ns * 1e-9:g} s'
         return ''
@@ -119,6 +114,10 @@ class StampGate:
         (after a stall a node handles queued samples before the queued /clock).
         """
         reason = self._clock_reason(ns, now, stalled)
+        clock_went_back = now is not None and self.max_clock is not None and \
+            now < self.max_clock - self.jump_ns
+        if now is not None and (self.max_clock is None or now > self.max_clock):
+            self.max_clock = now
         if reason:
             self._run.clear()   # a sample outside the clock breaks any run
             return 'reject', reason
@@ -142,7 +141,12 @@ class StampGate:
         run.append(ns)
         if len(run) >= self.RUN:
             run.clear()
-            return ('restart', None) if ns < last else ('resync', (ns - last) * 1e-9)
+            if ns > last:
+                return 'resync', (ns - last) * 1e-9
+            if now is None or clock_went_back:
+                self.max_clock = now
+                return 'restart', None
+            return 'resync', None   # back below an accepted stamp that was ahead (junk)
         if ns < last:
             return 'reject', 'stamp went backwards'
         return 'reject', (f'stamp jumped ahead: {(ns - last) * 1e-9:.6f} s, more than '
