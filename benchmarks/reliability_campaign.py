@@ -120,6 +120,7 @@ class Campaign:
             self.achieved = sent / (time.monotonic() - start)
         row = self.inject(f'flood of foreign JointStates at {rate}/s', action)
         row['kind'] += f' (sent {self.achieved:.0f}/s)'
+        row['sent'] = self.achieved
         return row
 
     def close(self):
@@ -168,16 +169,20 @@ def run_cases(c: Campaign):
         c.kids.procs['levant_differentiator'].send_signal(signal.SIGKILL)
         c.kids.procs['levant_differentiator'].wait(10)
     c.inject('SIGKILL of levant_differentiator', kill)
-    c.inject('restart of levant_differentiator', lambda: c.kids.start(
-        'levant_differentiator_2', 'levant_differentiator', *SIM)
-        if c.kids.procs['levant_differentiator'].poll() is not None else None)
+
+    def restart():
+        if c.kids.procs['levant_differentiator'].poll() is None:
+            return      # not killed (the loop was restarted after a fall)
+        c.kids.start('levant_differentiator_2', 'levant_differentiator', *SIM)
+        c.kids.wait_log('rise', 'handed back', c.mon, timeout=60.0)
+    c.inject('restart of levant_differentiator (until handed back)', restart)
     c.mon.spin(1.0)
     survived = 0
     for rate in FLOOD_RATES:
         row = c.flood(rate)
         if not row['up']:
             break
-        survived = rate
+        survived = max(survived, row['sent'])
     return survived
 
 
@@ -200,11 +205,19 @@ def write_doc(path: Path, rows, survived: int, started: str):
             what += f"<br>... {len(row['logged']) - 4} more lines"
         lines.append(f"| {row['kind']} | {'yes' if row['up'] else '**no**'} | "
                      f"{row['peak']:.2e} | {row['torque']:.3f} | {what} |")
-    lines += ['', f'Flood: the loop survived foreign JointStates on joint_states up to '
-              f'**{survived}/s** (sent rates in the table; the highest rate tried is '
-              f'{FLOOD_RATES[-1]}/s, the publisher may not reach it). Nodes log '
-              '"flood of N rejected messages/s" above 200/s; drops are counted by kind '
-              '(`SampleInput.drops.counts`, `rate`, `junk_rate`).', '']
+    lines += ['', f'Flood: the loop survived foreign JointStates on joint_states at up to '
+              f'**{survived:.0f}/s** actually sent (one Python publisher in the campaign '
+              f'process; {FLOOD_RATES[-1]}/s was asked for, so the rate at which the loop '
+              'fails was not reached: this is a lower bound). The nodes see far fewer: '
+              'their joint_states queue keeps the last 10, so most of a flood is dropped by '
+              'DDS before Python; the "messages/s in all" of the flood warnings is what '
+              'they handled. Nodes log "flood of N rejected messages/s" at over 200 '
+              'rejected/s (any flood above, including twice the survived rate); drops are '
+              'counted by kind (`SampleInput.drops.counts`, `rate`, `junk_rate`). '
+              'test/test_reliability.py floods at 4000/s.', '',
+              'Fast DDS ran on UDP only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`): with its '
+              'shared-memory transport, a SIGKILLed reader stalled the writers (the plant) '
+              'for 1.5 s to over 30 s on this machine, a DDS matter outside the nodes.', '']
     path.write_text('\n'.join(lines))
 
 
