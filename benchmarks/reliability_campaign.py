@@ -177,16 +177,17 @@ def run_cases(c: Campaign):
         c.kids.wait_log('rise', 'handed back', c.mon, timeout=60.0)
     c.inject('restart of levant_differentiator (until handed back)', restart)
     c.mon.spin(1.0)
-    survived = 0
+    survived, failed = 0, None
     for rate in FLOOD_RATES:
         row = c.flood(rate)
         if not row['up']:
+            failed = row['sent']
             break
         survived = max(survived, row['sent'])
-    return survived
+    return survived, failed
 
 
-def write_doc(path: Path, rows, survived: int, started: str):
+def write_doc(path: Path, rows, flood: tuple, started: str):
     """Write the table."""
     lines = [
         '# Reliability: bad input on the realtime loop', '',
@@ -205,16 +206,20 @@ def write_doc(path: Path, rows, survived: int, started: str):
             what += f"<br>... {len(row['logged']) - 4} more lines"
         lines.append(f"| {row['kind']} | {'yes' if row['up'] else '**no**'} | "
                      f"{row['peak']:.2e} | {row['torque']:.3f} | {what} |")
+    survived, failed = flood
+    end = (f'it degraded (|theta1| above 1e-2 rad) at {failed:.0f}/s sent' if failed else
+           f'{FLOOD_RATES[-1]}/s was asked for and the loop did not fail: a lower bound')
     lines += ['', f'Flood: the loop survived foreign JointStates on joint_states at up to '
-              f'**{survived:.0f}/s** actually sent (one Python publisher in the campaign '
-              f'process; {FLOOD_RATES[-1]}/s was asked for, so the rate at which the loop '
-              'fails was not reached: this is a lower bound). The nodes see far fewer: '
-              'their joint_states queue keeps the last 10, so most of a flood is dropped by '
-              'DDS before Python; the "messages/s in all" of the flood warnings is what '
-              'they handled. Nodes log "flood of N rejected messages/s" at over 200 '
-              'rejected/s (any flood above, including twice the survived rate); drops are '
-              'counted by kind (`SampleInput.drops.counts`, `rate`, `junk_rate`). '
-              'test/test_reliability.py floods at 4000/s.', '',
+              f'**{survived:.0f}/s** actually sent in this run; {end} (one Python publisher '
+              'in the campaign process; other runs on this loaded machine survived up to '
+              '9380/s sent, so the figure varies with the load). The controller reads '
+              'joint_states too (its fallback estimator), so a flood loads it as well. '
+              'Each node keeps the last 10 joint_states, so DDS drops most of a flood '
+              'before Python; the "messages/s in all" of the flood warnings is what a node '
+              'handled. Nodes log "flood of N rejected messages/s" at over 200 rejected/s '
+              '(so at twice the survived rate too), and count drops by kind '
+              '(`SampleInput.drops.counts`, `rate`, `junk_rate`). test/test_reliability.py '
+              'floods at 1000/s.', '',
               'Fast DDS ran on UDP only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`): with its '
               'shared-memory transport, a SIGKILLed reader stalled the writers (the plant) '
               'for 1.5 s to over 30 s on this machine, a DDS matter outside the nodes.', '']
@@ -230,11 +235,11 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='iwip-campaign-') as tmp:
         campaign = Campaign(Path(tmp))
         try:
-            survived = run_cases(campaign)
+            flood = run_cases(campaign)
         finally:
             campaign.close()
-    write_doc(Path(args.out), campaign.rows, survived, started)
-    print(f'survived flood rate: {survived}/s; written {args.out}')
+    write_doc(Path(args.out), campaign.rows, flood, started)
+    print(f'flood survived / failed at (sent per s): {flood}; written {args.out}')
     return 0
 
 

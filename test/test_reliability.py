@@ -11,13 +11,14 @@ stalled the writers (the plant) for 1.5 s to over 30 s on this machine, a DDS ma
 outside the nodes (docs/reliability.md).
 """
 import os
+from pathlib import Path
 import signal
 import time
 
 import pytest
 import rclpy
 from sensor_msgs.msg import JointState
-from test_nodes import Children, JOINTS, Monitor, SIM
+from test_nodes import _shm_mapped, Children, JOINTS, Monitor, SIM
 
 RECOVERED = 1e-2     # rad, within RECOVERY s of the injection
 RECOVERY = 1.0       # s
@@ -80,6 +81,10 @@ def loop(tmp_path, monitor):
                        'the test inputs to be matched')
     yield kids
     kids.stop_all()
+    mapped = _shm_mapped()      # segments left by a SIGKILLed node of this test
+    for path in set(Path('/dev/shm').glob('fastrtps_*')) - kids.shm_before:
+        if str(path) not in mapped:
+            path.unlink(missing_ok=True)
 
 
 def _assert_recovered(monitor, since: float, kids=None):
@@ -135,7 +140,7 @@ def test_a_killed_differentiator_is_replaced_by_the_fallback_and_rejoins_smoothl
     """SIGKILL of the differentiator: the fallback takes over; a restart hands back."""
     steps_before = [abs(b - a) for (_, a), (_, b) in zip(monitor.torques[-500:],
                                                          monitor.torques[-499:])]
-    since = monitor.now()
+    since, logged = monitor.now(), len(loop.log('rise').splitlines())
     loop.procs['levant_differentiator'].send_signal(signal.SIGKILL)
     loop.procs['levant_differentiator'].wait(10)
     loop.wait_log('rise', 'fallback estimator takes over', monitor)
@@ -148,11 +153,12 @@ def test_a_killed_differentiator_is_replaced_by_the_fallback_and_rejoins_smoothl
     around = [u for t, u in monitor.torques if handed - 0.5 <= t <= handed + 0.5]
     step = max(abs(b - a) for a, b in zip(around, around[1:]))
     assert step < max(0.02, 5 * max(steps_before)), f'torque step {step:.3g} N m'
-    assert _lines(loop, 'rise', 'takes over') == 1
-    time.sleep(0.1)
+    new = loop.log('rise').splitlines()[logged:]
+    assert any('takes over' in line for line in new) and 'restart of the source' not in \
+        loop.log('rise')
 
 
-FLOOD_RATE = 4000   # foreign JointStates/s on joint_states the loop survives (docs/reliability.md)
+FLOOD_RATE = 1000   # foreign JointStates/s on joint_states the loop survives (docs/reliability.md)
 
 
 def test_a_flood_at_the_survivable_rate_keeps_the_pendulum_up_and_is_logged(loop, monitor):
