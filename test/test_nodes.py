@@ -451,7 +451,8 @@ def test_malformed_input_is_dropped_and_nothing_crashes(children, monitor):
         monitor.spin(0.2)
         if all('dropped' in children.log(label) for label in logs):
             break
-    monitor.effort_pub.publish(Float64(data=1e30))
+    monitor.effort_pub.publish(Float64(data=7.0))     # plausible: clamped
+    monitor.effort_pub.publish(Float64(data=1e30))    # implausible: dropped
     monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
     monitor.spin(0.5)
     assert plant.returncode == 0, children.log('plant')
@@ -461,7 +462,7 @@ def test_malformed_input_is_dropped_and_nothing_crashes(children, monitor):
     assert 'dropped effort' in children.log('plant')
     assert monitor.applied and all(math.isfinite(v) and abs(v) <= 5.0
                                    for v in monitor.applied)
-    assert 5.0 in monitor.applied, 'the 1e30 effort was not clamped to the limit'
+    assert 5.0 in monitor.applied, 'the 7 N m effort was not clamped to the limit'
     assert monitor.fallen is False
 
 
@@ -513,7 +514,7 @@ def test_stale_effort_and_stale_input_stop_the_torque(children, monitor):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
-    """Each node process exits with status 0 soon after SIGINT or SIGTERM."""
+    """Each node process exits with status 0 soon after SIGINT or SIGTERM, no FATAL."""
     ready = {'plant': 'realtime at', 'levant_differentiator': 'levant with',
              'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:'}
     for node in ready:
@@ -524,3 +525,5 @@ def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
         children.wait_log(node, text)
     for node in ready:
         assert children.stop(node, sig) == 0, children.log(node)
+        log = children.log(node)
+        assert 'FATAL' not in log and 'Traceback' not in log, log
