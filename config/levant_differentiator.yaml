@@ -10,3 +10,5 @@ levant_differentiator:
     lambda2: 2.0
     use_initial_estimate: false
     initial_estimate: 0.16
+    realtime_priority: 0
+    cpu: -1

@@ -35,6 +35,8 @@ plant:
     substeps: 4
     rate: 1000.0
     mode: realtime
+    timing_report_period: 1.0
+    defer_outputs: true
     duration: 0.0
     exit_when_done: false
     clock_decimation: 1
@@ -42,3 +44,5 @@ plant:
     ground_truth_subscribers: 0
     lockstep_timeout: 1.0
     command_timeout: 0.05
+    realtime_priority: 0
+    cpu: -1

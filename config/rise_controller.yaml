@@ -16,3 +16,5 @@ rise_controller:
     model_g: 9.8
     rate: 1000.0
     input_timeout: 0.05
+    realtime_priority: 0
+    cpu: -1

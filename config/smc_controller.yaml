@@ -13,3 +13,5 @@ smc_controller:
     model_g: 9.8
     rate: 1000.0
     input_timeout: 0.05
+    realtime_priority: 0
+    cpu: -1

@@ -156,6 +156,16 @@ SMC_GAINS = Table('smc gains', (
     Spec('torque_limit', 5.0, 'saturation of the commanded torque [N m].', 1e-6, 1e4),
 ))
 
+# --- Scheduling (every loop node; nodes/runtime.py applies them to the whole process) -----
+
+SCHEDULING = (
+    Spec('realtime_priority', 0, 'run the process SCHED_FIFO at this priority (1-99; 0: the '
+         'normal scheduler); a refusal (no permission) is logged and the run goes on.',
+         0, 99, read_only=True),
+    Spec('cpu', -1, 'pin the process to this CPU (-1: any); a refusal is logged.', -1, 1023,
+         read_only=True),
+)
+
 # --- Plant ---------------------------------------------------------------------------------
 
 PHYSICAL = (
@@ -211,9 +221,14 @@ PLANT = Table('plant', PHYSICAL, (
          math.pi, read_only=True),
     Spec('substeps', 4, 'RK4 substeps per control period.', 1, 1000, read_only=True),
     Spec('rate', 1000.0, 'control rate [Hz]; the period is 1/rate.', 1.0, 1e5, read_only=True),
-    Spec('mode', 'realtime', 'realtime: a steady wall timer at rate; lockstep: step when '
-         'the effort answering the last sample arrives.', read_only=True,
-         choices=('realtime', 'lockstep')),
+    Spec('mode', 'realtime', 'realtime: step on absolute deadlines of the steady clock at '
+         'rate; lockstep: step when the effort answering the last sample arrives.',
+         read_only=True, choices=('realtime', 'lockstep')),
+    Spec('timing_report_period', 1.0, 'realtime: log the lateness of the steps this often '
+         '[s] (wall; 0: only in the final report).', 0.0, 3600.0, read_only=True),
+    Spec('defer_outputs', True, 'realtime: publish /clock, ground truth and disturbance '
+         'after the answer to the sample (off the critical path) instead of right after '
+         'joint_states.', read_only=True),
     Spec('duration', 0.0, 'stop stepping at this sim time [s] (0: never).', 0.0, 1e9,
          read_only=True),
     Spec('exit_when_done', False, 'shut the process down when duration is reached.',
@@ -231,7 +246,7 @@ PLANT = Table('plant', PHYSICAL, (
          'time [s], holding the last torque.', 1e-3, 3600.0),
     Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
          'this (sim time) [s].', 0.0, 3600.0),
-))
+), SCHEDULING)
 
 # --- Differentiator ------------------------------------------------------------------------
 
@@ -249,7 +264,7 @@ LEVANT = Table('levant_differentiator', (
          'first sample.', read_only=True),
     Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
          read_only=True),
-))
+), SCHEDULING)
 
 # --- Controller nodes ----------------------------------------------------------------------
 
@@ -264,8 +279,10 @@ CONTROLLER_TIMING = (
          'older than this [s] (0: no check).', 0.0, 3600.0),
 )
 
-RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
-SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
+RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING,
+                        SCHEDULING)
+SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING,
+                       SCHEDULING)
 GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS}
 CONTROLLER_TABLES = {'rise': RISE_CONTROLLER, 'smc': SMC_CONTROLLER}
 

@@ -1,9 +1,13 @@
 """
 The ``plant`` node: the simulated IWIP (core ``Plant``, eq. 28) as the loop's clock source.
 
-Time starts once the loop answers sample 0 (repeated until then). Modes (parameter
-``mode``): ``realtime`` then steps the plant on a steady wall timer at ``rate``;
-``lockstep`` steps it when the effort answering the last sample arrives, or after
+Time starts once the loop answers sample 0 (repeated until then); the handshake, the
+answer matching and the lockstep timeout are :class:`~iwip_rise_ros.contract.lockstep.
+Handshake`. Modes (parameter ``mode``): ``realtime`` steps the plant on absolute
+deadlines of the steady clock at ``rate`` (core ``DeadlineSchedule``; the executor loop
+of nodes/runtime.py sleeps to them), reports the steps' lateness every
+``timing_report_period`` and warns about steps more than one period late; ``lockstep``
+steps it when the effort answering the last sample arrives, or after
 ``lockstep_timeout`` wall seconds holding the last torque. The topic contract is in
 :mod:`iwip_rise_ros.contract.topics`.
 """
@@ -20,20 +24,21 @@ from std_msgs.msg import Bool, Float64
 from .messages import DropCounter, to_stamp
 from .parameters import ParameterTable
 from .runtime import run_nodes
+from ..contract.lockstep import ADVANCE, Handshake, OFFER, REPEAT, START, TIMEOUT
 from ..contract.parameters import PLANT
 from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
                                JOINTS, SUBSCRIPTION_DEPTH)
 from ..core.plant import plant_from_parameters
+from ..core.realtime import DeadlineSchedule, Histogram, MS, TimingMonitor
 
 HANDSHAKE_PERIOD = 0.1   # s (wall): sample 0 is repeated this often until it is answered
-MAX_LATENCIES = 1_000_000   # latencies kept for the p50/p99 of the final report
 
 
 class PlantNode(Node):
     """Steps the core Plant and publishes measured and true joint states, stamped in sim time."""
 
     def __init__(self, name: str = 'plant', **kwargs):
-        """Declare the parameters, build the plant and start the mode's timers."""
+        """Declare the parameters, build the plant, offer sample 0 on a wait timer."""
         super().__init__(name, **kwargs)
         self.params = ParameterTable(self, PLANT, self._build, self._apply)
         v = self.params.values
@@ -42,17 +47,19 @@ class PlantNode(Node):
         self.period = self.period_ns * 1e-9
         self.lockstep = v['mode'] == 'lockstep'
         self.rate_sensor = v['pendulum_rate_sensor']
+        # Realtime: /clock, ground truth and disturbance wait until the answer (off the
+        # loop's critical path); lockstep has no idle time to move them into.
+        self.defer = v['defer_outputs'] and not self.lockstep
         self.timeouts = self.params.current
+        self.handshake = Handshake(v['ground_truth_subscribers'], self.timeouts['lockstep'],
+                                   self.lockstep)
         self.drops = DropCounter(self)
-        self.k = 0                    # index of the last published sample
-        self.torque = 0.0             # last finite effort received [N m]
-        self.torque_k = None          # sample index at which it arrived
-        self.answered = False         # lockstep: the last sample has its answer
-        self.started = False          # lockstep: sample 0 answered, subscribers there
+        self.latency = Histogram()    # wall ns from a sample to the next effort
+        self.schedule = None          # realtime, once started: DeadlineSchedule
+        self.timing = None            # realtime, once started: TimingMonitor
+        self.sample = None            # (joint_states, clock) of the last sample
+        self.pending = ()             # deferred messages of the last sample: (publisher, msg)
         self.done = False
-        self.published_at = None      # wall time of the last sample's publication
-        self.latencies = []           # wall seconds from a sample to the next effort
-        self.missed = 0
         self.timeouts_hit = 0
         self.reported_fall = False
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK.name, CLOCK.depth)
@@ -63,12 +70,10 @@ class PlantNode(Node):
         self.fallen_pub = self.create_publisher(Bool, FALLEN.name, latched)
         self.create_subscription(Float64, EFFORT.name, self._on_effort, SUBSCRIPTION_DEPTH)
         self.fallen_pub.publish(Bool(data=False))
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.started_at = time.monotonic()
-        self.sample = None            # (clock, joint_states) of the last sample published
         self.timer = self.create_timer(min(HANDSHAKE_PERIOD, self.timeouts['lockstep'] / 4),
-                                       self._on_wait_timer, clock=self.steady)
-        self.tick_timer = None
+                                       self._on_wait_timer,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"{v['mode']} at {v['rate']:g} Hz from theta1 = {v['theta0']:g} rad")
 
@@ -79,119 +84,138 @@ class PlantNode(Node):
 
     def _apply(self, timeouts: dict):
         self.timeouts = timeouts
+        self.handshake.timeout = timeouts['lockstep']
+
+    def _subscribers(self) -> int:
+        return self.truth_pub.get_subscription_count()
+
+    # --- events -------------------------------------------------------------------------
 
     def _on_effort(self, msg: Float64):
         value = msg.data
         if not math.isfinite(value):
             self.drops.drop('effort', f'non-finite value {value!r}')
             return
-        self.torque = value
-        self.torque_k = self.k
-        if self.published_at is not None and len(self.latencies) < MAX_LATENCIES:
-            self.latencies.append(time.monotonic() - self.published_at)
-            self.published_at = None
-        if self.done:
-            return
-        if not self.started:
-            self._try_start()
-        elif self.lockstep and not self.answered:
-            self.answered = True
+        shake = self.handshake
+        action, latency = shake.effort(value, time.monotonic(),
+                                       0 if shake.started else self._subscribers())
+        if latency is not None:
+            self.latency.add(int(latency * 1e9))
+        self._flush()
+        if action == START:
+            self._start()
+        elif action == ADVANCE:
             self._advance()
-
-    def _try_start(self):
-        """Start time once sample 0 is answered and the ground truth has its subscribers."""
-        wanted = self.params.values['ground_truth_subscribers']
-        if self.sample is None or self.torque_k is None or \
-                self.truth_pub.get_subscription_count() < wanted:
-            return
-        self.started = True
-        self.started_at = time.monotonic()
-        self._publish_truth()
-        if self.lockstep:
-            self._advance()
-        else:
-            self.timer.cancel()
-            self.next_tick = time.monotonic() + self.period
-            self.tick_timer = self.create_timer(self.period, self._on_tick, clock=self.steady)
-
-    def _command(self) -> float:
-        """Return the torque to hold over the coming period: zero when the effort is stale."""
-        if self.torque_k is None:
-            return 0.0
-        age = (self.k - self.torque_k) * self.period
-        return self.torque if age <= self.timeouts['command'] + 1e-12 else 0.0
-
-    def _advance(self):
-        """Apply the command over one period and publish the new sample."""
-        self.plant.step(self._command(), self.period)
-        self.k += 1
-        self._publish_measured()
-        self._publish_truth()
-        duration = self.params.values['duration']
-        if duration > 0.0 and self.k * self.period_ns >= duration * 1e9 - 0.5 * self.period_ns:
-            self._finish()
 
     def _on_wait_timer(self):
-        if self.done or self.published_at is None and self.started:
-            return
-        if not self.started:
-            if self.sample is None:
-                # Sample 0 goes out once the ground truth's recorders are there.
-                if self.truth_pub.get_subscription_count() >= \
-                        self.params.values['ground_truth_subscribers']:
-                    self._publish_measured()
-                return
-            self._try_start()
-        if not self.started:
-            # Handshake: repeat sample 0 (the same messages) until the loop answers it.
-            self.published_at = time.monotonic()
-            self.js_pub.publish(self.sample[1])
-            self.clock_pub.publish(self.sample[0])
-        elif time.monotonic() - self.published_at >= self.timeouts['lockstep']:
+        action = self.handshake.poll(time.monotonic(), self._subscribers())
+        if action in (OFFER, REPEAT):
+            # Sample 0, the same messages each time, until the loop answers it.
+            if action == OFFER:
+                self.sample = self._measured(0)
+            self._publish_sample()
+        elif action == START:
+            self._start()
+        elif action == TIMEOUT:
             self.timeouts_hit += 1
-            self.get_logger().warning(f'no effort for sample {self.k} within '
-                                      f"{self.timeouts['lockstep']:g} s; holding the torque",
+            self.get_logger().warning(f'no effort for sample {self.handshake.k} within '
+                                      f'{self.handshake.timeout:g} s; holding the torque',
                                       throttle_duration_sec=1.0)
             self._advance()
 
-    def _on_tick(self):
-        now = time.monotonic()
-        late = int((now - self.next_tick) / self.period)
-        if late > 0:
-            self.missed += late
-            self.next_tick += late * self.period
-        self.next_tick += self.period
-        if not self.done:
+    def deadline_ns(self):
+        """Return the steady-clock time of the next realtime step [ns], or None."""
+        return None if self.schedule is None or self.done else self.schedule.deadline_ns
+
+    def on_deadline(self, now_ns: int):
+        """Take the realtime step due at ``now_ns`` (called by the runtime's loop)."""
+        late, missed = self.schedule.step(now_ns)
+        self._advance()
+        if missed:
+            self.get_logger().warning(
+                f'step {self.handshake.k} was {late / MS:.3f} ms late: {missed} periods '
+                f'missed ({self.timing.missed + missed} so far)', throttle_duration_sec=1.0)
+        report = self.timing.step(now_ns, late, missed)
+        if report:
+            self.get_logger().info(report)
+
+    # --- stepping -----------------------------------------------------------------------
+
+    def _start(self):
+        """Sample 0 is answered: publish its true state; step now (lockstep) or on deadlines."""
+        self.started_at = time.monotonic()
+        truth, disturbance = self._truth(0)
+        self.truth_pub.publish(truth)
+        self.dist_pub.publish(disturbance)
+        if self.lockstep:
             self._advance()
+            return
+        self.timer.cancel()
+        now = time.monotonic_ns()
+        self.schedule = DeadlineSchedule(self.period_ns, now)
+        self.timing = TimingMonitor(self.period_ns, now,
+                                    int(self.params.values['timing_report_period'] * 1e9))
 
-    def _publish_measured(self):
-        """Publish joint_states at t_k, then /clock: the loop's critical path first."""
+    def _advance(self):
+        """Apply the command over one period and publish the new sample: joint_states first."""
+        shake = self.handshake
+        self.plant.step(shake.command(shake.k, self.period, self.timeouts['command']),
+                        self.period)
+        k = shake.k + 1
+        self.sample = js, clock = self._measured(k)
+        self.js_pub.publish(js)
+        shake.published(k, time.monotonic())
+        self._flush()         # the last sample's, if its answer never came
+        truth, disturbance = self._truth(k)
+        rest = [(self.truth_pub, truth), (self.dist_pub, disturbance)]
+        if k % self.params.values['clock_decimation'] == 0:
+            rest.insert(0, (self.clock_pub, clock))
+        if self.defer:
+            self.pending = rest
+        else:
+            for pub, msg in rest:
+                pub.publish(msg)
+        self._check_fall()
+        duration = self.params.values['duration']
+        if duration > 0.0 and k * self.period_ns >= duration * 1e9 - 0.5 * self.period_ns:
+            self._finish()
+
+    def _measured(self, k: int) -> tuple:
+        """Return (joint_states, clock) of sample ``k``: the sensor model's reading."""
         plant = self.plant
-        stamp = to_stamp(self.k * self.period_ns)
+        stamp = to_stamp(k * self.period_ns)
         theta1_m, theta2_m, wheel_speed_m = plant.measure()
-        msg = JointState(name=list(JOINTS), position=[theta1_m, theta2_m],
-                         velocity=[float(plant.x[1]) if self.rate_sensor else math.nan,
-                                   wheel_speed_m],
-                         effort=[0.0, plant.applied_torque])
-        msg.header.stamp = stamp
-        clock = ClockMsg(clock=stamp)
-        self.sample = (clock, msg)
-        self.answered = False
-        self.published_at = time.monotonic()
-        self.js_pub.publish(msg)
-        if self.k % self.params.values['clock_decimation'] == 0:
-            self.clock_pub.publish(clock)
+        js = JointState(name=list(JOINTS), position=[theta1_m, theta2_m],
+                        velocity=[float(plant.x[1]) if self.rate_sensor else math.nan,
+                                  wheel_speed_m],
+                        effort=[0.0, plant.applied_torque])
+        js.header.stamp = stamp
+        return js, ClockMsg(clock=stamp)
 
-    def _publish_truth(self):
-        """Publish the true state and the disturbance at t_k; report a fall once."""
+    def _truth(self, k: int) -> tuple:
+        """Return (ground truth, disturbance) of sample ``k``."""
         plant = self.plant
         x = plant.x
         truth = JointState(name=list(JOINTS), position=[float(x[0]), float(x[2])],
                            velocity=[float(x[1]), float(x[3])],
                            effort=[0.0, plant.applied_torque])
-        truth.header.stamp = self.sample[1].header.stamp
-        self.truth_pub.publish(truth)
-        self.dist_pub.publish(Float64(data=float(plant.disturbance(plant.t))))
+        truth.header.stamp = to_stamp(k * self.period_ns)
+        return truth, Float64(data=float(plant.disturbance(plant.t)))
+
+    def _publish_sample(self):
+        js, clock = self.sample
+        self.js_pub.publish(js)
+        self.clock_pub.publish(clock)
+        self.handshake.published(0, time.monotonic())
+
+    def _flush(self):
+        """Publish the deferred messages of the last sample."""
+        pending, self.pending = self.pending, ()
+        for pub, msg in pending:
+            pub.publish(msg)
+
+    def _check_fall(self):
+        plant = self.plant
         if plant.fallen and not self.reported_fall:
             self.reported_fall = True
             self.fallen_pub.publish(Bool(data=True))
@@ -199,19 +223,20 @@ class PlantNode(Node):
                                     f'at t = {plant.t:.3f} s; the state is held')
 
     def _finish(self):
-        self.done = True
-        for timer in (self.timer, self.tick_timer):
-            if timer is not None:
-                timer.cancel()
+        self._flush()
+        self.done = self.handshake.done = True
+        self.timer.cancel()
+        k = self.handshake.k
         wall = time.monotonic() - self.started_at
-        lat = sorted(self.latencies)
-        pct = (lambda q: lat[min(len(lat) - 1, int(q * len(lat)))] * 1e3) if lat \
-            else (lambda q: math.nan)
+        lat = self.latency
+        timing = f'; realtime: {self.timing.summary()}' if self.timing else ''
+        missed = self.timing.missed if self.timing else 0
         self.get_logger().info(
-            f'done: {self.k} cycles in {wall:.3f} s wall = {self.k / wall:.1f} cycles/s; '
-            f'latency p50 {pct(0.5):.3f} ms p99 {pct(0.99):.3f} ms; missed periods '
-            f'{self.missed}; lockstep timeouts {self.timeouts_hit}; '
-            f'dropped efforts {self.drops.total}; fallen {self.plant.fallen}')
+            f'done: {k} cycles in {wall:.3f} s wall = {k / wall:.1f} cycles/s; '
+            f'latency p50 {lat.percentile(0.5) / MS:.3f} ms p99 '
+            f'{lat.percentile(0.99) / MS:.3f} ms; missed periods {missed}; lockstep '
+            f'timeouts {self.timeouts_hit}; dropped efforts {self.drops.total}; fallen '
+            f'{self.plant.fallen}{timing}')
         if self.params.values['exit_when_done']:
             self.context.try_shutdown()
 

@@ -1,0 +1,88 @@
+"""The lockstep handshake of the topic contract (contract.lockstep), without ROS."""
+from iwip_rise_ros.contract.lockstep import (ADVANCE, Handshake, OFFER, REPEAT, START,
+                                             TIMEOUT)
+
+
+def _offered(subscribers=1, lockstep=True) -> Handshake:
+    shake = Handshake(subscribers, timeout=1.0, lockstep=lockstep)
+    assert shake.poll(0.0, subscribers) == OFFER
+    shake.published(0, 0.0)
+    return shake
+
+
+def test_sample_0_waits_for_the_ground_truth_subscribers():
+    """Nothing is offered until N subscribers match; then sample 0 is offered once."""
+    shake = Handshake(2, timeout=1.0, lockstep=True)
+    assert shake.poll(0.0, 0) is None and shake.poll(0.1, 1) is None
+    assert shake.poll(0.2, 2) == OFFER
+    shake.published(0, 0.2)
+    assert shake.poll(0.3, 2) == REPEAT
+
+
+def test_sample_0_is_repeated_until_answered_and_subscribed():
+    """Repeats go on until an answer came AND the subscribers are (still) there."""
+    shake = _offered(subscribers=1)
+    assert [shake.poll(t, 1) for t in (0.1, 0.2, 0.3)] == [REPEAT] * 3
+    shake.published(0, 0.3)
+    # The answer arrives while the recorder is gone: no start yet, but the answer counts.
+    action, latency = shake.effort(0.5, 0.35, subscribers=0)
+    assert action is None and abs(latency - 0.05) < 1e-12 and not shake.started
+    assert shake.poll(0.4, 0) == REPEAT
+    assert shake.poll(0.5, 1) == START and shake.started
+    assert shake.poll(0.6, 1) is None or shake.lockstep
+
+
+def test_an_answer_with_the_subscribers_there_starts_time():
+    """The first effort to sample 0 with N subscribers starts the run at once."""
+    shake = _offered(subscribers=0)
+    assert shake.effort(0.1, 0.01, 0) == (START, 0.01)
+
+
+def test_answers_match_samples_by_order_and_advance_once():
+    """The first effort after sample k answers k; a second one does not advance again."""
+    shake = _offered(subscribers=0)
+    shake.effort(0.1, 0.01, 0)
+    shake.published(1, 0.02)
+    action, latency = shake.effort(0.2, 0.025, 0)
+    assert action == ADVANCE and abs(latency - 0.005) < 1e-12 and shake.torque_k == 1
+    assert shake.effort(0.3, 0.026, 0) == (None, None)      # a duplicate: no second advance
+    assert shake.torque == 0.3 and shake.torque_k == 1       # but the latest torque holds
+    shake.published(2, 0.03)
+    assert shake.effort(0.4, 0.031, 0)[0] == ADVANCE and shake.torque_k == 2
+
+
+def test_lockstep_timeout_advances_and_a_late_answer_counts_for_the_next_sample():
+    """No answer within the timeout: TIMEOUT; the late answer then answers sample k+1."""
+    shake = _offered(subscribers=0)
+    shake.effort(0.1, 0.01, 0)
+    shake.published(1, 1.0)
+    assert shake.poll(1.5, 0) is None
+    assert shake.poll(2.0, 0) == TIMEOUT
+    shake.published(2, 2.0)
+    action, _ = shake.effort(0.7, 2.1, 0)      # the answer to 1, arriving late
+    assert action == ADVANCE and shake.torque_k == 2
+    shake.timeout = 0.05                       # a parameter change applies at once
+    shake.published(3, 2.2)
+    assert shake.poll(2.26, 0) == TIMEOUT
+
+
+def test_realtime_answers_only_update_the_torque():
+    """In realtime the schedule advances: efforts never do, and there are no timeouts."""
+    shake = _offered(subscribers=0, lockstep=False)
+    assert shake.effort(0.1, 0.01, 0)[0] == START
+    shake.published(1, 0.02)
+    assert shake.effort(0.2, 0.021, 0)[0] is None and shake.torque == 0.2
+    shake.published(2, 0.03)
+    assert shake.poll(100.0, 0) is None
+
+
+def test_the_command_goes_to_zero_once_stale_and_nothing_happens_when_done():
+    """The torque holds for max_age s of samples, then zero; after done, no action."""
+    shake = _offered(subscribers=0)
+    assert shake.command(0, 1e-3, 0.05) == 0.0            # no effort yet
+    shake.effort(1.5, 0.01, 0)
+    assert shake.command(50, 1e-3, 0.05) == 1.5
+    assert shake.command(51, 1e-3, 0.05) == 0.0
+    shake.done = True
+    shake.published(1, 0.02)
+    assert shake.effort(1.0, 0.03, 0)[0] is None and shake.poll(10.0, 0) is None
