@@ -1,5 +1,5 @@
 """
-Benchmark of the node loop: lockstep cycles/s and realtime 1 kHz timing (issue 3, part 7).
+Benchmark of the node loop: lockstep cycles/s and realtime 1 kHz timing (issues 3 and 12).
 
 Prints, from one run on this machine:
 
@@ -7,9 +7,14 @@ Prints, from one run on this machine:
   of a three-process loop with this rclpy and executor);
 - lockstep cycles per wall second of plant + levant_differentiator + rise_controller as
   three processes, and as the ``composed`` executable, with /clock published every sample
-  and every 10th (plant parameter ``clock_decimation``);
-- realtime mode at 1 kHz for 30 s: achieved rate, loop latency p50/p99 (plant publish
-  to effort arrival) and missed periods, as the plant reports them.
+  and every 10th (plant parameter ``clock_decimation``), and with SCHED_FIFO;
+- realtime mode at 1 kHz for ``--realtime`` s: periods stepped per wall second, missed
+  periods, loop latency p50/p99 (plant publish to effort arrival) and step lateness, as
+  the plant reports them: 3 processes, with SCHED_FIFO (parameter ``realtime_priority``),
+  without deferring the plant's non-critical outputs (``defer_outputs:=false``),
+  ``composed``, and under load (one CPU-bound background process that the benchmark
+  starts and stops), normal and SCHED_FIFO;
+- the issue 12 targets, met or not.
 
 Usage: ``PYTHONPATH=. python benchmarks/bench_lockstep.py [--cycles N] [--realtime S]``.
 Runs on a private ROS_DOMAIN_ID, localhost only.
@@ -26,6 +31,10 @@ import time
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DONE = re.compile(r'done: (\d+) cycles in ([\d.]+) s wall = ([\d.]+) cycles/s; latency p50 '
                   r'([\d.na]+) ms p99 ([\d.na]+) ms; missed periods (\d+)')
+TIMING = re.compile(r'realtime: lateness p50 ([\d.na]+) ms p99 ([\d.na]+) ms max ([\d.na]+) ms; '
+                    r'(\d+) steps more than one period late; ([\d.na]+)x real time')
+FIFO = ['-p', 'realtime_priority:=50']
+LOAD = 'while True:\n    pass\n'     # one CPU-bound background process
 
 RING = """
 import sys, time
@@ -108,12 +117,12 @@ def ring(cycles: int) -> float:
     return float(match.group(1))
 
 
-def _loop(plant_args, cycles, composed=False, realtime=None):
+def _loop(plant_args, cycles, composed=False, realtime=None, node_args=()):
     """Run the loop until the plant is done; return the plant's figures."""
-    sim = ['-p', 'use_sim_time:=true']
-    mode = ['-p', 'mode:=realtime', '-p', f'duration:={realtime}'] if realtime else \
+    sim = ['-p', 'use_sim_time:=true', *node_args]
+    mode = ['-p', 'mode:=realtime', '-p', f'duration:={float(realtime)}'] if realtime else \
         ['-p', 'mode:=lockstep', '-p', f'duration:={cycles / 1000.0}']
-    tail = ['-p', 'exit_when_done:=true'] + mode + plant_args
+    tail = ['-p', 'exit_when_done:=true'] + mode + list(plant_args)
     with tempfile.TemporaryFile('w+') as log:
         if composed:
             procs = []
@@ -124,7 +133,7 @@ def _loop(plant_args, cycles, composed=False, realtime=None):
                             log),
                      _start(['-m', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args']
                             + sim, log)]
-            time.sleep(2.0)   # let the others come up: realtime starts stepping at once
+            time.sleep(2.0)   # let the others come up first
             plant = _start(['-m', 'iwip_rise_ros.nodes.plant', '--ros-args'] + tail, log)
         plant.wait(600)
         _stop(procs)
@@ -134,9 +143,33 @@ def _loop(plant_args, cycles, composed=False, realtime=None):
     if not match:
         raise RuntimeError('loop failed:\n' + text)
     cycles_done, wall, rate, p50, p99, missed = match.groups()
-    return {'cycles': int(cycles_done), 'wall': float(wall), 'rate': float(rate),
-            'p50_ms': float(p50), 'p99_ms': float(p99), 'missed': int(missed),
-            'fallen': 'fallen True' in text}
+    out = {'cycles': int(cycles_done), 'wall': float(wall), 'rate': float(rate),
+           'p50_ms': float(p50), 'p99_ms': float(p99), 'missed': int(missed),
+           'fallen': 'fallen True' in text, 'refused': 'refused' in text,
+           'warnings': text.count('periods missed (')}
+    timing = TIMING.search(text)
+    if timing:
+        late50, late99, late_max, late_steps, factor = timing.groups()
+        out.update(late_p50_ms=float(late50), late_p99_ms=float(late99),
+                   late_max_ms=float(late_max), late_steps=int(late_steps),
+                   factor=float(factor))
+    return out
+
+
+def _realtime_row(label: str, seconds: float, real: dict) -> str:
+    periods = seconds * 1000.0
+    return (f"realtime 1 kHz {seconds:g} s, {label}: {periods / real['wall']:.1f} periods/s "
+            f"achieved ({real['factor']:.4f}x real time), missed periods {real['missed']} "
+            f"({100 * real['missed'] / (periods + real['missed']):.2f} %), loop latency p50 "
+            f"{real['p50_ms']:.3f} ms p99 {real['p99_ms']:.3f} ms, step lateness p99 "
+            f"{real['late_p99_ms']:.3f} ms max {real['late_max_ms']:.3f} ms, "
+            f"{real['late_steps']} steps > 1 period late ({real['warnings']} warnings "
+            f"logged), fallen {real['fallen']}" + (', SCHED_FIFO REFUSED' if real['refused']
+                                                   else ''))
+
+
+def _verdict(name: str, ok: bool, figure: str) -> str:
+    return f"  {'MET    ' if ok else 'NOT MET'} {name}: {figure}"
 
 
 def main() -> int:
@@ -145,23 +178,61 @@ def main() -> int:
     parser.add_argument('--cycles', type=int, default=20000, help='lockstep cycles per run')
     parser.add_argument('--realtime', type=float, default=30.0, help='realtime run length [s]')
     args = parser.parse_args()
+    print(f'load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs', flush=True)
     bare = ring(args.cycles)
-    print(f'bare rclpy 3-process JointState ring (EventsExecutor): {bare:.0f} cycles/s')
-    for decimation in (1, 10):
-        clock = ['-p', f'clock_decimation:={decimation}']
-        three = _loop(clock, args.cycles)
-        print(f'lockstep, 3 processes, /clock every {decimation} sample(s): '
-              f"{three['rate']:.0f} cycles/s ({100 * three['rate'] / bare:.0f} % of the ring; "
-              f"{three['rate'] / 1000:.2f}x real time at 1 kHz)")
-        composed = _loop(clock, args.cycles, composed=True)
-        print(f'lockstep, composed (1 process), /clock every {decimation} sample(s): '
-              f"{composed['rate']:.0f} cycles/s ({composed['rate'] / 1000:.2f}x real time)")
+    print(f'bare rclpy 3-process JointState ring (EventsExecutor): {bare:.0f} cycles/s',
+          flush=True)
+    lockstep = {}
+    for label, plant_args, node_args in (
+            ('/clock every sample', [], []),
+            ('/clock every 10th sample', ['-p', 'clock_decimation:=10'], []),
+            ('/clock every sample, SCHED_FIFO', FIFO, FIFO)):
+        three = _loop(plant_args, args.cycles, node_args=node_args)
+        composed = _loop(plant_args, args.cycles, composed=True)
+        lockstep[label] = (three['rate'], composed['rate'])
+        print(f"lockstep, 3 processes, {label}: {three['rate']:.0f} cycles/s "
+              f"({100 * three['rate'] / bare:.0f} % of the ring); composed: "
+              f"{composed['rate']:.0f} cycles/s", flush=True)
+    rows = {}
     if args.realtime > 0:
-        real = _loop([], 0, realtime=args.realtime)
-        print(f"realtime 1 kHz for {args.realtime:g} s, 3 processes: {real['rate']:.1f} "
-              f"periods/s achieved, latency p50 {real['p50_ms']:.3f} ms, p99 "
-              f"{real['p99_ms']:.3f} ms, missed periods {real['missed']}, fallen "
-              f"{real['fallen']}")
+        runs = (('3 processes', {}),
+                ('3 processes, SCHED_FIFO', {'plant_args': FIFO, 'node_args': FIFO}),
+                ('3 processes, outputs not deferred',
+                 {'plant_args': ['-p', 'defer_outputs:=false']}),
+                ('composed', {'composed': True}),
+                ('composed, SCHED_FIFO', {'composed': True, 'plant_args': FIFO}))
+        for label, kwargs in runs:
+            rows[label] = _loop(kwargs.pop('plant_args', []), 0, realtime=args.realtime,
+                                **kwargs)
+            print(_realtime_row(label, args.realtime, rows[label]), flush=True)
+        for label, kwargs in (('3 processes, under load', {}),
+                              ('3 processes, SCHED_FIFO, under load',
+                               {'plant_args': FIFO, 'node_args': FIFO})):
+            hog = subprocess.Popen([sys.executable, '-c', LOAD])
+            try:
+                rows[label] = _loop(kwargs.pop('plant_args', []), 0, realtime=args.realtime,
+                                    **kwargs)
+            finally:
+                hog.kill()
+                hog.wait()
+            print(_realtime_row(label, args.realtime, rows[label]), flush=True)
+    print(f'load average after: {os.getloadavg()[0]:.2f}')
+    print('issue 12 targets:')
+    best = max(rate for rate, _ in lockstep.values())
+    print(_verdict('lockstep 3 processes >= 85 % of the ring', best >= 0.85 * bare,
+                   f'{100 * best / bare:.0f} %'))
+    print(_verdict('lockstep 3 processes >= 2000 cycles/s', best >= 2000, f'{best:.0f}'))
+    best_composed = max(rate for _, rate in lockstep.values())
+    print(_verdict('composed >= 8000 cycles/s', best_composed >= 8000, f'{best_composed:.0f}'))
+    for label, real in rows.items():
+        if 'load' in label:
+            continue
+        periods = args.realtime * 1000.0
+        rate = periods / real['wall']
+        lost = 100 * real['missed'] / (periods + real['missed'])
+        ok = rate >= 999 and lost < 0.1 and real['p99_ms'] < 1.0
+        print(_verdict(f'realtime ({label}) >= 999/s, < 0.1 % missed, p99 < 1 ms', ok,
+                       f"{rate:.1f}/s, {lost:.2f} %, p99 {real['p99_ms']:.3f} ms"))
     return 0
 
 
