@@ -37,11 +37,13 @@ FIFO = ['-p', 'realtime_priority:=50']
 LOAD = 'while True:\n    pass\n'     # one CPU-bound background process
 
 RING = """
-import sys, time
+import os, sys, time
 import rclpy
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 role, n = int(sys.argv[1]), int(sys.argv[2])
+if sys.argv[3:] == ['fifo']:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))   # before DDS's threads
 rclpy.init()
 node = rclpy.create_node(f'ring{role}')
 pub = node.create_publisher(JointState, f'ring{(role + 1) % 3}', 10)
@@ -102,11 +104,12 @@ def _stop(procs):
             proc.wait()
 
 
-def ring(cycles: int) -> float:
-    """Cycles/s of the bare three-process JointState ring."""
+def ring(cycles: int, fifo: bool = False) -> float:
+    """Return the cycles/s of the bare three-process JointState ring; SCHED_FIFO if fifo."""
+    tail = ['fifo'] if fifo else []
     with tempfile.TemporaryFile('w+') as log:
-        procs = [_start(['-c', RING, str(role), str(cycles)], log) for role in (2, 1)]
-        head = _start(['-c', RING, '0', str(cycles)], log)
+        procs = [_start(['-c', RING, str(role), str(cycles)] + tail, log) for role in (2, 1)]
+        head = _start(['-c', RING, '0', str(cycles)] + tail, log)
         head.wait(600)
         _stop(procs)
         log.seek(0)
@@ -179,19 +182,22 @@ def main() -> int:
     parser.add_argument('--realtime', type=float, default=30.0, help='realtime run length [s]')
     args = parser.parse_args()
     print(f'load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs', flush=True)
-    bare = ring(args.cycles)
-    print(f'bare rclpy 3-process JointState ring (EventsExecutor): {bare:.0f} cycles/s',
-          flush=True)
+    bare = {False: ring(args.cycles), True: ring(args.cycles, fifo=True)}
+    print(f'bare rclpy 3-process JointState ring (EventsExecutor): {bare[False]:.0f} '
+          f'cycles/s; with SCHED_FIFO: {bare[True]:.0f} cycles/s', flush=True)
     lockstep = {}
-    for label, plant_args, node_args in (
-            ('/clock every sample', [], []),
-            ('/clock every 10th sample', ['-p', 'clock_decimation:=10'], []),
-            ('/clock every sample, SCHED_FIFO', FIFO, FIFO)):
+    for label, plant_args, node_args, fifo in (
+            ('/clock every sample', [], [], False),
+            ('/clock every 10th sample', ['-p', 'clock_decimation:=10'], [], False),
+            ('/clock every sample, SCHED_FIFO', FIFO, FIFO, True),
+            ('/clock every 10th sample, SCHED_FIFO', FIFO + ['-p', 'clock_decimation:=10'],
+             FIFO, True)):
         three = _loop(plant_args, args.cycles, node_args=node_args)
         composed = _loop(plant_args, args.cycles, composed=True)
-        lockstep[label] = (three['rate'], composed['rate'])
+        lockstep[label] = (three['rate'], composed['rate'], bare[fifo])
         print(f"lockstep, 3 processes, {label}: {three['rate']:.0f} cycles/s "
-              f"({100 * three['rate'] / bare:.0f} % of the ring); composed: "
+              f"({100 * three['rate'] / bare[fifo]:.0f} % of the ring"
+              f"{' with SCHED_FIFO' if fifo else ''}); composed: "
               f"{composed['rate']:.0f} cycles/s", flush=True)
     rows = {}
     if args.realtime > 0:
@@ -218,11 +224,12 @@ def main() -> int:
             print(_realtime_row(label, args.realtime, rows[label]), flush=True)
     print(f'load average after: {os.getloadavg()[0]:.2f}')
     print('issue 12 targets:')
-    best = max(rate for rate, _ in lockstep.values())
-    print(_verdict('lockstep 3 processes >= 85 % of the ring', best >= 0.85 * bare,
-                   f'{100 * best / bare:.0f} %'))
+    for label, (rate, _, ring_rate) in lockstep.items():
+        print(_verdict(f'lockstep 3 processes ({label}) >= 85 % of the ring',
+                       rate >= 0.85 * ring_rate, f'{100 * rate / ring_rate:.0f} %'))
+    best = max(rate for rate, _, _ in lockstep.values())
     print(_verdict('lockstep 3 processes >= 2000 cycles/s', best >= 2000, f'{best:.0f}'))
-    best_composed = max(rate for _, rate in lockstep.values())
+    best_composed = max(rate for _, rate, _ in lockstep.values())
     print(_verdict('composed >= 8000 cycles/s', best_composed >= 8000, f'{best_composed:.0f}'))
     for label, real in rows.items():
         if 'load' in label:

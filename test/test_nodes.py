@@ -9,6 +9,7 @@ and faster than real time; nothing here asserts a speed (see benchmarks/).
 import math
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -269,6 +270,48 @@ def test_composed_brings_the_pendulum_upright(children, monitor):
     """The composed executable (one process, one executor) does the same."""
     log = _run_lockstep(children, monitor, 'rise', composed=True)
     _assert_upright(monitor, log, 7.0)
+
+
+@pytest.mark.parametrize('scheduler', ['normal', 'fifo'])
+def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monitor, scheduler):
+    """
+    Realtime at 1 kHz, three processes: upright; lateness logged every second.
+
+    The plant is stopped (SIGSTOP) for 40 ms at 3 s: its next step is logged with its
+    lateness, and the summary counts it and says how much slower than real time it ran.
+    With ``fifo`` every node asks for SCHED_FIFO (granted to root) and says so.
+    """
+    monitor.reset()
+    fifo = ['-p', 'realtime_priority:=50'] if scheduler == 'fifo' else []
+    children.start('levant_differentiator', 'levant_differentiator', *SIM, *fifo)
+    children.start('rise', 'rise_controller', *SIM, *fifo)
+    plant = children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'duration:=7.0',
+                           '-p', 'exit_when_done:=true', '-p', 'ground_truth_subscribers:=1',
+                           *fifo)
+    monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 3.0, 60.0,
+                       '3 s of sim time')
+    os.kill(plant.pid, signal.SIGSTOP)
+    monitor.spin(0.04)
+    os.kill(plant.pid, signal.SIGCONT)
+    monitor.spin_until(lambda: plant.poll() is not None, 60.0, 'the plant to finish')
+    monitor.spin(0.5)
+    log = children.log('plant')
+    assert plant.returncode == 0, log
+    _assert_upright(monitor, log, 7.0)
+    assert 'lockstep timeouts 0' in log
+    windows = re.findall(r'timing: (\d+) steps in ([\d.]+) s', log)
+    assert len(windows) >= 6, log
+    assert all(0.99 <= float(wall) < 1.5 for _, wall in windows[:-1]), windows
+    late = [float(ms) for ms in re.findall(r'was ([\d.]+) ms late: \d+ periods missed', log)]
+    assert late and max(late) >= 35.0, f'no warning for the stalled step: {late}'
+    summary = re.search(r'(\d+) steps more than one period late; ([\d.]+)x real time '
+                        r'\(([\d.]+) % slower than real time\)', log)
+    assert summary, log
+    assert int(summary.group(1)) >= 1 and float(summary.group(2)) < 1.0
+    assert float(summary.group(3)) >= 100 * 35 / 7035, 'the 40 ms stall is not in the factor'
+    for label in ('plant', 'levant_differentiator', 'rise'):
+        granted = 'SCHED_FIFO priority 50 on every thread' in children.log(label)
+        assert granted == (scheduler == 'fifo' and os.geteuid() == 0), children.log(label)
 
 
 def test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up(children, monitor):

@@ -1,6 +1,8 @@
 """
-The loop across two hosts: plant in one network namespace, differentiator and controller
-in another, joined by a veth pair, discovering each other over UDP (issue 12, item 4).
+The loop across two hosts: two network namespaces joined by a veth pair (issue 12).
+
+The plant runs in one namespace, the differentiator and the controller in the other;
+they discover each other over UDP (SUBNET range and a static peer, same domain).
 
 Needs root (``ip netns``); skipped otherwise. The namespaces, their veth pair and their
 private 10.213.x.0/24 addresses exist only for the test and are removed even when it
