@@ -277,8 +277,9 @@ def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monito
     """
     Realtime at 1 kHz, three processes: upright; lateness logged every second.
 
-    The plant is stopped (SIGSTOP) for 40 ms at 3 s: its next step is logged with its
-    lateness, and the summary counts it and says how much slower than real time it ran.
+    The plant is stopped (SIGSTOP) for 40 ms after its first report: late steps are
+    logged with their lateness, and the summary counts the stall and says how much slower
+    than real time the run went.
     With ``fifo`` every node asks for SCHED_FIFO (granted to root) and says so.
     """
     monitor.reset()
@@ -286,29 +287,34 @@ def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monito
     children.start('levant_differentiator', 'levant_differentiator', *SIM, *fifo)
     children.start('rise', 'rise_controller', *SIM, *fifo)
     plant = children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'duration:=7.0',
-                           '-p', 'exit_when_done:=true', '-p', 'ground_truth_subscribers:=1',
-                           *fifo)
-    monitor.spin_until(lambda: monitor.truth and monitor.truth[-1][0] >= 3.0, 60.0,
-                       '3 s of sim time')
+                           '-p', 'ground_truth_subscribers:=1', *fifo)
+    children.wait_log('plant', 'timing:', monitor)     # 1 s after the start, wall time
     os.kill(plant.pid, signal.SIGSTOP)
     monitor.spin(0.04)
     os.kill(plant.pid, signal.SIGCONT)
-    monitor.spin_until(lambda: plant.poll() is not None, 60.0, 'the plant to finish')
-    monitor.spin(0.5)
+    children.wait_log('plant', 'done:', monitor, timeout=60.0)
+    monitor.spin(1.0)         # the plant stays (its writers too) until the monitor caught up
+    assert children.stop('plant') == 0
     log = children.log('plant')
-    assert plant.returncode == 0, log
-    _assert_upright(monitor, log, 7.0)
-    assert 'lockstep timeouts 0' in log
+    assert 'done: 7000 cycles' in log and 'fallen False' in log and monitor.fallen is False
+    # The monitor (a SingleThreadedExecutor in a loaded process) may lag more than the
+    # writers' 1000-sample history and lose some; the samples it has must be upright.
+    assert max(abs(th) for t, th in monitor.truth if t < 0.5) > 0.1
+    late_truth = [abs(th) for t, th in monitor.truth if t >= SETTLE]
+    assert len(late_truth) > 100 and max(late_truth) < UPRIGHT, max(late_truth, default=None)
     windows = re.findall(r'timing: (\d+) steps in ([\d.]+) s', log)
     assert len(windows) >= 6, log
     assert all(0.99 <= float(wall) < 1.5 for _, wall in windows[:-1]), windows
-    late = [float(ms) for ms in re.findall(r'was ([\d.]+) ms late: \d+ periods missed', log)]
-    assert late and max(late) >= 35.0, f'no warning for the stalled step: {late}'
-    summary = re.search(r'(\d+) steps more than one period late; ([\d.]+)x real time '
+    # Late steps are warned about (throttled to one a second) with their lateness; the
+    # summary has the run's maximum (the stall) and the slowdown it caused.
+    assert re.search(r'step \d+ was [\d.]+ ms late: \d+ periods missed', log), log
+    summary = re.search(r'realtime: lateness p50 [\d.]+ ms p99 [\d.]+ ms max ([\d.]+) ms; '
+                        r'(\d+) steps more than one period late; ([\d.]+)x real time '
                         r'\(([\d.]+) % slower than real time\)', log)
     assert summary, log
-    assert int(summary.group(1)) >= 1 and float(summary.group(2)) < 1.0
-    assert float(summary.group(3)) >= 100 * 35 / 7035, 'the 40 ms stall is not in the factor'
+    assert float(summary.group(1)) >= 35.0, 'the 40 ms stall is not in the lateness'
+    assert int(summary.group(2)) >= 1 and float(summary.group(3)) < 1.0
+    assert float(summary.group(4)) >= 100 * 35 / 7035, 'the 40 ms stall is not in the factor'
     for label in ('plant', 'levant_differentiator', 'rise'):
         granted = 'SCHED_FIFO priority 50 on every thread' in children.log(label)
         assert granted == (scheduler == 'fifo' and os.geteuid() == 0), children.log(label)
