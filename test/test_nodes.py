@@ -17,6 +17,8 @@ import time
 
 from iwip_rise_ros.core.controllers import RiseController, RiseGains
 from iwip_rise_ros.core.presets import controller_preset
+from iwip_rise_ros.recording.bags import read_bag
+import numpy as np
 import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 import rclpy
@@ -35,6 +37,7 @@ MODULES = {
     'rise_controller': ['iwip_rise_ros.nodes.controller', 'rise'],
     'smc_controller': ['iwip_rise_ros.nodes.controller', 'smc'],
     'composed': ['iwip_rise_ros.nodes.composed'],
+    'bag_recorder': ['iwip_rise_ros.nodes.bag_recorder'],
 }
 SIM = ['-p', 'use_sim_time:=true']
 LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true',
@@ -273,35 +276,49 @@ def test_composed_brings_the_pendulum_upright(children, monitor):
 
 
 @pytest.mark.parametrize('scheduler', ['normal', 'fifo'])
-def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monitor, scheduler):
+def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monitor, scheduler,
+                                                               tmp_path):
     """
     Realtime at 1 kHz, three processes: upright; lateness logged every second.
 
     The plant is stopped (SIGSTOP) for 40 ms after its first report: late steps are
     logged with their lateness, and the summary counts the stall and says how much slower
-    than real time the run went.
-    With ``fifo`` every node asks for SCHED_FIFO (granted to root) and says so.
+    than real time the run went. With ``fifo`` every node asks for SCHED_FIFO (granted to
+    root) and says so. The ground truth is recorded by a bag_recorder (the monitor, a
+    SingleThreadedExecutor, does not keep up with 1 kHz on a loaded machine).
     """
-    monitor.reset()
     fifo = ['-p', 'realtime_priority:=50'] if scheduler == 'fifo' else []
+    bag = tmp_path / 'truth'
+    children.start('recorder', 'bag_recorder', '-p', f'bag_path:={bag}',
+                   '-p', 'topics:=["ground_truth/joint_states"]')
     children.start('levant_differentiator', 'levant_differentiator', *SIM, *fifo)
     children.start('rise', 'rise_controller', *SIM, *fifo)
     plant = children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'duration:=7.0',
-                           '-p', 'ground_truth_subscribers:=1', *fifo)
+                           '-p', 'ground_truth_subscribers:=2', *fifo)   # monitor, recorder
     children.wait_log('plant', 'timing:', monitor)     # 1 s after the start, wall time
     os.kill(plant.pid, signal.SIGSTOP)
     monitor.spin(0.04)
     os.kill(plant.pid, signal.SIGCONT)
     children.wait_log('plant', 'done:', monitor, timeout=60.0)
-    monitor.spin(1.0)         # the plant stays (its writers too) until the monitor caught up
-    assert children.stop('plant') == 0
+    monitor.spin(1.0)         # the plant stays (its writers too) until the recorder caught up
+    assert children.stop('plant') == 0 and children.stop('recorder') == 0
+    children.stop_all()
+    # Drain the monitor's queues (up to 1000 samples a topic), so the next test starts clean.
+    seen = None
+    while seen != (len(monitor.truth), len(monitor.applied), len(monitor.efforts)):
+        seen = (len(monitor.truth), len(monitor.applied), len(monitor.efforts))
+        monitor.spin(0.5)
+    monitor.reset()
     log = children.log('plant')
-    assert 'done: 7000 cycles' in log and 'fallen False' in log and monitor.fallen is False
-    # The monitor (a SingleThreadedExecutor in a loaded process) may lag more than the
-    # writers' 1000-sample history and lose some; the samples it has must be upright.
-    assert max(abs(th) for t, th in monitor.truth if t < 0.5) > 0.1
-    late_truth = [abs(th) for t, th in monitor.truth if t >= SETTLE]
-    assert len(late_truth) > 100 and max(late_truth) < UPRIGHT, max(late_truth, default=None)
+    assert 'done: 7000 cycles' in log and 'fallen False' in log
+    truth = read_bag(bag).get('ground_truth/joint_states')
+    theta1 = np.abs(truth.joint('position', 'pendulum_joint'))
+    # Under SCHED_FIFO the loop outranks the recorder; on a machine loaded by other jobs
+    # it can then lag past the writer's 1000-sample history and lose some samples. The run
+    # must still be there from 0 to 7 s, and every sample recorded after SETTLE upright.
+    assert truth.t[0] == 0.0 and truth.t[-1] == 7.0 and len(truth.t) > 3500, len(truth.t)
+    assert np.max(theta1[truth.t < 0.5]) > 0.1, 'the run did not start from 0.2 rad'
+    assert np.max(theta1[truth.t >= SETTLE]) < UPRIGHT, np.max(theta1[truth.t >= SETTLE])
     windows = re.findall(r'timing: (\d+) steps in ([\d.]+) s', log)
     assert len(windows) >= 6, log
     assert all(0.99 <= float(wall) < 1.5 for _, wall in windows[:-1]), windows

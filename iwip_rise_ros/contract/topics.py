@@ -53,11 +53,12 @@ answered again with the same output (no second update); the plant repeats sample
 its first answer arrives (and, with ``ground_truth_subscribers`` = N, until N subscribers,
 e.g. a recorder, match ``ground_truth/joint_states``), so a lockstep run starts
 deterministically once the loop is connected. The true state of sample 0 is published
-at that start; in realtime mode the wall timer starts then too. If no answer comes
+at that start; in realtime mode the deadline schedule starts then too. If no answer comes
 within ``lockstep_timeout`` (wall time), the plant advances holding the last torque; an
 answer arriving after that timeout is taken for the next sample (one period of delay
 until the next timeout). In realtime mode the plant applies, at each tick, the latest
 effort received (normally the answer to the previous sample: one period of delay).
+The plant's side of these rules is :class:`iwip_rise_ros.contract.lockstep.Handshake`.
 
 Malformed input (NaN or inf where a number is needed, unknown or missing joint names,
 mismatched array lengths, stamps going backwards) is dropped, counted and warned about,
