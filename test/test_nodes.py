@@ -276,8 +276,8 @@ def test_composed_brings_the_pendulum_upright(children, monitor):
 
 
 @pytest.mark.parametrize('scheduler', ['normal', 'fifo'])
-def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monitor, scheduler,
-                                                               tmp_path):
+def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monitor,
+                                                                scheduler, tmp_path):
     """
     Realtime at 1 kHz, three processes: upright; lateness logged every second.
 
