@@ -7,7 +7,8 @@ they discover each other over UDP (SUBNET range and a static peer, same domain).
 Needs root (``ip netns``); skipped otherwise. The namespaces, their veth pair and their
 private 10.213.x.0/24 addresses exist only for the test and are removed even when it
 fails. Fast DDS is limited to UDPv4 (``FASTDDS_BUILTIN_TRANSPORTS``), so that no
-shared-memory transport short-cuts the link; the veth counters show the traffic crossed it.
+shared-memory transport short-cuts the link; the veth byte counters show the traffic
+crossed it.
 """
 import json
 import os
@@ -81,12 +82,12 @@ class Hosts:
         """Return what ``label`` wrote."""
         return (self.tmp_path / f'{label}.log').read_text(errors='replace')
 
-    def packets(self, host: str) -> tuple:
-        """Return (rx, tx) packets of ``host``'s veth end."""
+    def traffic(self, host: str) -> tuple:
+        """Return (rx, tx) bytes of ``host``'s veth end."""
         out = subprocess.run(['ip', '-n', self.ns[host], '-s', '-j', 'link', 'show',
                               self.dev[host]], check=True, capture_output=True, text=True)
         stats = json.loads(out.stdout)[0]['stats64']
-        return stats['rx']['packets'], stats['tx']['packets']
+        return stats['rx']['bytes'], stats['tx']['bytes']
 
     def stop_all(self):
         """SIGINT every node, SIGKILL what hangs."""
@@ -146,8 +147,11 @@ def test_loop_balances_in_realtime_across_two_hosts(hosts, tmp_path):
     log = hosts.log('plant')
     assert plant.returncode == 0, log
     assert f'done: {int(DURATION * 1000)} cycles' in log and 'fallen False' in log, log
-    rx, tx = hosts.packets('robot')
-    assert rx > DURATION * 1000 and tx > DURATION * 1000, f'veth rx {rx} tx {tx} packets'
+    # Every sample crossed the link: a JointState is over 100 bytes of RTPS data and an
+    # effort over 32 (DDS may pack several into one packet, so bytes, not packets).
+    rx, tx = hosts.traffic('robot')
+    samples = DURATION * 1000
+    assert rx > 32 * samples and tx > 100 * samples, f'veth rx {rx} B, tx {tx} B'
     hosts.stop_all()
     truth = read_bag(bag).get('ground_truth/joint_states')
     theta1 = truth.joint('position', 'pendulum_joint')
