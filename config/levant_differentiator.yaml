@@ -17,3 +17,5 @@ levant_differentiator:
     max_torque: 10.0
     future_tolerance: 1.0
     max_stamp_jump: 50
+    realtime_priority: 0
+    cpu: -1

@@ -22,3 +22,5 @@ smc_controller:
     estimate_timeout: 0.03
     handback_time: 0.2
     handback_tolerance: 0.01
+    realtime_priority: 0
+    cpu: -1

@@ -156,6 +156,16 @@ SMC_GAINS = Table('smc gains', (
     Spec('torque_limit', 5.0, 'saturation of the commanded torque [N m].', 1e-6, 1e4),
 ))
 
+# --- Scheduling (every loop node; nodes/runtime.py applies them to the whole process) -----
+
+SCHEDULING = (
+    Spec('realtime_priority', 0, 'run the process SCHED_FIFO at this priority (1-99; 0: the '
+         'normal scheduler); a refusal (no permission) is logged and the run goes on.',
+         0, 99, read_only=True),
+    Spec('cpu', -1, 'pin the process to this CPU (-1: any); a refusal is logged.', -1, 1023,
+         read_only=True),
+)
+
 # --- Plant ---------------------------------------------------------------------------------
 
 PHYSICAL = (
@@ -250,9 +260,14 @@ PLANT = Table('plant', PHYSICAL, (
          math.pi, read_only=True),
     Spec('substeps', 4, 'RK4 substeps per control period.', 1, 1000, read_only=True),
     Spec('rate', 1000.0, 'control rate [Hz]; the period is 1/rate.', 1.0, 1e5, read_only=True),
-    Spec('mode', 'realtime', 'realtime: a steady wall timer at rate; lockstep: step when '
-         'the effort answering the last sample arrives.', read_only=True,
-         choices=('realtime', 'lockstep')),
+    Spec('mode', 'realtime', 'realtime: step on absolute deadlines of the steady clock at '
+         'rate; lockstep: step when the effort answering the last sample arrives.',
+         read_only=True, choices=('realtime', 'lockstep')),
+    Spec('timing_report_period', 1.0, 'realtime: log the lateness of the steps this often '
+         '[s] (wall; 0: only in the final report).', 0.0, 3600.0, read_only=True),
+    Spec('defer_outputs', True, 'realtime: publish /clock, ground truth and disturbance '
+         'after the answer to the sample (off the critical path) instead of right after '
+         'joint_states.', read_only=True),
     Spec('duration', 0.0, 'stop stepping at this sim time [s] (0: never).', 0.0, 1e9,
          read_only=True),
     Spec('exit_when_done', False, 'shut the process down when duration is reached.',
@@ -270,7 +285,7 @@ PLANT = Table('plant', PHYSICAL, (
          'time [s], holding the last torque.', 1e-3, 3600.0),
     Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
          'this (sim time) [s].', 0.0, 3600.0),
-), PLAUSIBILITY[3:])
+), PLAUSIBILITY[3:], SCHEDULING)
 
 # --- Differentiator ------------------------------------------------------------------------
 
@@ -289,7 +304,7 @@ LEVANT = Table('levant_differentiator', (
     Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
          read_only=True),
     SAMPLE_RATE,
-), PLAUSIBILITY, STAMP_RULES)
+), PLAUSIBILITY, STAMP_RULES, SCHEDULING)
 
 # --- Controller nodes ----------------------------------------------------------------------
 
@@ -314,7 +329,7 @@ FALLBACK = (
          'and |theta1_dot difference| [rad/s] both below this.', 1e-9, 1e3),
 )
 
-CONTROLLER_INPUT = (*CONTROLLER_TIMING, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK)
+CONTROLLER_INPUT = (*CONTROLLER_TIMING, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK, *SCHEDULING)
 RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT)
 SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT)
 GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS}
