@@ -98,9 +98,9 @@ def run_nodes(factories, args=None) -> int:
     only raise a flag that the spin loop checks at least every 0.1 s (it spins until the
     next deadline of a node that has one, the plant, then calls its ``on_deadline``), so
     that no callback is cut off mid-publish (no "publisher's context is invalid" from a
-    timer) and the nodes are destroyed before the context; ExternalShutdownException or a node shutting the
-    context down end it too. Invalid parameters or an unreadable params file at start-up
-    print one line and return 2.
+    timer) and the nodes are destroyed before the context; ExternalShutdownException or a
+    node shutting the context down end it too. Invalid parameters or an unreadable params
+    file at start-up print one line and return 2.
     """
     stop = []
     try:
