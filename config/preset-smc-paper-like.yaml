@@ -8,3 +8,4 @@ smc_controller:
     boundary_layer: 0.2
     equivalent_control: true
     torque_limit: 5.0
+    blend_time: 0.02

@@ -10,3 +10,4 @@ smc_controller:
     boundary_layer: 0.170353
     equivalent_control: true
     torque_limit: 5.0
+    blend_time: 0.02

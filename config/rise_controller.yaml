@@ -16,3 +16,7 @@ rise_controller:
     model_g: 9.8
     rate: 1000.0
     input_timeout: 0.05
+    autostart: true
+    failover: false
+    failover_timeout: 0.003
+    handover_at: 0.0

@@ -137,8 +137,16 @@ RISE_GAINS = Table('rise gains', (
          'stability condition).', 1e-6, 1e6),
     Spec('alpha2', 1.5, "alpha2 of v_f' = (ks+1) alpha2 e2 + beta sgn(e2) (eq. 48) [1/s]; > 0 "
          "(paper's stability condition).", 1e-6, 1e6),
-    Spec('beta', 14.05, 'beta, the sign gain of eq. 48.', 0.0, 1e6),
-    Spec('ks', 125.0, 'ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47).', 0.0, 1e6),
+    Spec('beta', 14.05, "beta, the sign gain of eq. 48; >= 0. The paper's sufficient "
+         "condition beta > sup|N_d| + sup|N_d'| / alpha2 bounds the disturbance it rejects; "
+         'without a disturbance bound it gives no fixed floor (our simulations: beta = 0 '
+         'still settles the nominal loop).', 0.0, 1e6),
+    Spec('ks', 125.0, "ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47); > 0 (paper's stability "
+         'condition). The node also refuses a set the nominal loop cannot survive (our '
+         'simulations, 0.2 rad, Levant, 1 kHz, default gains: ks <= 30 falls or never '
+         'settles, 60 settles, 10000 saturates): torque_scale (ks+1) alpha1 >= 2 m0 g and '
+         'torque_scale (ks+1) / rate <= I0. A live change is bumpless (v_f and e2(0) '
+         're-initialised so that the torque is continuous).', 1e-6, 1e6),
     Spec('torque_scale', 0.0092, 'tau = torque_scale u (1: u is a torque; 0.0092: Theta0 of '
          'Table 2).', 1e-9, 1e6),
     Spec('use_initial_e2', True, 'keep the -(ks+1) e2(0) term of eq. 47.'),
@@ -154,6 +162,9 @@ SMC_GAINS = Table('smc gains', (
     Spec('equivalent_control', True, "add m0 g sin(theta1) + I0 (lambda e1' - theta1d'') "
          '(nominal equivalent control).'),
     Spec('torque_limit', 5.0, 'saturation of the commanded torque [N m].', 1e-6, 1e4),
+    Spec('blend_time', 0.02, 'after an activation or a gain change, blend linearly from the '
+         'torque held to the law over this time [s] (0: no blend; the SMC has no integral '
+         'state to re-initialise).', 0.0, 10.0),
 ))
 
 # --- Plant ---------------------------------------------------------------------------------
@@ -264,8 +275,23 @@ CONTROLLER_TIMING = (
          'older than this [s] (0: no check).', 0.0, 3600.0),
 )
 
-RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
-SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING)
+CONTROLLER_LIFECYCLE = (
+    Spec('autostart', True, 'configure and activate at start (the node balances alone); '
+         'false: configure and stay inactive, a standby that tracks the loop.',
+         read_only=True),
+    Spec('failover', False, 'while inactive, activate when no effort has appeared for '
+         'failover_timeout (a standby taking over from a crashed controller).'),
+    Spec('failover_timeout', 0.003, "no-effort time that triggers the failover [s, node's "
+         'clock: sim time with use_sim_time].', 1e-4, 3600.0),
+    Spec('handover_at', 0.0, 'on activation while another controller is active: answer '
+         'from the sample stamped at this time [s, sample stamps] (0 or past: '
+         'HANDOVER_LEAD periods after the activation; contract.topics).', 0.0, 1e9),
+)
+
+RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING,
+                        CONTROLLER_LIFECYCLE)
+SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_TIMING,
+                       CONTROLLER_LIFECYCLE)
 GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS}
 CONTROLLER_TABLES = {'rise': RISE_CONTROLLER, 'smc': SMC_CONTROLLER}
 

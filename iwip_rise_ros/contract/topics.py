@@ -33,10 +33,52 @@ are relative, so a namespace or remapping moves a whole loop::
 levant, levant-euler, levant-taylor, levant-implicit, finite-difference), wheel position
 and speed passed through, effort passed through.
 
-``rise_controller`` and ``smc_controller`` subscribe ``estimated_joint_states`` and publish
-``effort``. Swapping controllers means stopping one and starting the other. With
-``use_sim_time``, a sample older than ``input_timeout`` on the controller's clock is
-dropped and not answered: the controller stops commanding.
+``rise_controller`` and ``smc_controller`` are lifecycle nodes (rclpy.lifecycle, the
+standard ``~/change_state``, ``~/get_state``, ``~/get_available_transitions`` services and
+``~/transition_event``). They subscribe ``estimated_joint_states``, ``effort`` and
+``controller_state``, and publish ``controller_state`` for every sample and ``effort`` for
+the samples they answer. With ``use_sim_time``, a sample older than ``input_timeout`` on
+the controller's clock is dropped and not answered: the controller stops commanding.
+
+- ``inactive`` (a standby): tracks the loop. For each sample it runs its law holding the
+  torque applied (effort[1] of the sample, the plant's report passed through by the
+  differentiator), so its state stays consistent with the loop; it publishes no effort.
+- ``active``: answers the samples stamped at or after its *claim* stamp ``since``.
+  ``autostart`` (default true) configures and activates at start; false leaves it
+  inactive, a standby.
+- ``controller_state`` (sensor_msgs/JointState used as a named vector, like
+  control_toolbox's PidState): header.stamp = the sample's stamp, header.frame_id = the
+  node's fully qualified name, ``name`` = the signal labels, ``position`` = their values:
+  theta1d, e1, then e2 and v_f (RISE) or s and blend (SMC, the blend weight), then
+  raw_torque (before the limit), torque, saturated (0/1), applied (the torque the sample
+  reports applied, NaN if none), active (1 when this sample was answered), since (the
+  claim stamp in seconds, NaN when inactive). r (eqs. 17-21) is not computed: the law
+  needs no e2'. ``velocity`` and ``effort`` are empty.
+
+Hand-over (arbitration by the controllers; every sample answered by exactly one):
+
+1. A controller activated while another one answers (``ros2 lifecycle set
+   /smc_controller activate``, or ``iwip switch --to smc``, which calls just that and
+   waits for the other one to report inactive) does not answer at once: at its next
+   sample k it claims ``since = k + HANDOVER_LEAD`` periods (or the stamp ``handover_at``
+   when that is later) and announces it in its ``controller_state``; it answers from
+   ``since`` on, its first torque holding the torque last applied (bumpless).
+2. The controller answering sees the newer claim and answers the samples before
+   ``since`` only; at ``since`` it publishes no effort and deactivates itself. The lead
+   (20 ms at 1 kHz) covers the state message's delivery; in lockstep the plant waits, so
+   the hand-over is exact and, with ``handover_at``, deterministic.
+3. Conflicts: whenever two controllers answer the same sample (a claim seen late, a
+   crashed controller restarted with autostart, a second one started by mistake), the
+   newest claim wins ((since, node name) compared; the older one deactivates on the
+   first sample at which it sees the other's state, typically 1-2 periods). Torques are
+   never averaged: the plant applies the latest effort; one controller always stops.
+   A controller activated with nobody answering (no ``controller_state`` marked active
+   within PEER_WINDOW periods) answers at once, holding the applied torque; at stamp 0
+   (a loop's start) it starts as the paper does (v_f = 0, e2(0) taken).
+4. Failover: an inactive controller with ``failover:=true`` activates itself when no
+   ``effort`` has arrived for ``failover_timeout`` (its clock; default 3 ms) and answers
+   from that same sample (no lead): a SIGKILLed active controller costs
+   failover_timeout plus the standby's reaction, about 3-5 periods at 1 kHz.
 
 Time: the plant is the clock source and ignores ``use_sim_time`` for its own timers
 (steady wall clock); the other nodes take dt from the stamps and should run with
@@ -96,5 +138,18 @@ FALLEN = Topic('fallen', 'std_msgs/msg/Bool', depth=1, transient_local=True,
                doc='latched: true once the pendulum fell (plant)')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', depth=10, doc='sim time (plant)')
 
+CONTROLLER_STATE = Topic('controller_state', 'sensor_msgs/msg/JointState',
+                         doc="controllers' internal signals per sample, a named vector "
+                         '(frame_id: the controller)')
+CONTROLLER_NODES = ('rise_controller', 'smc_controller')
+TRANSITION_EVENTS = tuple(Topic(f'{node}/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
+                                doc=f'lifecycle transitions of {node}')
+                          for node in CONTROLLER_NODES)
+# Hand-over: the claim lead and the window in which a peer's state counts as current
+# (periods).
+HANDOVER_LEAD = 20
+PEER_WINDOW = 50
+
 # What a run's bag holds (the recorder's default topics).
-RECORDED = (JOINT_STATES, ESTIMATED_JOINT_STATES, EFFORT, GROUND_TRUTH, DISTURBANCE)
+RECORDED = (JOINT_STATES, ESTIMATED_JOINT_STATES, EFFORT, GROUND_TRUTH, DISTURBANCE,
+            CONTROLLER_STATE) + TRANSITION_EVENTS

@@ -1,17 +1,27 @@
 """
 RISE (paper eqs. 37-48) and first-order sliding-mode controllers for the IWIP; no ROS.
 
-Both share the outer loop of eqs. 31-38: z1 = (I0 + i2) theta1' + i2 theta2' and the
-desired pendulum angle theta1d = -atan(z1). Each controller has ``reset()``,
-``set_gains(gains)`` (atomic: the next step uses the whole new set) and
-``step(estimate, dt)`` returning the wheel torque in N m, where ``estimate`` is
-``(theta1, theta1_dot, wheel_speed)``. Non-finite input, non-positive ``dt`` and
-out-of-range gains raise ``ValueError``; no torque is produced from them.
+Both share the outer loop of eqs. 31-38 (:class:`OuterLoopController`): z1 = (I0 + i2)
+theta1' + i2 theta2' (``model.angular_momentum``) and the desired pendulum angle theta1d =
+-atan(z1). Each controller has ``reset()``, ``set_gains(gains)`` (atomic: the next step
+uses the whole new set), ``hold(torque)`` and ``step(estimate, dt)`` returning the wheel
+torque in N m, where ``estimate`` is ``(theta1, theta1_dot, wheel_speed)``. Non-finite
+input, non-positive ``dt`` and out-of-range gains raise ``ValueError``; no torque is
+produced from them.
+
+Bumpless transfer, one mechanism for three cases: ``hold(torque)`` makes the next step
+start from ``torque``. RISE re-initialises its integral v_f and the e2(0) term of eq. 47 at
+that step so that its output equals ``torque`` exactly, and integrates on from there; SMC,
+which has no integral state, blends linearly from ``torque`` to its law over
+``blend_time`` (0: no blend, the law at once). A controller taking over a running loop holds the torque last applied;
+an inactive (standby) controller holds it at every sample, so its state follows the loop;
+``set_gains`` on a running controller holds its own last torque, so a live gain change
+never steps the torque.
 """
 from dataclasses import dataclass, fields
 import math
 
-from .model import LumpedParams, NOMINAL
+from .model import angular_momentum, LumpedParams, NOMINAL
 from ..contract.parameters import check_fields, RISE_GAINS, SMC_GAINS
 
 
@@ -43,7 +53,7 @@ def desired_trajectory(theta1: float, theta1_dot: float, wheel_speed: float,
 
     Eq. 38 lacks the minus sign; theta1d'' follows from z1' = m0 g sin(theta1) (eq. 34).
     """
-    z1 = (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
+    z1 = angular_momentum(theta1_dot, wheel_speed, p)
     q = 1.0 + z1 * z1
     mg = p.m0 * p.g
     s = math.sin(theta1)
@@ -62,6 +72,65 @@ def _check_estimate(estimate, dt: float) -> tuple:
 
 def _saturate(tau: float, limit: float) -> float:
     return max(-limit, min(limit, tau))
+
+
+class OuterLoopController:
+    """
+    What RISE and SMC share: gains, nominal model, the outer loop, bumpless hold.
+
+    Subclasses set ``GAINS`` (their gains dataclass) and implement ``_clear()`` (forget
+    the internal state) and ``_law(theta1, e1, e1_dot, ref, dt, hold)`` returning
+    ``(raw torque, signals)``; ``hold`` is the torque to start from, or None. ``last`` holds the signals of the last step (the controller state): e1,
+    theta1d, z1, the law's own signals, raw_torque, torque and saturated.
+    """
+
+    GAINS = None
+
+    def __init__(self, gains=None, model: LumpedParams = NOMINAL):
+        """Use ``gains`` (default: the GAINS defaults) and the nominal ``model``."""
+        self.model = model
+        self.gains = None
+        self.set_gains(self.GAINS() if gains is None else gains)
+        self.reset()
+
+    def set_gains(self, gains):
+        """Replace the whole gain set from the next step, holding the last torque."""
+        _require(isinstance(gains, self.GAINS), f'gains must be a {self.GAINS.__name__}')
+        running = self.gains is not None and self.torque is not None
+        self.gains = gains
+        if running:
+            self.hold(self.torque)
+
+    def reset(self):
+        """Restart as at the loop's start (no hold, the law's state cleared)."""
+        self.torque = None
+        self.last = None
+        self._hold = None
+        self._clear()
+
+    def hold(self, torque: float):
+        """Make the next step start from ``torque`` [N m] (bumpless transfer)."""
+        self._hold = _finite('held torque', torque)
+
+    def step(self, estimate, dt: float) -> float:
+        """Return the torque for ``estimate`` after ``dt`` seconds."""
+        theta1, theta1_dot, wheel_speed = _check_estimate(estimate, dt)
+        ref = desired_trajectory(theta1, theta1_dot, wheel_speed, self.model)
+        e1 = theta1 - ref.theta1d
+        e1_dot = theta1_dot - ref.theta1d_dot
+        hold, self._hold = self._hold, None
+        raw, signals = self._law(theta1, e1, e1_dot, ref, dt, hold)
+        tau = _saturate(raw, self.gains.torque_limit)
+        self.torque = tau
+        self.last = {'theta1d': ref.theta1d, 'z1': ref.z1, 'e1': e1, **signals,
+                     'raw_torque': raw, 'torque': tau, 'saturated': tau != raw}
+        return tau
+
+    def _clear(self):
+        raise NotImplementedError
+
+    def _law(self, theta1, e1, e1_dot, ref, dt, hold):
+        raise NotImplementedError
 
 
 @dataclass(frozen=True)
@@ -89,52 +158,70 @@ class RiseGains:
         check_fields(self, RISE_GAINS)
 
 
-class RiseController:
+# Margins found by simulation (docs in contract.parameters.RISE_GAINS, ks): the nominal
+# loop from 0.2 rad, Levant estimate, 1 kHz, 5 N m limit.
+STIFFNESS_MARGIN = 2.0     # torque_scale (ks+1) alpha1 >= this * m0 g
+PERIOD_MARGIN = 1.0        # torque_scale (ks+1) dt <= this * I0
+
+
+def rise_survival_problem(gains: RiseGains, p: LumpedParams, period: float):
+    """
+    Return why the nominal loop cannot survive ``gains`` at ``period``, or None.
+
+    Two conditions on the linearised loop I0 theta1'' = m0 g theta1 - tau with tau about
+    torque_scale (ks+1) (e1' + alpha1 e1): the proportional gain must beat gravity's
+    stiffness m0 g with a margin (below it the loop falls or never settles), and the
+    derivative gain must stay below I0 / period (twice that is the sampled loop's limit
+    2 I0 / (ks+1), paper-notes.md).
+    """
+    gain = gains.torque_scale * (gains.ks + 1.0)
+    stiffness = gain * gains.alpha1
+    needed = STIFFNESS_MARGIN * p.m0 * p.g
+    if stiffness < needed:
+        return (f'the nominal loop cannot survive it: torque_scale (ks+1) alpha1 = '
+                f'{stiffness:.3g} N m/rad is below {STIFFNESS_MARGIN:g} m0 g = {needed:.3g} '
+                'N m/rad (gravity wins; raise ks, alpha1 or torque_scale)')
+    if gain * period > PERIOD_MARGIN * p.I0:
+        return (f'the nominal loop cannot survive it at {period * 1e3:g} ms: torque_scale '
+                f'(ks+1) = {gain:.3g} N m s/rad exceeds I0 / period = {p.I0 / period:.3g} '
+                '(the sampled loop goes unstable; lower ks or torque_scale)')
+    return None
+
+
+class RiseController(OuterLoopController):
     """
     Robust integral of the sign of the error on the strict-feedback outer loop.
 
     e1 = theta1 - theta1d (eq. 44), e2 = e1' + alpha1 e1 (eq. 46, corrected),
     u = (ks + 1)(e2 - e2(0)) + v_f,  v_f' = (ks + 1) alpha2 e2 + beta sgn(e2)  (eqs. 47-48),
-    tau = sat(torque_scale * u).
+    tau = sat(torque_scale * u). A hold at a step sets e2(0) = e2 and v_f so that the
+    step's torque equals the held one (bumpless re-initialisation).
     """
 
-    def __init__(self, gains: RiseGains = RiseGains(), model: LumpedParams = NOMINAL):
-        """Use ``gains`` and the nominal ``model`` the controller believes in."""
-        self.model = model
-        self.set_gains(gains)
-        self.reset()
+    GAINS = RiseGains
 
-    def set_gains(self, gains: RiseGains):
-        """Replace the whole gain set; it applies from the next step."""
-        _require(isinstance(gains, RiseGains), 'gains must be a RiseGains')
-        self.gains = gains
-
-    def reset(self):
+    def _clear(self):
         """Restart: v_f = 0 and e2(0) is taken at the next step."""
         self.vf = 0.0
         self.e2_initial = None
-        self.last = None
 
-    def step(self, estimate, dt: float) -> float:
-        """Return the torque for ``estimate`` after ``dt`` seconds."""
-        theta1, theta1_dot, wheel_speed = _check_estimate(estimate, dt)
+    def _law(self, theta1, e1, e1_dot, ref, dt, hold):
         g = self.gains
-        ref = desired_trajectory(theta1, theta1_dot, wheel_speed, self.model)
-        e1 = theta1 - ref.theta1d
-        e1_dot = theta1_dot - ref.theta1d_dot
+        k = g.ks + 1.0
         e2 = e1_dot + g.alpha1 * e1
-        if self.e2_initial is None:
+        if self.e2_initial is None or hold is not None:
             self.e2_initial = e2
         offset = self.e2_initial if g.use_initial_e2 else 0.0
-        vf_rate = (g.ks + 1.0) * g.alpha2 * e2 + g.beta * math.copysign(1.0, e2) * (e2 != 0.0)
+        if hold is not None:
+            self.vf = hold / g.torque_scale - k * (e2 - offset)
+            return hold, {'e2': e2, 'vf': self.vf}
+        vf_rate = k * g.alpha2 * e2 + g.beta * math.copysign(1.0, e2) * (e2 != 0.0)
         vf = self.vf + dt * vf_rate
-        tau_raw = g.torque_scale * ((g.ks + 1.0) * (e2 - offset) + vf)
-        tau = _saturate(tau_raw, g.torque_limit)
-        if g.anti_windup and tau != tau_raw and vf_rate * tau_raw > 0.0:
+        tau_raw = g.torque_scale * (k * (e2 - offset) + vf)
+        if g.anti_windup and abs(tau_raw) > g.torque_limit and vf_rate * tau_raw > 0.0:
             vf = self.vf
         self.vf = vf
-        self.last = {'e1': e1, 'e2': e2, 'vf': vf, 'theta1d': ref.theta1d, 'z1': ref.z1}
-        return tau
+        return tau_raw, {'e2': e2, 'vf': vf}
 
 
 @dataclass(frozen=True)
@@ -144,6 +231,7 @@ class SmcGains:
 
     s = e1' + surface_slope e1; tau = [m0 g sin(theta1) + I0 (slope e1' - theta1d'')]
     + switching_gain sat(s / boundary_layer); the bracket only with ``equivalent_control``.
+    ``blend_time``: after a hold, blend linearly from the held torque to the law.
     """
 
     surface_slope: float = SMC_GAINS['surface_slope'].default
@@ -151,45 +239,42 @@ class SmcGains:
     boundary_layer: float = SMC_GAINS['boundary_layer'].default
     equivalent_control: bool = SMC_GAINS['equivalent_control'].default
     torque_limit: float = SMC_GAINS['torque_limit'].default
+    blend_time: float = SMC_GAINS['blend_time'].default
 
     def __post_init__(self):
         """Check every gain against its row of contract.parameters.SMC_GAINS."""
         check_fields(self, SMC_GAINS)
 
 
-class SmcController:
+class SmcController(OuterLoopController):
     """First-order sliding mode with a boundary layer, on the nominal model."""
 
-    def __init__(self, gains: SmcGains = SmcGains(), model: LumpedParams = NOMINAL):
-        """Use ``gains`` and the nominal ``model``."""
-        self.model = model
-        self.set_gains(gains)
-        self.reset()
+    GAINS = SmcGains
 
-    def set_gains(self, gains: SmcGains):
-        """Replace the whole gain set; it applies from the next step."""
-        _require(isinstance(gains, SmcGains), 'gains must be a SmcGains')
-        self.gains = gains
+    def _clear(self):
+        """No memory but the blend: none in progress."""
+        self.blend_from = None
+        self.blend_elapsed = 0.0
 
-    def reset(self):
-        """SMC has no memory; clear the diagnostics."""
-        self.last = None
-
-    def step(self, estimate, dt: float) -> float:
-        """Return the torque for ``estimate``."""
-        theta1, theta1_dot, wheel_speed = _check_estimate(estimate, dt)
+    def _law(self, theta1, e1, e1_dot, ref, dt, hold):
         g = self.gains
         p = self.model
-        ref = desired_trajectory(theta1, theta1_dot, wheel_speed, p)
-        e1 = theta1 - ref.theta1d
-        e1_dot = theta1_dot - ref.theta1d_dot
         s = e1_dot + g.surface_slope * e1
         tau = g.switching_gain * max(-1.0, min(1.0, s / g.boundary_layer))
         if g.equivalent_control:
             tau += (p.m0 * p.g * math.sin(theta1)
                     + p.I0 * (g.surface_slope * e1_dot - ref.theta1d_ddot))
-        self.last = {'e1': e1, 's': s, 'theta1d': ref.theta1d, 'z1': ref.z1}
-        return _saturate(tau, g.torque_limit)
+        if hold is not None and g.blend_time > 0.0:
+            self.blend_from, self.blend_elapsed = hold, 0.0
+        elif self.blend_from is not None:
+            self.blend_elapsed += dt
+        weight = 0.0
+        if self.blend_from is not None:
+            weight = max(0.0, 1.0 - self.blend_elapsed / g.blend_time)
+            tau = weight * self.blend_from + (1.0 - weight) * tau
+            if weight == 0.0:
+                self.blend_from = None
+        return tau, {'s': s, 'blend': weight}
 
 
 def gains_from_dict(cls, values: dict):

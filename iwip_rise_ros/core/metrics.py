@@ -10,13 +10,12 @@ import math
 
 import numpy as np
 
-from .model import LumpedParams, NOMINAL
+from .model import angular_momentum, LumpedParams, NOMINAL
 
 
 def tracking_reference(theta1, theta1_dot, wheel_speed, p: LumpedParams = NOMINAL):
     """theta1d = -atan(z1) of eq. 37 along a trajectory (arrays)."""
-    z1 = (p.I0 + p.i2) * np.asarray(theta1_dot) + p.i2 * np.asarray(wheel_speed)
-    return -np.arctan(z1)
+    return -np.arctan(angular_momentum(np.asarray(theta1_dot), np.asarray(wheel_speed), p))
 
 
 def error_indices(t, e) -> dict:

@@ -114,11 +114,15 @@ def energy(x, p: LumpedParams) -> float:
     return kinetic + p.m0 * p.g * math.cos(x[0])
 
 
+def angular_momentum(theta1_dot, wheel_speed, p: LumpedParams):
+    """z1 = (I0 + i2) theta1' + i2 theta2', the total angular momentum (eq. 31; arrays too)."""
+    return (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
+
+
 def to_strict_feedback(theta1: float, theta1_dot: float, wheel_speed: float,
                        p: LumpedParams) -> tuple:
     """Coordinates z1, z2, z3 of eqs. 31-33 (z1: total angular momentum)."""
-    z1 = (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
-    return z1, theta1, wheel_speed
+    return angular_momentum(theta1_dot, wheel_speed, p), theta1, wheel_speed
 
 
 def from_strict_feedback(z1: float, z2: float, z3: float, p: LumpedParams) -> tuple:

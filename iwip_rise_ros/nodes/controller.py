@@ -1,63 +1,212 @@
 """
-The ``rise_controller`` and ``smc_controller`` nodes (paper eqs. 37-48; SMC baseline).
+The ``rise_controller`` and ``smc_controller`` lifecycle nodes (paper eqs. 37-48; SMC).
 
-Subscribe ``estimated_joint_states``, publish ``effort`` (std_msgs/Float64, N m), one
-answer per sample, in order (``python -m iwip_rise_ros.nodes.controller [rise|smc]``
-runs one). dt comes from the stamps (``rate`` gives the first one). The
-gains are parameters; a change builds a whole new RiseGains/SmcGains and swaps it with
-``set_gains``, effective at the next sample.
+Subscribe ``estimated_joint_states``; publish ``controller_state`` for every sample and
+``effort`` (std_msgs/Float64, N m) for the samples they answer, one answer per sample, in
+order (``python -m iwip_rise_ros.nodes.controller [rise|smc]`` runs one). dt comes from
+the stamps (``rate`` gives the first one). Lifecycle, hand-over, conflicts and failover
+follow the topic contract (:mod:`iwip_rise_ros.contract.topics`). The gains are
+parameters; a change builds a whole new gain set, refused when the nominal loop cannot
+survive it, and swaps it with ``set_gains``: bumpless from the next sample.
 """
-from rclpy.node import Node
+import math
+
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from .messages import finite_estimate, SampleInput
+from .messages import finite_estimate, SampleInput, stamp_ns
 from .parameters import ParameterTable
 from .runtime import run_nodes
 from ..contract.parameters import CONTROLLER_TABLES, GAINS
-from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, SUBSCRIPTION_DEPTH
-from ..core.controllers import RiseController, RiseGains, SmcController, SmcGains
+from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES,
+                               HANDOVER_LEAD, PEER_WINDOW, SUBSCRIPTION_DEPTH)
+from ..core.controllers import (rise_survival_problem, RiseController, RiseGains,
+                                SmcController, SmcGains)
 from ..core.model import LumpedParams
 
 KINDS = {'rise': (RiseGains, RiseController), 'smc': (SmcGains, SmcController)}
+SIGNALS = {'rise': ('e2', 'vf'), 'smc': ('s', 'blend')}
+LABELS = {kind: ('theta1d', 'e1', *(('v_f' if s == 'vf' else s) for s in signals),
+                 'raw_torque', 'torque', 'saturated', 'applied', 'active', 'since')
+          for kind, signals in SIGNALS.items()}
 
 
-class ControllerNode(Node):
-    """Runs a core RiseController or SmcController on the estimated joint states."""
+def _model(v: dict) -> LumpedParams:
+    return LumpedParams(I0=v['model_I0'], m0=v['model_m0'], i2=v['model_i2'], g=v['model_g'])
+
+
+class ControllerNode(LifecycleNode):
+    """Runs a core RiseController or SmcController as a managed (lifecycle) node."""
 
     def __init__(self, kind: str = 'rise', name: str = None, **kwargs):
-        """Declare the parameters, build the controller, subscribe."""
+        """Declare the parameters, build the controller; configure (and activate)."""
         super().__init__(name or f'{kind}_controller', **kwargs)
+        self.kind = kind
         gains_cls, controller_cls = KINDS[kind]
         gain_names = list(GAINS[kind].specs)
 
         def build(v):
-            return (gains_cls(**{n: v[n] for n in gain_names}), v['input_timeout'])
+            gains = gains_cls(**{n: v[n] for n in gain_names})
+            if kind == 'rise':
+                problem = rise_survival_problem(gains, _model(v), 1.0 / v['rate'])
+                if problem:
+                    raise ValueError(f'ks {gains.ks:g}, alpha1 {gains.alpha1:g}, '
+                                     f'torque_scale {gains.torque_scale:g} refused: {problem}')
+            return gains, dict(v)
 
         self.params = ParameterTable(self, CONTROLLER_TABLES[kind], build, self._apply)
         v = self.params.values
-        model = LumpedParams(I0=v['model_I0'], m0=v['model_m0'], i2=v['model_i2'],
-                             g=v['model_g'])
-        gains, self.input_timeout = self.params.current
-        self.controller = controller_cls(gains, model)
+        gains, self.settings = self.params.current
+        self.controller = controller_cls(gains, _model(v))
         self.first_dt = 1.0 / v['rate']
         self.sim_time = self.get_parameter('use_sim_time').value
-        self.input = SampleInput(self, ESTIMATED_JOINT_STATES.name,
-                                 self.create_publisher(Float64, EFFORT.name, EFFORT.depth),
-                                 restart=self.controller.reset)
-        self.create_subscription(JointState, ESTIMATED_JOINT_STATES.name, self._on_sample,
-                                 SUBSCRIPTION_DEPTH)
+        self.active = False
+        self.since = None            # claim: the first sample stamp answered [ns]
+        self.take_over = False       # the next answered sample holds the applied torque
+        self.failing_over = False
+        self.peers = {}              # frame_id -> (stamp ns, answered, since ns or None)
+        self.last_effort = None      # node clock [ns] of the last effort seen
+        self.input = None
+        self._subs, self._pubs = [], []
+        change_state = self._service_change_state
+        self._change_state = change_state.callback
+        change_state.callback = self._checked_change_state
+        self.trigger_configure()
+        if v['autostart']:
+            self.trigger_activate()
         self.get_logger().info(f'{kind}: {gains}')
 
+    # --- lifecycle ------------------------------------------------------------------------
+
+    def _checked_change_state(self, request, response):
+        """Refuse a transition unavailable from the current state, with a logged reason."""
+        available = {(t[0], t[1]) for t in self._state_machine.available_transitions}
+        wanted = request.transition
+        if not any(wanted.id == i if not wanted.label else wanted.label == label
+                   for i, label in available):
+            state = self._state_machine.current_state[1]
+            what = wanted.label or f'transition id {wanted.id}'
+            self.get_logger().error(
+                f'refused {what!r}: not available from {state!r} (available: '
+                f'{", ".join(sorted(label for _, label in available))})')
+            response.success = False
+            return response
+        return self._change_state(request, response)
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """Create the publishers and subscriptions; the controller starts afresh."""
+        effort = self.create_publisher(Float64, EFFORT.name, EFFORT.depth)
+        self.state_pub = self.create_publisher(JointState, CONTROLLER_STATE.name,
+                                               CONTROLLER_STATE.depth)
+        self._pubs = [effort, self.state_pub]
+        self.input = SampleInput(self, ESTIMATED_JOINT_STATES.name, effort,
+                                 restart=self._restart)
+        self._subs = [
+            self.create_subscription(JointState, ESTIMATED_JOINT_STATES.name,
+                                     self._on_sample, SUBSCRIPTION_DEPTH),
+            self.create_subscription(Float64, EFFORT.name, self._on_effort,
+                                     SUBSCRIPTION_DEPTH),
+            self.create_subscription(JointState, CONTROLLER_STATE.name, self._on_peer,
+                                     SUBSCRIPTION_DEPTH)]
+        self.controller.reset()
+        self.peers, self.last_effort = {}, None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        """Destroy the publishers and subscriptions."""
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        for pub in self._pubs:
+            self.destroy_publisher(pub)
+        self._subs, self._pubs, self.input = [], [], None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        """Take the active role: the claim is placed at the next sample (contract)."""
+        self.active, self.since, self.take_over = True, None, True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Become a standby: track the loop, publish no effort."""
+        self.active, self.since, self.failing_over = False, None, False
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        """Stop answering."""
+        self.active = False
+        return TransitionCallbackReturn.SUCCESS
+
+    @property
+    def lifecycle_state(self) -> str:
+        """Return the label of the current lifecycle state."""
+        return self._state_machine.current_state[1]
+
+    # --- parameters, inputs ---------------------------------------------------------------
+
     def _apply(self, built: tuple):
-        gains, self.input_timeout = built
+        gains, self.settings = built
         self.controller.set_gains(gains)
 
+    def _restart(self):
+        """The source restarted: start the law afresh and place the claim again."""
+        self.controller.reset()
+        if self.active:
+            self.since, self.take_over = None, True
+
+    def _on_effort(self, msg: Float64):
+        self.last_effort = self.get_clock().now().nanoseconds
+
+    def _on_peer(self, msg: JointState):
+        name = msg.header.frame_id
+        if name == self.get_fully_qualified_name() or 'since' not in msg.name:
+            return
+        values = dict(zip(msg.name, msg.position))
+        since = values['since']
+        self.peers[name] = (stamp_ns(msg.header.stamp), values.get('active', 0.0) > 0.5,
+                            None if math.isnan(since) else int(round(since * 1e9)))
+
+    def _current_peers(self, ns: int, period_ns: int):
+        """Peers whose last state is within PEER_WINDOW periods of sample ``ns``."""
+        return {name: peer for name, peer in self.peers.items()
+                if peer[0] >= ns - PEER_WINDOW * period_ns}
+
     def _stale(self, ns: int) -> bool:
-        if not self.sim_time or self.input_timeout <= 0.0:
+        timeout = self.settings['input_timeout']
+        if not self.sim_time or timeout <= 0.0:
             return False
         now = self.get_clock().now().nanoseconds
-        return now > 0 and (now - ns) * 1e-9 > self.input_timeout
+        return now > 0 and (now - ns) * 1e-9 > timeout
+
+    def _failover_due(self) -> bool:
+        if not self.settings['failover'] or self.lifecycle_state != 'inactive':
+            return False
+        now = self.get_clock().now().nanoseconds
+        if now <= 0:
+            return False
+        if self.last_effort is None:
+            self.last_effort = now          # counting starts with the first sample seen
+        return (now - self.last_effort) * 1e-9 > self.settings['failover_timeout']
+
+    # --- the sample -----------------------------------------------------------------------
+
+    def _claim(self, ns: int, period_ns: int):
+        """Place the claim of a controller just activated (contract, hand-over)."""
+        peers = self._current_peers(ns, period_ns)
+        if self.failing_over or not any(answered for _, answered, _ in peers.values()):
+            self.since = ns
+            return
+        at = int(round(self.settings['handover_at'] * 1e9))
+        self.since = max(ns + HANDOVER_LEAD * period_ns, at)
+        self.get_logger().info(f'claiming the loop from t = {self.since * 1e-9:.3f} s')
+
+    def _yield_to(self, ns: int, period_ns: int):
+        """Return the peer with a newer claim reached at sample ``ns``, else None."""
+        mine = (self.since, self.get_fully_qualified_name())
+        for name, (_, _, since) in self._current_peers(ns, period_ns).items():
+            if since is not None and since <= ns and (since, name) > mine:
+                return name
+        return None
 
     def _on_sample(self, msg: JointState):
         sample = self.input.admit(msg)
@@ -65,17 +214,56 @@ class ControllerNode(Node):
             return
         ns, pos, vel, dt = sample
         if self._stale(ns):
-            self.input.drop(f'older than input_timeout {self.input_timeout:g} s')
+            self.input.drop(f'older than input_timeout {self.settings["input_timeout"]:g} s')
             return
+        dt = dt or self.first_dt
+        period_ns = int(round(dt * 1e9))
+        applied = msg.effort[list(msg.name).index('wheel_joint')] if msg.effort else math.nan
+        if self._failover_due():
+            self.get_logger().warning(
+                f'no effort for {self.settings["failover_timeout"]:g} s: failing over at '
+                f't = {ns * 1e-9:.3f} s')
+            self.failing_over = True
+            self.trigger_activate()
+        if self.active and self.since is None:
+            self._claim(ns, period_ns)
+        answering = self.active and ns >= self.since
+        if answering:
+            winner = self._yield_to(ns, period_ns)
+            if winner is not None:
+                self.get_logger().info(f'yielding to {winner} at t = {ns * 1e-9:.3f} s')
+                self.trigger_deactivate()
+                answering = False
         estimate = (pos['pendulum_joint'], vel['pendulum_joint'], vel['wheel_joint'])
         try:
-            torque = self.controller.step(estimate, dt or self.first_dt)
+            if not answering or self.take_over:
+                if answering and ns == 0:
+                    self.controller.reset()       # a loop's start: the paper's start
+                elif math.isfinite(applied):
+                    self.controller.hold(applied)
+            torque = self.controller.step(estimate, dt)
             finite_estimate(torque)
         except (ValueError, ArithmeticError) as exc:
             self.controller.reset()      # an overflowed integral state is not kept
             self.input.drop(f'controller: {exc}')
             return
-        self.input.answer(ns, Float64(data=float(torque)))
+        if answering:
+            self.take_over = False
+        self._publish_state(msg, applied, answering)
+        if answering:
+            self.input.answer(ns, Float64(data=float(torque)))
+        else:
+            self.input.skip(ns)
+
+    def _publish_state(self, msg: JointState, applied: float, answering: bool):
+        last = self.controller.last
+        values = [last['theta1d'], last['e1'], *(last[s] for s in SIGNALS[self.kind]),
+                  last['raw_torque'], last['torque'], float(last['saturated']), applied,
+                  float(answering), self.since * 1e-9 if self.since is not None else math.nan]
+        out = JointState(name=list(LABELS[self.kind]), position=[float(x) for x in values])
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = self.get_fully_qualified_name()
+        self.state_pub.publish(out)
 
 
 def main_rise(args=None) -> int:

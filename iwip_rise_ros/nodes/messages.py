@@ -151,6 +151,11 @@ class SampleInput:
         """Count and warn about one dropped sample."""
         self.drops.drop(self.topic, reason)
 
+    def skip(self, ns: int):
+        """Take sample ``ns`` as handled without an answer (a standby); repeats get none."""
+        self.order.last_ns = ns
+        self.last_out = None
+
     def answer(self, ns: int, out):
         """Publish the answer to sample ``ns`` and remember it for repeats."""
         self.order.last_ns = ns

@@ -20,12 +20,13 @@ import shutil
 
 import numpy as np
 
-from ..contract.topics import EFFORT, JOINT_STATES, JOINTS, RECORDED
+from ..contract.topics import CONTROLLER_STATE, EFFORT, JOINT_STATES, JOINTS, RECORDED
 from ..core.metrics import compute_metrics, tracking_reference
 from ..core.model import NOMINAL
 
 JOINT_STATE = JOINT_STATES.msg_type
 FLOAT64 = EFFORT.msg_type
+TRANSITION_EVENT = 'lifecycle_msgs/msg/TransitionEvent'
 DEFAULT_TOPICS = {topic.name: topic.msg_type for topic in RECORDED}
 STORAGES = ('mcap', 'sqlite3')
 
@@ -64,6 +65,48 @@ class Scalars:
 
     t: np.ndarray
     value: np.ndarray
+
+
+@dataclass
+class ControllerStates:
+    """One controller's ``controller_state`` (contract.topics): stamps [s], labels, values."""
+
+    t: np.ndarray
+    labels: tuple
+    values: np.ndarray
+
+    def signal(self, label: str) -> np.ndarray:
+        """Return the column of ``label`` (NaN when this controller has no such signal)."""
+        if label not in self.labels:
+            return np.full(self.t.shape, math.nan)
+        return self.values[:, self.labels.index(label)]
+
+
+@dataclass
+class Transitions:
+    """A lifecycle ``transition_event`` topic: bag timestamps [s] and goal state labels."""
+
+    t: np.ndarray
+    goal: tuple
+
+
+def _controller_states(messages) -> dict:
+    """Split ``controller_state`` messages by controller (header.frame_id), stamp order."""
+    by_node = {}
+    for m in messages:
+        by_node.setdefault(m.header.frame_id, []).append(m)
+    out = {}
+    for node, msgs in by_node.items():
+        msgs.sort(key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+        labels = tuple(msgs[0].name)
+        values = np.full((len(msgs), len(labels)), math.nan)
+        for row, m in enumerate(msgs):
+            if tuple(m.name) == labels:
+                values[row] = m.position
+        t = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                      for m in msgs], dtype=np.int64) / 1e9
+        out[node] = ControllerStates(t, labels, values)
+    return out
 
 
 @dataclass
@@ -168,7 +211,12 @@ def read_bag(path) -> BagData:
     for topic, msgs in messages.items():
         if not msgs:
             continue
-        if DEFAULT_TOPICS[topic] == JOINT_STATE:
+        if topic == CONTROLLER_STATE.name:
+            series[topic] = _controller_states(msgs)
+        elif DEFAULT_TOPICS[topic] == TRANSITION_EVENT:
+            series[topic] = Transitions(np.array(stamps[topic], dtype=np.int64) / 1e9,
+                                        tuple(m.goal_state.label for m in msgs))
+        elif DEFAULT_TOPICS[topic] == JOINT_STATE:
             series[topic] = _joint_states(msgs)
         else:
             series[topic] = Scalars(np.array(stamps[topic], dtype=np.int64) / 1e9,

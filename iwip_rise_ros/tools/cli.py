@@ -15,6 +15,7 @@ COMMANDS = {
     'recover': ('iwip_rise_ros.tools.recover', 'rebuild a readable bag from a killed recording'),
     'reproduce': ('iwip_rise_ros.tools.reproduce', "reproduce the paper's tables and figures"),
     'tune': ('iwip_rise_ros.tools.tune', 'automatic gain tuning on the offline simulator'),
+    'switch': ('iwip_rise_ros.tools.switch', 'move the active role to another controller'),
 }
 
 
