@@ -2,7 +2,8 @@
 import math
 
 from iwip_rise_ros.core.controllers import (
-    desired_trajectory, RiseController, RiseGains, SmcController, SmcGains)
+    desired_trajectory, rise_survival_problem, RiseController, RiseGains, SmcController,
+    SmcGains)
 from iwip_rise_ros.core.differentiators import make_estimator
 from iwip_rise_ros.core.model import NOMINAL
 from iwip_rise_ros.core.plant import Plant
@@ -112,3 +113,85 @@ def test_bad_input_raises_and_never_becomes_a_torque(cls, estimate, dt):
     with pytest.raises(ValueError):
         ctrl.step(estimate, dt)
     assert dict(vars(ctrl)) == state
+
+
+def _settled_loop(controller, steps=8000, change_at=None, change=None):
+    """Run the nominal loop with the Levant estimate; apply ``change`` at ``change_at``."""
+    lev = levant_preset('standard')
+    est = make_estimator('levant', lev.lipschitz, lev.lambdas)
+    plant = Plant(0.05, torque_limit=5.0)
+    taus, thetas = [], []
+    for k in range(steps):
+        theta1, _, wheel = plant.measure()
+        t1, t1d, _ = est.update(theta1, 1e-3)
+        if k == change_at:
+            change(controller)
+        tau = controller.step((t1, t1d, wheel), 1e-3)
+        taus.append(tau)
+        thetas.append(plant.x[0])
+        plant.step(tau, 1e-3)
+        assert not plant.fallen
+    return np.array(taus), np.abs(thetas)
+
+
+def test_hold_makes_the_next_rise_torque_equal_the_held_one_and_continues_smoothly():
+    """Bumpless activation: the first torque is the held one, the next ones follow on."""
+    ctrl = RiseController(RiseGains())
+    for k in range(50):
+        ctrl.step((0.05 - 1e-4 * k, -0.1, 2.0), 1e-3)
+    ctrl.hold(0.37)
+    assert ctrl.step((0.045, -0.1, 2.0), 1e-3) == 0.37
+    assert ctrl.last['torque'] == 0.37 and not ctrl.last['saturated']
+    following = ctrl.step((0.0449, -0.1, 2.0), 1e-3)
+    assert abs(following - 0.37) < 0.01
+
+
+def test_live_gain_change_is_continuous_and_keeps_the_loop_up():
+    """ks 125 -> 100 (issue 13) and alpha1 15.3 -> 30 on a settled loop: no torque step."""
+    for change in ({'ks': 100.0}, {'alpha1': 30.0}, {'torque_scale': 0.02}):
+        def apply(ctrl, change=change):
+            ctrl.set_gains(RiseGains(**{**RiseGains().__dict__, **change}))
+        taus, thetas = _settled_loop(RiseController(RiseGains()), 8000, 5000, apply)
+        steps = np.abs(np.diff(taus[4000:]))
+        before = steps[:999].max()
+        assert taus[5000] == taus[4999]                     # the held sample
+        assert steps.max() <= 3.0 * before + 1e-6, (change, steps.max(), before)
+        assert thetas[5000:].max() < 1e-3
+
+
+def test_without_hold_a_gain_change_on_a_fresh_controller_needs_none():
+    """set_gains before the first step holds nothing (the paper's start stays as it was)."""
+    a, b = RiseController(RiseGains()), RiseController(RiseGains(ks=60.0))
+    a.set_gains(RiseGains(ks=60.0))
+    assert a.step((0.2, 0.0, 0.0), 1e-3) == b.step((0.2, 0.0, 0.0), 1e-3)
+
+
+def test_smc_blends_from_the_held_torque_over_blend_time():
+    """SMC has no integral: after a hold it blends linearly to its law over blend_time."""
+    gains = SmcGains(blend_time=0.01)
+    blended, plain = SmcController(gains), SmcController(gains)
+    estimate = (0.01, 0.0, 0.0)
+    law = plain.step(estimate, 1e-3)
+    blended.hold(1.0)
+    out = [blended.step(estimate, 1e-3) for _ in range(12)]
+    assert out[0] == 1.0
+    assert out[5] == pytest.approx(0.5 * 1.0 + 0.5 * law)
+    assert out[10] == pytest.approx(law) and out[11] == pytest.approx(law)
+    none = SmcController(SmcGains(blend_time=0.0))
+    none.hold(1.0)
+    assert none.step(estimate, 1e-3) == pytest.approx(law)
+
+
+@pytest.mark.parametrize('gains, reason', [
+    (RiseGains(ks=1e-6), 'gravity wins'), (RiseGains(ks=10.0), 'gravity wins'),
+    (RiseGains(alpha1=1.0), 'gravity wins'), (RiseGains(ks=1e4), 'sampled loop'),
+    (RiseGains(torque_scale=1.0), 'sampled loop')])
+def test_rise_gains_the_nominal_loop_cannot_survive_are_named(gains, reason):
+    problem = rise_survival_problem(gains, NOMINAL, 1e-3)
+    assert problem and reason in problem
+
+
+@pytest.mark.parametrize('gains', [RiseGains(), RiseGains(ks=60.0), RiseGains(ks=100.0),
+                                   CONTROLLER_PRESETS['rise-tuned'].gains])
+def test_rise_gains_that_settle_pass_the_survival_check(gains):
+    assert rise_survival_problem(gains, NOMINAL, 1e-3) is None

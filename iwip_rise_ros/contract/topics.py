@@ -42,7 +42,8 @@ the controller's clock is dropped and not answered: the controller stops command
 
 - ``inactive`` (a standby): tracks the loop. For each sample it runs its law holding the
   torque applied (effort[1] of the sample, the plant's report passed through by the
-  differentiator), so its state stays consistent with the loop; it publishes no effort.
+  differentiator: part of the sample, so deterministic in lockstep), so its state stays
+  consistent with the loop; it publishes no effort.
 - ``active``: answers the samples stamped at or after its *claim* stamp ``since``.
   ``autostart`` (default true) configures and activates at start; false leaves it
   inactive, a standby.
@@ -60,9 +61,14 @@ Hand-over (arbitration by the controllers; every sample answered by exactly one)
 1. A controller activated while another one answers (``ros2 lifecycle set
    /smc_controller activate``, or ``iwip switch --to smc``, which calls just that and
    waits for the other one to report inactive) does not answer at once: at its next
-   sample k it claims ``since = k + HANDOVER_LEAD`` periods (or the stamp ``handover_at``
-   when that is later) and announces it in its ``controller_state``; it answers from
-   ``since`` on, its first torque holding the torque last applied (bumpless).
+   sample k it claims ``since = k + HANDOVER_LEAD`` periods and announces it in its
+   ``controller_state``; it answers from ``since`` on, its first torque equal to the torque the
+   sample reports applied (bumpless). The torque jump at a switch (first torque of the new
+   controller minus last of the old) is then the change of the applied torque over the
+   plant's delay, no larger than the old controller's own sample-to-sample change: with
+   one period of delay (realtime) it is 0; in lockstep the plant pairs efforts with
+   samples by order and may lag one more, so it is one sample's change. With ``handover_at`` later than k (``iwip switch --at``), the
+   claim is that stamp, whoever answers meanwhile: a deterministic hand-over.
 2. The controller answering sees the newer claim and answers the samples before
    ``since`` only; at ``since`` it publishes no effort and deactivates itself. The lead
    (20 ms at 1 kHz) covers the state message's delivery; in lockstep the plant waits, so
@@ -72,8 +78,8 @@ Hand-over (arbitration by the controllers; every sample answered by exactly one)
    newest claim wins ((since, node name) compared; the older one deactivates on the
    first sample at which it sees the other's state, typically 1-2 periods). Torques are
    never averaged: the plant applies the latest effort; one controller always stops.
-   A controller activated with nobody answering (no ``controller_state`` marked active
-   within PEER_WINDOW periods) answers at once, holding the applied torque; at stamp 0
+   A controller activated with no other claim in sight (no ``controller_state`` with a
+   claim within PEER_WINDOW periods) answers at once, holding the applied torque; at stamp 0
    (a loop's start) it starts as the paper does (v_f = 0, e2(0) taken).
 4. Failover: an inactive controller with ``failover:=true`` activates itself when no
    ``effort`` has arrived for ``failover_timeout`` (its clock; default 3 ms) and answers
@@ -100,6 +106,12 @@ within ``lockstep_timeout`` (wall time), the plant advances holding the last tor
 answer arriving after that timeout is taken for the next sample (one period of delay
 until the next timeout). In realtime mode the plant applies, at each tick, the latest
 effort received (normally the answer to the previous sample: one period of delay).
+
+Diagnostics: every node publishes ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, one
+status named after the node) once a second on the steady clock: sample rate, samples,
+dropped (by reason: malformed, stale, ...), age of the last input, and its own keys
+(controllers: lifecycle state, role, claim, watchdog; plant: fallen, missed periods,
+lockstep timeouts, watchdog).
 
 Malformed input (NaN or inf where a number is needed, unknown or missing joint names,
 mismatched array lengths, stamps going backwards) is dropped, counted and warned about,
@@ -138,6 +150,8 @@ FALLEN = Topic('fallen', 'std_msgs/msg/Bool', depth=1, transient_local=True,
                doc='latched: true once the pendulum fell (plant)')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', depth=10, doc='sim time (plant)')
 
+DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', depth=10,
+                    doc='every node at 1 Hz: state, sample rate, drops, input age, watchdog')
 CONTROLLER_STATE = Topic('controller_state', 'sensor_msgs/msg/JointState',
                          doc="controllers' internal signals per sample, a named vector "
                          '(frame_id: the controller)')

@@ -3,11 +3,14 @@ The ``composed`` executable: plant, differentiator and one controller in one pro
 
 The ROS composition pattern for fast runs: the three nodes, on the same topics and with
 the same parameters (``--params-file`` sections by node name), spin on one executor.
-Usage: ``composed [--controller rise|smc] [--ros-args ...]``.
+``--standby`` adds the other controller as a standby (autostart false), ready for
+``iwip switch`` or ``ros2 lifecycle set``.
+Usage: ``composed [--controller rise|smc] [--standby rise|smc] [--ros-args ...]``.
 """
 import argparse
 import sys
 
+from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from .controller import ControllerNode, KINDS
@@ -22,9 +25,18 @@ def main(args=None) -> int:
     parser = argparse.ArgumentParser(prog='composed', description=__doc__.splitlines()[0])
     parser.add_argument('--controller', choices=sorted(KINDS), default='rise',
                         help='which controller node to run (default: rise)')
+    parser.add_argument('--standby', choices=sorted(KINDS),
+                        help='also run this controller, inactive (autostart false)')
     options = parser.parse_args(remove_ros_args(argv)[1:])
-    return run_nodes([PlantNode, DifferentiatorNode,
-                      lambda: ControllerNode(options.controller)], argv)
+    if options.standby == options.controller:
+        print(f'composed: --standby must differ from --controller {options.controller}',
+              file=sys.stderr)
+        return 2
+    factories = [PlantNode, DifferentiatorNode, lambda: ControllerNode(options.controller)]
+    if options.standby:
+        factories.append(lambda: ControllerNode(options.standby, parameter_overrides=[
+            Parameter('autostart', value=False)]))
+    return run_nodes(factories, argv)
 
 
 if __name__ == '__main__':

@@ -15,6 +15,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from .diagnostics import Diagnostics
 from .messages import finite_estimate, SampleInput, stamp_ns
 from .parameters import ParameterTable
 from .runtime import run_nodes
@@ -69,6 +70,9 @@ class ControllerNode(LifecycleNode):
         self.last_effort = None      # node clock [ns] of the last effort seen
         self.input = None
         self._subs, self._pubs = [], []
+        self.watchdog = 'no input yet'
+        self.diagnostics = Diagnostics(self, self._report,
+                                       lambda: self.input.drops if self.input else None)
         change_state = self._service_change_state
         self._change_state = change_state.callback
         change_state.callback = self._checked_change_state
@@ -142,6 +146,17 @@ class ControllerNode(LifecycleNode):
         """Return the label of the current lifecycle state."""
         return self._state_machine.current_state[1]
 
+    def _report(self):
+        """Diagnostics: lifecycle state, role, claim, failover, watchdog."""
+        state = self.lifecycle_state
+        role = ('answering' if self.active and self.since is not None else
+                'claiming' if self.active else 'standby' if state == 'inactive' else state)
+        level = 'warn' if self.watchdog != 'ok' and state == 'active' else 'ok'
+        return level, f'{state}, {role}', {
+            'lifecycle state': state, 'role': role,
+            'since [s]': 'none' if self.since is None else f'{self.since * 1e-9:.3f}',
+            'failover': str(self.settings['failover']), 'watchdog': self.watchdog}
+
     # --- parameters, inputs ---------------------------------------------------------------
 
     def _apply(self, built: tuple):
@@ -155,7 +170,8 @@ class ControllerNode(LifecycleNode):
             self.since, self.take_over = None, True
 
     def _on_effort(self, msg: Float64):
-        self.last_effort = self.get_clock().now().nanoseconds
+        if math.isfinite(msg.data):
+            self.last_effort = self.get_clock().now().nanoseconds
 
     def _on_peer(self, msg: JointState):
         name = msg.header.frame_id
@@ -193,11 +209,14 @@ class ControllerNode(LifecycleNode):
     def _claim(self, ns: int, period_ns: int):
         """Place the claim of a controller just activated (contract, hand-over)."""
         peers = self._current_peers(ns, period_ns)
-        if self.failing_over or not any(answered for _, answered, _ in peers.values()):
+        at = int(round(self.settings['handover_at'] * 1e9))
+        if at > ns and not self.failing_over:
+            self.since = at
+        elif self.failing_over or all(since is None for _, _, since in peers.values()):
             self.since = ns
             return
-        at = int(round(self.settings['handover_at'] * 1e9))
-        self.since = max(ns + HANDOVER_LEAD * period_ns, at)
+        else:
+            self.since = ns + HANDOVER_LEAD * period_ns
         self.get_logger().info(f'claiming the loop from t = {self.since * 1e-9:.3f} s')
 
     def _yield_to(self, ns: int, period_ns: int):
@@ -213,9 +232,12 @@ class ControllerNode(LifecycleNode):
         if sample is None:
             return
         ns, pos, vel, dt = sample
+        self.diagnostics.sample()
         if self._stale(ns):
+            self.watchdog = 'stale input'
             self.input.drop(f'older than input_timeout {self.settings["input_timeout"]:g} s')
             return
+        self.watchdog = 'ok'
         dt = dt or self.first_dt
         period_ns = int(round(dt * 1e9))
         applied = msg.effort[list(msg.name).index('wheel_joint')] if msg.effort else math.nan

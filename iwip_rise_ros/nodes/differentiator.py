@@ -7,6 +7,7 @@ is taken from the stamps. The estimator comes from core ``differentiators.make_e
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from .diagnostics import Diagnostics
 from .messages import finite_estimate, SampleInput
 from .parameters import ParameterTable
 from .runtime import run_nodes
@@ -40,6 +41,7 @@ class DifferentiatorNode(Node):
             restart=self._restart, velocity_required=('wheel_joint',))
         self.create_subscription(JointState, JOINT_STATES.name, self._on_sample,
                                  SUBSCRIPTION_DEPTH)
+        self.diagnostics = Diagnostics(self, lambda: ('ok', v['method'], {}), self.input.drops)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
                                f'{self.params.current[1]}')
 
@@ -57,6 +59,7 @@ class DifferentiatorNode(Node):
         if sample is None:
             return
         ns, pos, vel, dt = sample
+        self.diagnostics.sample()
         try:
             theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'], dt or 1.0)
             finite_estimate(theta1, theta1_dot)

@@ -17,6 +17,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
+from .diagnostics import Diagnostics
 from .messages import DropCounter, to_stamp
 from .parameters import ParameterTable
 from .runtime import run_nodes
@@ -69,6 +70,7 @@ class PlantNode(Node):
         self.timer = self.create_timer(min(HANDSHAKE_PERIOD, self.timeouts['lockstep'] / 4),
                                        self._on_wait_timer, clock=self.steady)
         self.tick_timer = None
+        self.diagnostics = Diagnostics(self, self._report, self.drops)
         self.get_logger().info(
             f"{v['mode']} at {v['rate']:g} Hz from theta1 = {v['theta0']:g} rad")
 
@@ -80,8 +82,21 @@ class PlantNode(Node):
     def _apply(self, timeouts: dict):
         self.timeouts = timeouts
 
+    def _report(self):
+        """Diagnostics: mode, fallen, missed periods, lockstep timeouts, watchdog."""
+        stale = self.started and self.torque_k is not None and self._command() == 0.0 \
+            and self.torque != 0.0
+        fallen = self.plant.fallen
+        level = 'error' if fallen else 'warn' if stale else 'ok'
+        mode = 'lockstep' if self.lockstep else 'realtime'
+        return level, f'{mode}, k = {self.k}{", fallen" if fallen else ""}', {
+            'fallen': str(fallen), 'missed periods': str(self.missed),
+            'lockstep timeouts': str(self.timeouts_hit),
+            'watchdog': 'stale effort: zero torque' if stale else 'ok'}
+
     def _on_effort(self, msg: Float64):
         value = msg.data
+        self.diagnostics.sample()
         if not math.isfinite(value):
             self.drops.drop('effort', f'non-finite value {value!r}')
             return

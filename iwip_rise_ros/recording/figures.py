@@ -11,12 +11,18 @@ one or more ``bags.BagData`` and writes:
   allowed to leave the frame); given ``zoom``, zoomed panels: Figure 6;
 - ``wheel_speed.png``: the wheel speed;
 - ``torque.png``: the commanded torque of each run with the disturbance, zoomed too:
-  Figure 7 (without e2, which no topic carries).
+  Figure 7;
+- ``controller_state.png`` (bags with ``controller_state``): e2 and v_f of RISE, s of SMC,
+  per controller, only where it answered.
+
+Every time axis marks the controller switches of the run (``switches.answers``) with a
+dotted vertical line.
 """
 from pathlib import Path
 
 import numpy as np
 
+from .switches import answers
 from ..contract.topics import JOINTS
 
 STYLE = {'font.family': 'serif', 'font.size': 9, 'axes.grid': True, 'grid.alpha': 0.4,
@@ -107,8 +113,7 @@ def _states(runs, labels, path):
         _label(ax, letter, ylabel)
         if ax.get_lines():
             ax.legend(loc='best')
-    fig.savefig(path, dpi=120)
-    return path
+    return path, fig
 
 
 def _disturbance(ax, run):
@@ -156,8 +161,7 @@ def _theta(runs, labels, path, zoom):
                               (':', 'numerical derivative')))
     if not drawn:
         return None
-    fig.savefig(path, dpi=120)
-    return path
+    return path, fig
 
 
 def _legend(ax, labels, styles):
@@ -181,8 +185,7 @@ def _wheel(runs, labels, path):
         return None
     _label(ax, 'a', r'wheel speed $\dot\theta_2$ [rad/s]')
     ax.legend(loc='best')
-    fig.savefig(path, dpi=120)
-    return path
+    return path, fig
 
 
 def _torque_figure(runs, labels, path, zoom):
@@ -200,8 +203,7 @@ def _torque_figure(runs, labels, path, zoom):
     if zoom:
         _fit(axes[1], zoom)
     axes[0].legend(loc='best')
-    fig.savefig(path, dpi=120)
-    return path
+    return path, fig
 
 
 def write_figures(runs, directory, labels=None, zoom=None) -> list:
@@ -216,9 +218,48 @@ def write_figures(runs, directory, labels=None, zoom=None) -> list:
     labels = list(labels) if labels is not None else [run.path.name for run in runs]
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    switches = [[s.t for s in answers(run).switches] for run in runs]
+
+    def marked(path):
+        """Mark the switches of every run on the figure's axes, then save it."""
+        fig = path[1] if isinstance(path, tuple) else None
+        if fig is None:
+            return path
+        for ax in fig.axes:
+            for i, times in enumerate(switches):
+                for t in times:
+                    ax.axvline(t, color=f'C{i}', linestyle=':', linewidth=0.8)
+        fig.savefig(path[0], dpi=120)
+        return path[0]
+
     with rc_context(STYLE):
-        written = [_states(runs, labels, directory / 'states.png'),
-                   _theta(runs, labels, directory / 'theta1.png', zoom),
-                   _wheel(runs, labels, directory / 'wheel_speed.png'),
-                   _torque_figure(runs, labels, directory / 'torque.png', zoom)]
+        written = [marked(_states(runs, labels, directory / 'states.png')),
+                   marked(_theta(runs, labels, directory / 'theta1.png', zoom)),
+                   marked(_wheel(runs, labels, directory / 'wheel_speed.png')),
+                   marked(_torque_figure(runs, labels, directory / 'torque.png', zoom)),
+                   marked(_controller_state(runs, labels,
+                                            directory / 'controller_state.png'))]
     return [path for path in written if path is not None]
+
+
+def _controller_state(runs, labels, path):
+    """e2 and v_f (RISE), s (SMC) of each controller, where it answered."""
+    fig, (a, b) = _canvas(2, 1, 4.6)
+    for run, label in zip(runs, labels):
+        for node, state in (run.get('controller_state') or {}).items():
+            answered = state.signal('active') > 0.5
+            t = np.where(answered, state.t, np.nan)
+            name = node.rsplit('/', 1)[-1]
+            if 'e2' in state.labels:
+                a.plot(t, state.signal('e2'), label=f'{label} {name} e2')
+                b.plot(t, state.signal('v_f'), label=f'{label} {name} v_f')
+            if 's' in state.labels:
+                a.plot(t, state.signal('s'), label=f'{label} {name} s')
+    if not a.get_lines():
+        return None
+    _label(a, 'a', 'e2, s [rad/s]')
+    _label(b, 'b', 'v_f')
+    for ax in (a, b):
+        if ax.get_lines():
+            ax.legend(loc='best')
+    return path, fig

@@ -19,6 +19,7 @@ class Switch:
     target: str
     gap: int                 # samples between the two without any answer
     jump: float              # |first torque of target - last torque of source| [N m]
+    natural: float           # largest sample-to-sample change of source's last 100 [N m]
 
 
 @dataclass
@@ -55,7 +56,7 @@ def answers(data, start: float = None, end: float = None) -> Answers:
     hi = int(round(last_seen * 1e9)) if end is None else int(round(end * 1e9))
     samples = samples[(samples >= lo) & (samples <= hi)]
     out = Answers(len(samples))
-    current, last_torque, gap, seg_start = None, None, 0, None
+    current, gap, seg_start, recent = None, 0, None, []
     for ns in samples:
         got = by_stamp.get(int(ns), [])
         if not got:
@@ -64,15 +65,18 @@ def answers(data, start: float = None, end: float = None) -> Answers:
             continue
         if len(got) > 1:
             out.doubled.append(ns * 1e-9)
-        node, torque = got[-1] if len(got) > 1 and got[0][0] == current else got[0]
+        node, torque = next(((n, tq) for n, tq in got if n == current), got[0])
         if current is None:
             seg_start = ns
         elif node != current:
+            natural = float(np.max(np.abs(np.diff(recent)))) if len(recent) > 1 else 0.0
             out.switches.append(Switch(ns * 1e-9, current, node, gap,
-                                       abs(torque - last_torque)))
+                                       abs(torque - recent[-1]), natural))
+            recent = []
             out.segments.append((seg_start * 1e-9, ns * 1e-9, current))
             seg_start = ns
-        current, last_torque, gap = node, torque, 0
+        current, gap = node, 0
+        recent = (recent + [torque])[-100:]
     if current is not None:
         out.segments.append((seg_start * 1e-9, samples[-1] * 1e-9, current))
     return out

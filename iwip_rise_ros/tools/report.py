@@ -16,6 +16,7 @@ from pathlib import Path
 from .summary import json_ready
 from ..core.metrics import improvement
 from ..recording.bags import bag_metrics, read_bag
+from ..recording.switches import answers
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
 INDICES = (('rmse', 'RMSE'), ('ise', 'ISE'), ('iae', 'IAE'))
@@ -96,6 +97,8 @@ def build_report(paths, window=None, baseline=None) -> dict:
         data.append(bag)
         runs.append({'label': label, 'path': str(path), 'storage': bag.storage,
                      'messages': bag.counts, 'metrics': metrics})
+        if bag.get('controller_state'):
+            runs[-1]['switches'] = _switches(bag)
     base_label = None
     if baseline is not None:
         index = [p.resolve() for p in paths].index(Path(baseline).resolve())
@@ -105,6 +108,38 @@ def build_report(paths, window=None, baseline=None) -> dict:
                 run['improvement'] = improvements(runs[index]['metrics'], run['metrics'])
     return {'window': list(window) if window else None, 'baseline': base_label,
             'runs': runs, 'data': data}
+
+
+def _switches(bag) -> dict:
+    """Switches (gap, torque jump) and metrics per segment between them (switches.answers)."""
+    result = answers(bag)
+    return {
+        'samples': result.samples, 'unanswered': len(result.unanswered),
+        'answered_twice': len(result.doubled),
+        'switches': [{'t': s.t, 'from': s.source, 'to': s.target, 'gap': s.gap,
+                      'jump': s.jump} for s in result.switches],
+        'segments': [{'t0': t0, 't1': t1, 'controller': node,
+                      'metrics': bag_metrics(bag, (t0, t1))}
+                     for t0, t1, node in result.segments]}
+
+
+def format_switches(report: dict) -> str:
+    """The switches of each run and the theta1 indices of each segment, as text."""
+    lines = []
+    for run in report['runs']:
+        sw = run.get('switches')
+        if not sw:
+            continue
+        lines.append(f'{run["label"]}: {len(sw["switches"])} switches; samples without an '
+                     f'answer {sw["unanswered"]}, answered twice {sw["answered_twice"]}')
+        lines += [f'  switch at {s["t"]:.3f} s {s["from"]} -> {s["to"]}: gap {s["gap"]} '
+                  f'samples, torque jump {s["jump"]:.3g} N m' for s in sw['switches']]
+        for seg in sw['segments']:
+            m = seg['metrics']['theta1']
+            lines.append(f'  segment {seg["t0"]:.3f}-{seg["t1"]:.3f} s {seg["controller"]}: '
+                         f'theta1 IAE {_cell(m["iae"])} ISE {_cell(m["ise"])} RMSE '
+                         f'{_cell(m["rmse"])}')
+    return '\n'.join(lines)
 
 
 def _cell(value) -> str:
@@ -180,6 +215,8 @@ def run(args) -> int:
         print(report_json(report))
     else:
         print(format_report(report))
+        if any(run.get('switches') for run in report['runs']):
+            print(format_switches(report))
         for path in written:
             print(f'written: {path}')
     return 0

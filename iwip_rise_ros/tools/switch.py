@@ -34,6 +34,10 @@ def add_arguments(parser):
                         help='give up after this many seconds (wall)')
 
 
+class Absent(UsageError):
+    """A controller's service is not there."""
+
+
 class _Caller:
     """A short-lived node calling lifecycle and parameter services."""
 
@@ -53,7 +57,7 @@ class _Caller:
         try:
             while not client.wait_for_service(timeout_sec=0.05):
                 if time.monotonic() > deadline:
-                    raise UsageError(f'no service {name} (is the controller running?)')
+                    raise Absent(f'no service {name} (is the controller running?)')
             future = client.call_async(request)
             while not future.done():
                 if time.monotonic() > deadline:
@@ -106,8 +110,8 @@ def run(args) -> int:
             states = {}
             for other in others:
                 try:
-                    states[other] = caller.state(other, timeout=1.0)
-                except UsageError:
+                    states[other] = caller.state(other, timeout=2.0)
+                except Absent:
                     states[other] = 'absent'
             others = [n for n in others if states[n] != 'absent']
             if all(s != 'active' for s in states.values()):

@@ -1,0 +1,106 @@
+"""
+Benchmark of controller hand-overs at 1 kHz realtime (issue 8): gap, torque jump, failover.
+
+Runs plant (realtime), levant_differentiator, rise_controller (active), smc_controller
+(standby, ``failover:=true``) and the bag_recorder as processes; switches RISE <-> SMC
+``--switches`` times with ``iwip switch`` every 2 s of sim time from a settled loop, then
+SIGKILLs the active controller; prints, from the bag (``recording.switches``), the samples
+without an answer at each switch (the gap), samples answered twice, the torque jump at each
+switch, the failover gap in periods, and the peak |theta1|.
+
+Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N]``. Runs on a
+private ROS_DOMAIN_ID, localhost only.
+"""
+import argparse
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from iwip_rise_ros.recording.bags import read_bag  # noqa: E402
+from iwip_rise_ros.recording.switches import answers  # noqa: E402
+
+SIM = ['-p', 'use_sim_time:=true']
+
+
+def main() -> int:
+    """Run the loop, switch, kill, print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--switches', type=int, default=10)
+    args = parser.parse_args()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
+    work = Path(tempfile.mkdtemp(prefix='bench_switch_'))
+    procs = {}
+
+    def start(label, *cmd):
+        log = open(work / f'{label}.log', 'w')
+        procs[label] = subprocess.Popen([sys.executable, '-m', *cmd], env=env, stdout=log,
+                                        stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+    bag = work / 'bag'
+    start('recorder', 'iwip_rise_ros.nodes.bag_recorder', '--ros-args', *SIM,
+          '-p', f'bag_path:={bag}')
+    start('diff', 'iwip_rise_ros.nodes.differentiator', '--ros-args', *SIM)
+    start('rise', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args', *SIM)
+    start('smc', 'iwip_rise_ros.nodes.controller', 'smc', '--ros-args', *SIM,
+          '-p', 'autostart:=false', '-p', 'failover:=true')
+    time.sleep(4.0)
+    start('plant', 'iwip_rise_ros.nodes.plant', '--ros-args', '-p', 'theta0:=0.05',
+          '-p', 'ground_truth_subscribers:=1')
+    try:
+        time.sleep(5.0)
+        active = 'rise'
+        for _ in range(args.switches):
+            active = 'smc' if active == 'rise' else 'rise'
+            subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'switch', '--to', active],
+                           env=env, check=True, capture_output=True, timeout=60)
+            time.sleep(2.0)
+        killed_wall = time.monotonic()
+        procs[active].send_signal(signal.SIGKILL)
+        time.sleep(3.0)
+    finally:
+        for label in ('plant', 'diff', 'rise', 'smc', 'recorder'):
+            proc = procs[label]
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(15)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+    data = read_bag(bag)
+    result = answers(data)
+    switches = result.switches[:args.switches]
+    failover = result.switches[args.switches:]
+    truth = data.get('ground_truth/joint_states')
+    settled = truth.t >= (switches[0].t - 1.0 if switches else 0.0)
+    theta = np.abs(truth.joint('position', 'pendulum_joint')[settled])
+    print(f'samples {result.samples}; switches {len(switches)} (asked {args.switches}); '
+          f'unanswered {len(result.unanswered)}; answered twice {len(result.doubled)}')
+    if switches:
+        gaps = [s.gap for s in switches]
+        jumps = np.array([s.jump for s in switches])
+        print(f'switch gap [periods]: max {max(gaps)}, all {gaps}')
+        print(f'torque jump [N m]: median {np.median(jumps):.2e}, max {jumps.max():.2e}')
+    if failover:
+        print(f'failover after SIGKILL: gap {failover[0].gap} periods, jump '
+              f'{failover[0].jump:.2e} N m (killed {time.monotonic() - killed_wall:.1f} s '
+              'before the end)')
+    else:
+        print('failover: none seen in the bag')
+    print(f'peak |theta1| from 1 s before the first switch: {theta.max():.2e} rad')
+    print(f'logs and bag in {work}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

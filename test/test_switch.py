@@ -1,0 +1,284 @@
+"""
+Managed controllers over DDS (issue 8; issue 13 point 3): swap, failover, conflicts, gains.
+
+Real node processes on the session's private domain (test/conftest.py), recorded by the
+bag_recorder; who answered each sample comes from the bag's ``controller_state``
+(recording.switches). Realtime tests run at 1 kHz on a shared machine: their bounds are
+the documented ones of contract.topics, not speed targets (those are in benchmarks/).
+"""
+import math
+import subprocess
+import sys
+
+from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.switches import answers
+from lifecycle_msgs.msg import Transition, TransitionEvent
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from test_nodes import children, Children, LOCKSTEP, MODULES, monitor, SIM  # noqa: F401
+
+MODULES['bag_recorder'] = ['iwip_rise_ros.nodes.bag_recorder']
+UP = 1e-2               # rad: |theta1| bound while swapping (issue 8)
+JUMP = 0.01             # N m: bound of the torque step at a live gain change (settled loop)
+FAILOVER_PERIODS = 10   # documented: a SIGKILLed active controller costs at most this many
+CONFLICT_PERIODS = 5    # documented: two active controllers resolved within this many
+
+
+def _iwip(*args, check=True) -> subprocess.CompletedProcess:
+    env = Children('.').env
+    done = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', *args], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert not check or done.returncode == 0, done.stdout + done.stderr
+    return done
+
+
+def _sim_time(monitor) -> float:
+    return monitor.truth[-1][0] if monitor.truth else -1.0
+
+
+def _wait_sim(monitor, t: float, timeout: float = 120.0):
+    monitor.spin_until(lambda: _sim_time(monitor) >= t, timeout, f'{t} s of sim time')
+
+
+def _loop(children, tmp_path, mode='realtime', plant=(), standby='smc', standby_args=(),
+          composed=False):
+    """Start recorder, differentiator, rise (active), the standby and the plant."""
+    bag = tmp_path / 'bag'
+    children.start('recorder', 'bag_recorder', *SIM, '-p', f'bag_path:={bag}')
+    children.wait_log('recorder', 'recording')
+    common = ['-p', f'mode:={mode}', '-p', 'ground_truth_subscribers:=2', *plant]  # + monitor
+    if composed:
+        children.start('composed', 'composed', *SIM, *common, *standby_args,
+                       extra=['--controller', 'rise', '--standby', standby])
+    else:
+        children.start('levant_differentiator', 'levant_differentiator', *SIM)
+        children.start('rise', 'rise_controller', *SIM)
+        if standby:
+            children.start(standby, f'{standby}_controller', *SIM, '-p', 'autostart:=false',
+                           *standby_args)
+            children.wait_log(standby, f'{standby}:')
+        children.wait_log('rise', 'rise:')
+        children.start('plant', 'plant', *common)
+    return bag
+
+
+def _close(children, monitor, bag):
+    for label in ('plant', 'composed'):
+        if label in children.procs and children.procs[label].poll() is None:
+            children.stop(label)
+    monitor.spin(0.5)
+    assert children.stop('recorder') == 0, children.log('recorder')
+    return read_bag(bag)
+
+
+def _theta1(data, t0: float, t1: float = math.inf) -> np.ndarray:
+    truth = data.get('ground_truth/joint_states')
+    keep = (truth.t >= t0) & (truth.t <= t1)
+    return np.abs(truth.joint('position', 'pendulum_joint')[keep])
+
+
+def test_lifecycle_services_answer_as_the_cli_expects(children, monitor):
+    """GetState, GetAvailableTransitions, ChangeState; a bad transition refused, not a crash."""
+    events = []
+    sub = monitor.node.create_subscription(TransitionEvent, '/smc_controller/transition_event',
+                                           events.append, 10)
+    children.start('smc', 'smc_controller', '-p', 'autostart:=false')
+    children.wait_log('smc', 'smc:', monitor)
+
+    def state():
+        return monitor.call(GetState, '/smc_controller/get_state',
+                            GetState.Request()).current_state.label
+
+    def change(transition_id):
+        request = ChangeState.Request(transition=Transition(id=transition_id))
+        return monitor.call(ChangeState, '/smc_controller/change_state', request).success
+
+    assert state() == 'inactive'
+    labels = {t.transition.label for t in monitor.call(
+        GetAvailableTransitions, '/smc_controller/get_available_transitions',
+        GetAvailableTransitions.Request()).available_transitions}
+    assert {'activate', 'cleanup'} <= labels
+    assert change(Transition.TRANSITION_CLEANUP) and state() == 'unconfigured'
+    assert not change(Transition.TRANSITION_ACTIVATE)
+    children.wait_log('smc', "refused 'transition id 3': not available from 'unconfigured'",
+                      monitor)
+    assert children.procs['smc'].poll() is None and state() == 'unconfigured'
+    assert change(Transition.TRANSITION_CONFIGURE) and change(Transition.TRANSITION_ACTIVATE)
+    assert state() == 'active'
+    assert change(Transition.TRANSITION_DEACTIVATE) and state() == 'inactive'
+    primary = ('unconfigured', 'inactive', 'active')
+
+    def reached():
+        return [e.goal_state.label for e in events if e.goal_state.label in primary]
+    monitor.spin_until(lambda: len(reached()) >= 4, 10.0, 'the transition events')
+    assert reached()[-4:] == ['unconfigured', 'inactive', 'active', 'inactive']
+    monitor.node.destroy_subscription(sub)
+
+
+def _assert_clean_swaps(result, count):
+    assert len(result.switches) == count, result.switches
+    assert result.unanswered == [] and result.doubled == [], (result.unanswered[:10],
+                                                              result.doubled[:10])
+    assert [s.gap for s in result.switches] == [0] * count
+    jumps = [s.jump for s in result.switches]
+    assert all(s.jump <= s.natural + 1e-12 for s in result.switches), result.switches
+    order = [s.target for s in result.switches]
+    assert order == ['/smc_controller', '/rise_controller'] * (count // 2), order
+    return jumps
+
+
+def test_realtime_swap_five_times_without_a_gap_or_a_double_answer(children, monitor,
+                                                                   tmp_path):
+    """RISE -> SMC -> RISE five times with `iwip switch` at 1 kHz, from a settled loop."""
+    monitor.reset()
+    bag = _loop(children, tmp_path, plant=['-p', 'theta0:=0.05'])
+    _wait_sim(monitor, 3.0)
+    first = _sim_time(monitor)
+    for k in range(10):
+        _iwip('switch', '--to', 'smc' if k % 2 == 0 else 'rise')
+        _wait_sim(monitor, first + 2.0 * (k + 1), 60.0)
+    _wait_sim(monitor, _sim_time(monitor) + 0.5)
+    data = _close(children, monitor, bag)
+    result = answers(data, start=first - 0.5)
+    jumps = _assert_clean_swaps(result, 10)
+    assert result.switches[-1].t - result.switches[0].t < 22.0
+    assert _theta1(data, first).max() < UP
+    print(f'realtime: 10 switches, {result.samples} samples, max jump {max(jumps):.2e} N m')
+
+
+def _lockstep_swap(children, monitor, tmp_path, composed=False):
+    """RISE -> SMC at 3 s -> RISE at 10 s in lockstep; the plant holds sample 0 meanwhile."""
+    monitor.reset()
+    plant = ['-p', 'duration:=12.0', '-p', 'noise_std:=1e-4', '-p', 'seed:=7',
+             '-p', 'lockstep_timeout:=5.0', '-p', 'exit_when_done:=true',
+             '-p', 'ground_truth_subscribers:=3']
+    bag = _loop(children, tmp_path, mode='lockstep', plant=plant, composed=composed)
+    env = Children('.').env
+    first = subprocess.Popen([sys.executable, '-m', 'iwip_rise_ros', 'switch', '--to', 'smc',
+                              '--at', '3.0', '--timeout', '120'], env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for _ in range(600):
+        monitor.spin(0.1)
+        if monitor.call(GetState, '/smc_controller/get_state',
+                        GetState.Request()).current_state.label == 'active':
+            break
+    release = monitor.node.create_subscription(JointState, 'ground_truth/joint_states',
+                                               lambda msg: None, 10)   # the plant starts
+    assert first.wait(120) == 0, first.stdout.read()
+    # The second hand-over as `ros2 lifecycle set` does it (the CLI's start-up can take
+    # longer than lockstep needs for 7 s of sim time).
+    (res,) = monitor.set_params('rise_controller', [Parameter('handover_at', value=10.0)])
+    assert res.successful, res.reason
+    request = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE))
+    assert monitor.call(ChangeState, '/rise_controller/change_state', request).success
+    assert _sim_time(monitor) < 10.0, 'too late for the hand-over at 10 s'
+    label = 'composed' if composed else 'plant'
+    monitor.spin_until(lambda: children.procs[label].poll() is not None, 240.0, 'the end')
+    monitor.node.destroy_subscription(release)
+    return _close(children, monitor, bag)
+
+
+def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, monitor,
+                                                                    tmp_path):
+    """The same swap (at 3 s and 10 s, seed 7) gives the same torques, processes or composed."""
+    runs = []
+    for k, composed in enumerate((False, True)):
+        path = tmp_path / f'run{k}'
+        path.mkdir()
+        runs.append(_lockstep_swap(children, monitor, path, composed))
+        children.stop_all()
+        children.procs.clear()
+    for data in runs:
+        result = answers(data)
+        _assert_clean_swaps(result, 2)
+        assert [s.t for s in result.switches] == [3.0, 10.0]
+        state = data.get('controller_state')
+        for s in result.switches:       # the first torque is the applied one, exactly
+            new = state[s.target]
+            k = int(np.flatnonzero(np.isclose(new.t, s.t))[0])
+            assert new.signal('torque')[k] == new.signal('applied')[k]
+    efforts = []
+    for data in runs:
+        js = data.get('joint_states')
+        _, first = np.unique(js.t, return_index=True)     # sample 0 is repeated until answered
+        efforts.append(js.joint('effort', 'wheel_joint')[first])
+    assert len(efforts[0]) == 12001
+    for other in efforts[1:]:
+        np.testing.assert_array_equal(efforts[0], other)
+
+
+def test_realtime_failover_after_sigkill_of_the_active_controller(children, monitor,
+                                                                  tmp_path):
+    """SMC standby with failover:=true takes over a SIGKILLed RISE within a few periods."""
+    import signal
+    monitor.reset()
+    bag = _loop(children, tmp_path, plant=['-p', 'theta0:=0.05'],
+                standby_args=['-p', 'failover:=true'])
+    _wait_sim(monitor, 3.0)
+    killed_at = _sim_time(monitor)
+    children.stop('rise', signal.SIGKILL)
+    _wait_sim(monitor, killed_at + 10.5, 60.0)
+    data = _close(children, monitor, bag)
+    result = answers(data, start=killed_at - 1.0)
+    takeover = [s for s in result.switches if s.target == '/smc_controller']
+    assert takeover, result.switches
+    last = takeover[-1]
+    assert last.gap <= FAILOVER_PERIODS, last
+    assert all(t < last.t for t in result.unanswered), 'samples unanswered after the takeover'
+    assert _theta1(data, last.t, last.t + 10.0).max() < UP
+    assert 'failing over' in children.log('smc')
+    print(f'failover: gap {last.gap} periods, jump {last.jump:.2e} N m')
+
+
+def test_two_active_controllers_are_resolved_within_a_few_periods(children, monitor,
+                                                                  tmp_path):
+    """A second controller started active by mistake: one answers again within a few periods."""
+    monitor.reset()
+    bag = _loop(children, tmp_path, plant=['-p', 'theta0:=0.05'], standby=None)
+    _wait_sim(monitor, 2.0)
+    started = _sim_time(monitor)
+    children.start('smc', 'smc_controller', *SIM)      # autostart: active at once
+    children.wait_log('smc', 'smc:', monitor)
+    _wait_sim(monitor, _sim_time(monitor) + 2.0, 60.0)
+    data = _close(children, monitor, bag)
+    result = answers(data, start=started)
+    assert len(result.switches) <= 1, result.switches     # never alternating
+    assert len(result.doubled) <= CONFLICT_PERIODS, result.doubled
+    if result.doubled:
+        assert result.doubled[-1] - result.doubled[0] <= CONFLICT_PERIODS * 1e-3
+    assert result.unanswered == []
+    assert _theta1(data, started).max() < UP
+
+
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_live_ks_change_is_bumpless_and_a_fatal_ks_is_refused(children, monitor, tmp_path,
+                                                              mode):
+    """ks 100.0 set live keeps |theta1| < 1e-2 with no torque step; ks 0.0 and 10.0 refused."""
+    monitor.reset()
+    plant = ['-p', 'theta0:=0.05']
+    if mode == 'lockstep':
+        plant += ['-p', 'duration:=8.0']
+    bag = _loop(children, tmp_path, mode=mode, plant=plant, standby=None)
+    _wait_sim(monitor, 3.0)
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=0.0)])
+    assert not res.successful and 'ks' in res.reason, res.reason
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=10.0)])
+    assert not res.successful and 'cannot survive' in res.reason, res.reason
+    changed_at = _sim_time(monitor)
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=100.0)])
+    assert res.successful, res.reason
+    assert monitor.get_params('rise_controller', ['ks']) == {'ks': 100.0}
+    if mode == 'lockstep':
+        monitor.spin_until(lambda: children.procs['plant'].poll() is not None, 120.0, 'end')
+    else:
+        _wait_sim(monitor, changed_at + 3.0, 60.0)
+    data = _close(children, monitor, bag)
+    state = data.get('controller_state')['/rise_controller']
+    torque = state.signal('torque')
+    window = (state.t >= changed_at - 1.0)
+    steps = np.abs(np.diff(torque[window]))
+    assert steps.max() <= JUMP, steps.max()
+    assert _theta1(data, changed_at - 1.0).max() < UP
