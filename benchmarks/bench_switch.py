@@ -20,13 +20,11 @@ import sys
 import tempfile
 import time
 
+from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.switches import answers
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from iwip_rise_ros.recording.bags import read_bag  # noqa: E402
-from iwip_rise_ros.recording.switches import answers  # noqa: E402
 
 SIM = ['-p', 'use_sim_time:=true']
 

@@ -147,7 +147,7 @@ def test_hold_makes_the_next_rise_torque_equal_the_held_one_and_continues_smooth
 
 
 def test_live_gain_change_is_continuous_and_keeps_the_loop_up():
-    """ks 125 -> 100 (issue 13) and alpha1 15.3 -> 30 on a settled loop: no torque step."""
+    """Changing ks 125 -> 100 (issue 13) and alpha1 15.3 -> 30 on a settled loop: no torque step."""
     for change in ({'ks': 100.0}, {'alpha1': 30.0}, {'torque_scale': 0.02}):
         def apply(ctrl, change=change):
             ctrl.set_gains(RiseGains(**{**RiseGains().__dict__, **change}))
@@ -160,7 +160,7 @@ def test_live_gain_change_is_continuous_and_keeps_the_loop_up():
 
 
 def test_without_hold_a_gain_change_on_a_fresh_controller_needs_none():
-    """set_gains before the first step holds nothing (the paper's start stays as it was)."""
+    """A set_gains before the first step holds nothing (the paper's start stays as it was)."""
     a, b = RiseController(RiseGains()), RiseController(RiseGains(ks=60.0))
     a.set_gains(RiseGains(ks=60.0))
     assert a.step((0.2, 0.0, 0.0), 1e-3) == b.step((0.2, 0.0, 0.0), 1e-3)

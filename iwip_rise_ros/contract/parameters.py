@@ -279,8 +279,9 @@ CONTROLLER_LIFECYCLE = (
     Spec('autostart', True, 'configure and activate at start (the node balances alone); '
          'false: configure and stay inactive, a standby that tracks the loop.',
          read_only=True),
-    Spec('failover', False, 'while inactive, activate when no effort has appeared for '
-         'failover_timeout (a standby taking over from a crashed controller).'),
+    Spec('failover', False, 'while inactive, once efforts have been seen, activate when no '
+         'effort has appeared for failover_timeout (a standby taking over from a crashed '
+         'controller).'),
     Spec('failover_timeout', 0.003, "no-effort time that triggers the failover [s, node's "
          'clock: sim time with use_sim_time].', 1e-4, 3600.0),
     Spec('handover_at', 0.0, 'on activation while another controller is active: answer '

@@ -58,17 +58,17 @@ the controller's clock is dropped and not answered: the controller stops command
 
 Hand-over (arbitration by the controllers; every sample answered by exactly one):
 
-1. A controller activated while another one answers (``ros2 lifecycle set
-   /smc_controller activate``, or ``iwip switch --to smc``, which calls just that and
-   waits for the other one to report inactive) does not answer at once: at its next
-   sample k it claims ``since = k + HANDOVER_LEAD`` periods and announces it in its
-   ``controller_state``; it answers from ``since`` on, its first torque equal to the torque the
-   sample reports applied (bumpless). The torque jump at a switch (first torque of the new
-   controller minus last of the old) is then the change of the applied torque over the
-   plant's delay, no larger than the old controller's own sample-to-sample change: with
-   one period of delay (realtime) it is 0; in lockstep the plant pairs efforts with
-   samples by order and may lag one more, so it is one sample's change. With ``handover_at`` later than k (``iwip switch --at``), the
-   claim is that stamp, whoever answers meanwhile: a deterministic hand-over.
+1. A controller activated while another one answers (``ros2 lifecycle set /smc_controller
+   activate``, or ``iwip switch --to smc``, which calls just that and waits for the other
+   one to report inactive) does not answer at once: at its next sample k it claims ``since =
+   k + HANDOVER_LEAD`` periods and announces it in its ``controller_state``; it answers from
+   ``since`` on, its first torque equal to the torque the sample reports applied (bumpless).
+   The torque jump at a switch (first torque of the new controller minus last of the old) is
+   then the change of the applied torque over the plant's delay, no larger than the old
+   controller's own sample-to-sample change: with one period of delay (realtime) it is 0; in
+   lockstep the plant pairs efforts with samples by order and may lag one more, so it is one
+   sample's change. With ``handover_at`` later than k (``iwip switch --at``), the claim is
+   that stamp, whoever answers meanwhile: a deterministic hand-over.
 2. The controller answering sees the newer claim and answers the samples before
    ``since`` only; at ``since`` it publishes no effort and deactivates itself. The lead
    (20 ms at 1 kHz) covers the state message's delivery; in lockstep the plant waits, so
@@ -81,10 +81,13 @@ Hand-over (arbitration by the controllers; every sample answered by exactly one)
    A controller activated with no other claim in sight (no ``controller_state`` with a
    claim within PEER_WINDOW periods) answers at once, holding the applied torque; at stamp 0
    (a loop's start) it starts as the paper does (v_f = 0, e2(0) taken).
-4. Failover: an inactive controller with ``failover:=true`` activates itself when no
-   ``effort`` has arrived for ``failover_timeout`` (its clock; default 3 ms) and answers
+4. Failover: an inactive controller with ``failover:=true``, once it has seen efforts
+   flowing, activates itself when no ``effort`` has arrived for ``failover_timeout`` (its
+   clock; default 3 ms) and answers
    from that same sample (no lead): a SIGKILLed active controller costs
-   failover_timeout plus the standby's reaction, about 3-5 periods at 1 kHz.
+   failover_timeout plus the standby's reaction, about 3-5 periods at 1 kHz. On a loaded
+   machine a stall of the active controller longer than failover_timeout also triggers
+   it; rule 3 then leaves the standby in charge (bumpless), never both.
 
 Time: the plant is the clock source and ignores ``use_sim_time`` for its own timers
 (steady wall clock); the other nodes take dt from the stamps and should run with

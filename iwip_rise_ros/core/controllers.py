@@ -9,13 +9,13 @@ torque in N m, where ``estimate`` is ``(theta1, theta1_dot, wheel_speed)``. Non-
 input, non-positive ``dt`` and out-of-range gains raise ``ValueError``; no torque is
 produced from them.
 
-Bumpless transfer, one mechanism for three cases: ``hold(torque)`` makes the next step
-start from ``torque``. RISE re-initialises its integral v_f and the e2(0) term of eq. 47 at
-that step so that its output equals ``torque`` exactly, and integrates on from there; SMC,
-which has no integral state, blends linearly from ``torque`` to its law over
-``blend_time`` (0: no blend, the law at once). A controller taking over a running loop holds the torque last applied;
-an inactive (standby) controller holds it at every sample, so its state follows the loop;
-``set_gains`` on a running controller holds its own last torque, so a live gain change
+Bumpless transfer, one mechanism for three cases: ``hold(torque)`` makes the next step start
+from ``torque``. RISE re-initialises its integral v_f and the e2(0) term of eq. 47 at that
+step so that its output equals ``torque`` exactly, and integrates on from there; SMC, which
+has no integral state, blends linearly from ``torque`` to its law over ``blend_time`` (0: no
+blend, the law at once). A controller taking over a running loop holds the torque last
+applied; an inactive (standby) controller holds it at every sample, so its state follows the
+loop; ``set_gains`` on a running controller holds its own last torque, so a live gain change
 never steps the torque.
 """
 from dataclasses import dataclass, fields
@@ -78,10 +78,11 @@ class OuterLoopController:
     """
     What RISE and SMC share: gains, nominal model, the outer loop, bumpless hold.
 
-    Subclasses set ``GAINS`` (their gains dataclass) and implement ``_clear()`` (forget
-    the internal state) and ``_law(theta1, e1, e1_dot, ref, dt, hold)`` returning
-    ``(raw torque, signals)``; ``hold`` is the torque to start from, or None. ``last`` holds the signals of the last step (the controller state): e1,
-    theta1d, z1, the law's own signals, raw_torque, torque and saturated.
+    Subclasses set ``GAINS`` (their gains dataclass) and implement ``_clear()`` (forget the
+    internal state) and ``_law(theta1, e1, e1_dot, ref, dt, hold)`` returning ``(raw torque,
+    signals)``; ``hold`` is the torque to start from, or None. ``last`` holds the signals of
+    the last step (the controller state): e1, theta1d, z1, the law's own signals,
+    raw_torque, torque and saturated.
     """
 
     GAINS = None

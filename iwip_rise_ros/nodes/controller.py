@@ -164,7 +164,7 @@ class ControllerNode(LifecycleNode):
         self.controller.set_gains(gains)
 
     def _restart(self):
-        """The source restarted: start the law afresh and place the claim again."""
+        """Start the law afresh and place the claim again: the source restarted."""
         self.controller.reset()
         if self.active:
             self.since, self.take_over = None, True
@@ -183,7 +183,7 @@ class ControllerNode(LifecycleNode):
                             None if math.isnan(since) else int(round(since * 1e9)))
 
     def _current_peers(self, ns: int, period_ns: int):
-        """Peers whose last state is within PEER_WINDOW periods of sample ``ns``."""
+        """Return the peers whose last state is within PEER_WINDOW periods of sample ``ns``."""
         return {name: peer for name, peer in self.peers.items()
                 if peer[0] >= ns - PEER_WINDOW * period_ns}
 
@@ -201,7 +201,7 @@ class ControllerNode(LifecycleNode):
         if now <= 0:
             return False
         if self.last_effort is None:
-            self.last_effort = now          # counting starts with the first sample seen
+            return False                    # armed once efforts have been flowing
         return (now - self.last_effort) * 1e-9 > self.settings['failover_timeout']
 
     # --- the sample -----------------------------------------------------------------------

@@ -20,6 +20,7 @@ import time
 from .config_files import (gain_parameters, levant_parameters, ros_parameters,
                            scenario_parameters)
 from .summary import format_table, json_ready
+from ..contract.topics import DIAGNOSTICS
 from ..core.differentiators import ESTIMATORS
 from ..core.presets import levant_preset
 from ..core.scenarios import scenario, SCENARIOS
@@ -162,6 +163,17 @@ class Monitor:
         self.node.create_subscription(
             Clock, '/clock', self._on_clock,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.diagnostics = {}          # node -> the last status it published
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS.name,
+                                      self._on_diagnostics, DIAGNOSTICS.depth)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            self.diagnostics[status.name] = {
+                'level': int.from_bytes(status.level, 'little')
+                if isinstance(status.level, bytes) else int(status.level),
+                'message': status.message, 'values': {v.key: v.value for v in status.values}}
 
     def _on_fallen(self, msg):
         self.fell = self.fell or bool(msg.data)
@@ -277,11 +289,22 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
     data = read_bag(out / 'bag')
     summary = run_summary(ground_truth_columns(data), bag_metrics(data), monitor.fell, kind,
                           estimator, scen.duration, preset_.period)
-    summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts)
+    summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts,
+                   diagnostics=monitor.diagnostics)
     (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
     from ..recording.figures import write_figures
     write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])
     return summary
+
+
+def format_diagnostics(diagnostics: dict) -> str:
+    """Format the last /diagnostics status of each node, one line a node."""
+    lines = ['last diagnostics:' if diagnostics else 'last diagnostics: none received']
+    keep = ('sample rate [1/s]', 'dropped', 'age of last input [s]', 'watchdog', 'fallen')
+    for name, status in sorted(diagnostics.items()):
+        values = ', '.join(f'{k} {status["values"][k]}' for k in keep if k in status['values'])
+        lines.append(f'  {name}: {status["message"]}; {values}')
+    return '\n'.join(lines)
 
 
 def _terminate(signum, frame):
@@ -304,6 +327,7 @@ def run(args) -> int:
         print(json.dumps(json_ready(summary)))
     else:
         print(format_table(summary))
+        print(format_diagnostics(summary['diagnostics']))
         print(f'written: {out}/bag, {out}/metrics.json, {out}/figures/')
     if summary['fell']:
         print('iwip experiment: the pendulum fell', file=sys.stderr)

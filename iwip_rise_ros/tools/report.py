@@ -111,7 +111,7 @@ def build_report(paths, window=None, baseline=None) -> dict:
 
 
 def _switches(bag) -> dict:
-    """Switches (gap, torque jump) and metrics per segment between them (switches.answers)."""
+    """Return the switches (gap, torque jump) and the metrics of each segment between them."""
     result = answers(bag)
     return {
         'samples': result.samples, 'unanswered': len(result.unanswered),
@@ -124,7 +124,7 @@ def _switches(bag) -> dict:
 
 
 def format_switches(report: dict) -> str:
-    """The switches of each run and the theta1 indices of each segment, as text."""
+    """Format the switches of each run and the theta1 indices of each segment."""
     lines = []
     for run in report['runs']:
         sw = run.get('switches')

@@ -67,6 +67,11 @@ class _Caller:
         finally:
             self.node.destroy_client(client)
 
+    def in_graph(self, node: str) -> bool:
+        """Whether ``node`` (a fully qualified name) is in the discovered graph."""
+        return node in {(ns.rstrip('/') + '/' + name) for name, ns in
+                        self.node.get_node_names_and_namespaces()}
+
     def state(self, node: str, timeout: float = None) -> str:
         return self.call(GetState, f'{node}/get_state', GetState.Request(),
                          timeout).current_state.label
@@ -110,7 +115,8 @@ def run(args) -> int:
             states = {}
             for other in others:
                 try:
-                    states[other] = caller.state(other, timeout=2.0)
+                    states[other] = caller.state(other, None if caller.in_graph(other)
+                                                 else 2.0)
                 except Absent:
                     states[other] = 'absent'
             others = [n for n in others if states[n] != 'absent']
