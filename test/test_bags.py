@@ -33,7 +33,7 @@ def test_round_trip(tmp_path, run, storage):
     data = bags.read_bag(bags.write_run_bag(tmp_path / 'bag', run.columns, storage))
     n = len(run.columns['t'])
     assert data.storage == storage
-    assert data.counts == {topic: n for topic in bags.DEFAULT_TOPICS}
+    assert data.counts == {topic: n for topic in bags.RUN_TOPICS}
     cols = bags.ground_truth_columns(data)
     for name in ('theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'torque'):
         np.testing.assert_array_equal(cols[name], run.columns[name])
@@ -181,7 +181,7 @@ def test_reads_ros2_bag_record_layout(tmp_path, source, run, storage):
     bag = ros2_style_bag(source, tmp_path / 'rosbag2_2026_12_13-09_00_00', storage)
     data = bags.read_bag(bag)
     assert data.storage == storage
-    assert data.counts == {topic: len(run.columns['t']) for topic in bags.DEFAULT_TOPICS}
+    assert data.counts == {topic: len(run.columns['t']) for topic in bags.RUN_TOPICS}
     assert_same_metrics(bags.bag_metrics(data), run.metrics())
     reader = Reader(bag)
     reader.open()

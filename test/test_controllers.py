@@ -147,7 +147,7 @@ def test_hold_makes_the_next_rise_torque_equal_the_held_one_and_continues_smooth
 
 
 def test_live_gain_change_is_continuous_and_keeps_the_loop_up():
-    """Changing ks 125 -> 100 (issue 13) and alpha1 15.3 -> 30 on a settled loop: no torque step."""
+    """Changing ks 125 -> 100 (issue 13), alpha1 or torque_scale on a settled loop: no step."""
     for change in ({'ks': 100.0}, {'alpha1': 30.0}, {'torque_scale': 0.02}):
         def apply(ctrl, change=change):
             ctrl.set_gains(RiseGains(**{**RiseGains().__dict__, **change}))

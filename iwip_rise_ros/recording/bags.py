@@ -28,6 +28,9 @@ JOINT_STATE = JOINT_STATES.msg_type
 FLOAT64 = EFFORT.msg_type
 TRANSITION_EVENT = 'lifecycle_msgs/msg/TransitionEvent'
 DEFAULT_TOPICS = {topic.name: topic.msg_type for topic in RECORDED}
+# What an offline run has (write_run_bag): the data topics, no controller state or events.
+RUN_TOPICS = {name: msgtype for name, msgtype in DEFAULT_TOPICS.items()
+              if msgtype in (JOINT_STATE, FLOAT64) and name != CONTROLLER_STATE.name}
 STORAGES = ('mcap', 'sqlite3')
 
 
@@ -334,7 +337,7 @@ def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000)
     writer = open_writer(path, storage)
     try:
         conns = {topic: add_topic(writer, '/' + topic, msgtype, [qos(depth)], store)
-                 for topic, msgtype in DEFAULT_TOPICS.items()}
+                 for topic, msgtype in RUN_TOPICS.items()}
         for k, t in enumerate(c['t']):
             ns = int(round(float(t) * 1e9))
             stamp = header(stamp=time_(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
