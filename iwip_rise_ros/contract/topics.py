@@ -73,21 +73,23 @@ Hand-over (arbitration by the controllers; every sample answered by exactly one)
    ``since`` only; at ``since`` it publishes no effort and deactivates itself. The lead
    (20 ms at 1 kHz) covers the state message's delivery; in lockstep the plant waits, so
    the hand-over is exact and, with ``handover_at``, deterministic.
-3. Conflicts: whenever two controllers answer the same sample (a claim seen late, a
-   crashed controller restarted with autostart, a second one started by mistake), the
-   newest claim wins ((since, node name) compared; the older one deactivates on the
-   first sample at which it sees the other's state, typically 1-2 periods). Torques are
-   never averaged: the plant applies the latest effort; one controller always stops.
-   A controller activated with no other claim in sight (no ``controller_state`` with a
-   claim within PEER_WINDOW periods) answers at once, holding the applied torque; at stamp 0
-   (a loop's start) it starts as the paper does (v_f = 0, e2(0) taken).
+3. Conflicts: whenever two controllers answer the same sample (a claim seen late, a crashed
+   controller restarted with autostart, a second one started by mistake), the newest claim
+   wins ((since, node name) compared; the older one deactivates on the first sample at which
+   it sees the other's state marked answered, typically 1-2 periods; a claim not ahead of
+   the sample where it was first seen is honoured only once its owner answers, so a claimer
+   that stalls cannot open a gap). Torques are never averaged: the plant applies the latest
+   effort; one controller always stops. A controller activated with no other claim in sight
+   (no ``controller_state`` with a claim within PEER_WINDOW periods) answers at once,
+   holding the applied torque; at stamp 0 (a loop's start) it starts as the paper does (v_f
+   = 0, e2(0) taken).
 4. Failover: an inactive controller with ``failover:=true``, once it has seen efforts
-   flowing, activates itself when no ``effort`` has arrived for ``failover_timeout`` (its
-   clock; default 3 ms) and answers
-   from that same sample (no lead): a SIGKILLed active controller costs
-   failover_timeout plus the standby's reaction, about 3-5 periods at 1 kHz. On a loaded
-   machine a stall of the active controller longer than failover_timeout also triggers
-   it; rule 3 then leaves the standby in charge (bumpless), never both.
+   flowing (FAILOVER_ARMING of them, past the start-up jitter), activates itself when no
+   ``effort`` has arrived for ``failover_timeout`` (its clock; default 3 ms) and answers
+   from that same sample (no lead): a SIGKILLed active controller costs failover_timeout
+   plus the standby's reaction, about 3-5 periods at 1 kHz. On a loaded machine a stall of
+   the active controller longer than failover_timeout also triggers it; rule 3 then leaves
+   the standby in charge (bumpless), never both.
 
 Time: the plant is the clock source and ignores ``use_sim_time`` for its own timers
 (steady wall clock); the other nodes take dt from the stamps and should run with

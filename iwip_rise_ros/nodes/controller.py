@@ -27,6 +27,7 @@ from ..core.controllers import (rise_survival_problem, RiseController, RiseGains
 from ..core.model import LumpedParams
 
 KINDS = {'rise': (RiseGains, RiseController), 'smc': (SmcGains, SmcController)}
+FAILOVER_ARMING = 200     # efforts seen before a standby may fail over (start-up jitter)
 SIGNALS = {'rise': ('e2', 'vf'), 'smc': ('s', 'blend')}
 LABELS = {kind: ('theta1d', 'e1', *(('v_f' if s == 'vf' else s) for s in signals),
                  'raw_torque', 'torque', 'saturated', 'applied', 'active', 'since')
@@ -66,8 +67,9 @@ class ControllerNode(LifecycleNode):
         self.since = None            # claim: the first sample stamp answered [ns]
         self.take_over = False       # the next answered sample holds the applied torque
         self.failing_over = False
-        self.peers = {}              # frame_id -> (stamp ns, answered, since ns or None)
+        self.peers = {}              # frame_id -> (stamp, answered, since or None, seen) [ns]
         self.last_effort = None      # node clock [ns] of the last effort seen
+        self.efforts_seen = 0
         self.input = None
         self._subs, self._pubs = [], []
         self.watchdog = 'no input yet'
@@ -114,7 +116,7 @@ class ControllerNode(LifecycleNode):
             self.create_subscription(JointState, CONTROLLER_STATE.name, self._on_peer,
                                      SUBSCRIPTION_DEPTH)]
         self.controller.reset()
-        self.peers, self.last_effort = {}, None
+        self.peers, self.last_effort, self.efforts_seen = {}, None, 0
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
@@ -172,15 +174,20 @@ class ControllerNode(LifecycleNode):
     def _on_effort(self, msg: Float64):
         if math.isfinite(msg.data):
             self.last_effort = self.get_clock().now().nanoseconds
+            self.efforts_seen += 1
 
     def _on_peer(self, msg: JointState):
         name = msg.header.frame_id
         if name == self.get_fully_qualified_name() or 'since' not in msg.name:
             return
         values = dict(zip(msg.name, msg.position))
-        since = values['since']
-        self.peers[name] = (stamp_ns(msg.header.stamp), values.get('active', 0.0) > 0.5,
-                            None if math.isnan(since) else int(round(since * 1e9)))
+        since = None if math.isnan(values['since']) else int(round(values['since'] * 1e9))
+        stamp = stamp_ns(msg.header.stamp)
+        old = self.peers.get(name)
+        # The stamp at which this claim was first seen: a claim ahead of it is a planned
+        # hand-over; one not ahead of it is honoured once the peer answers (contract).
+        seen = old[3] if old is not None and old[2] == since else stamp
+        self.peers[name] = (stamp, values.get('active', 0.0) > 0.5, since, seen)
 
     def _current_peers(self, ns: int, period_ns: int):
         """Return the peers whose last state is within PEER_WINDOW periods of sample ``ns``."""
@@ -200,7 +207,7 @@ class ControllerNode(LifecycleNode):
         now = self.get_clock().now().nanoseconds
         if now <= 0:
             return False
-        if self.last_effort is None:
+        if self.efforts_seen < FAILOVER_ARMING:
             return False                    # armed once efforts have been flowing
         return (now - self.last_effort) * 1e-9 > self.settings['failover_timeout']
 
@@ -212,7 +219,7 @@ class ControllerNode(LifecycleNode):
         at = int(round(self.settings['handover_at'] * 1e9))
         if at > ns and not self.failing_over:
             self.since = at
-        elif self.failing_over or all(since is None for _, _, since in peers.values()):
+        elif self.failing_over or all(peer[2] is None for peer in peers.values()):
             self.since = ns
             return
         else:
@@ -222,8 +229,9 @@ class ControllerNode(LifecycleNode):
     def _yield_to(self, ns: int, period_ns: int):
         """Return the peer with a newer claim reached at sample ``ns``, else None."""
         mine = (self.since, self.get_fully_qualified_name())
-        for name, (_, _, since) in self._current_peers(ns, period_ns).items():
-            if since is not None and since <= ns and (since, name) > mine:
+        for name, (_, answered, since, seen) in self._current_peers(ns, period_ns).items():
+            if since is not None and since <= ns and (since, name) > mine \
+                    and (since > seen or answered):
                 return name
         return None
 
