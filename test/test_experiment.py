@@ -31,7 +31,10 @@ def test_recorded_run_is_upright_and_complete(tmp_path, mode):
     for topic in ('estimated_joint_states', 'effort'):
         assert counts[topic] >= 7000, counts
     assert sorted(p.name for p in (out / 'figures').glob('*.png')) == [
-        'states.png', 'theta1.png', 'torque.png', 'wheel_speed.png']
+        'controller_state.png', 'states.png', 'theta1.png', 'torque.png', 'wheel_speed.png']
+    nodes = {name.rsplit('/', 1)[-1] for name in summary['diagnostics']}
+    assert {'plant', 'levant_differentiator', 'rise_controller'} <= nodes, nodes
+    assert summary['diagnostics']['/rise_controller']['values']['lifecycle state'] == 'active'
     assert (out / 'bag' / 'metadata.yaml').is_file()
     report = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'report', str(out / 'bag'),
                              '--json'], capture_output=True, text=True, timeout=120)

@@ -142,8 +142,9 @@ RISE_GAINS = Table('rise gains', (
          'without a disturbance bound it gives no fixed floor (our simulations: beta = 0 '
          'still settles the nominal loop).', 0.0, 1e6),
     Spec('ks', 125.0, "ks of u = (ks+1)(e2 - e2(0)) + v_f (eq. 47); > 0 (paper's stability "
-         'condition). The node also refuses a set the nominal loop cannot survive (our '
-         'simulations, 0.2 rad, Levant, 1 kHz, default gains: ks <= 30 falls or never '
+         'condition). The node refuses a live change to a set the nominal loop cannot '
+         'survive (and warns at start-up; our simulations, 0.2 rad, Levant, 1 kHz, default '
+         'gains: ks <= 30 falls or never '
          'settles, 60 settles, 10000 saturates): torque_scale (ks+1) alpha1 >= 2 m0 g and '
          'torque_scale (ks+1) / rate <= I0. A live change is bumpless (v_f and e2(0) '
          're-initialised so that the torque is continuous).', 1e-6, 1e6),

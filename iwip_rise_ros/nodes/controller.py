@@ -48,16 +48,23 @@ class ControllerNode(LifecycleNode):
         gains_cls, controller_cls = KINDS[kind]
         gain_names = list(GAINS[kind].specs)
 
+        started = []
+
         def build(v):
             gains = gains_cls(**{n: v[n] for n in gain_names})
-            if kind == 'rise':
-                problem = rise_survival_problem(gains, _model(v), 1.0 / v['rate'])
-                if problem:
-                    raise ValueError(f'ks {gains.ks:g}, alpha1 {gains.alpha1:g}, '
-                                     f'torque_scale {gains.torque_scale:g} refused: {problem}')
+            problem = rise_survival_problem(gains, _model(v), 1.0 / v['rate']) \
+                if kind == 'rise' else None
+            if problem:
+                text = (f'ks {gains.ks:g}, alpha1 {gains.alpha1:g}, torque_scale '
+                        f'{gains.torque_scale:g}: {problem}')
+                if started:             # a live change: refused
+                    raise ValueError(f'refused: {text}')
+                # At start-up (a preset kept to show a fall, e.g. table5-theta0): warn.
+                self.get_logger().warning(text)
             return gains, dict(v)
 
         self.params = ParameterTable(self, CONTROLLER_TABLES[kind], build, self._apply)
+        started.append(True)
         v = self.params.values
         gains, self.settings = self.params.current
         self.controller = controller_cls(gains, _model(v))
