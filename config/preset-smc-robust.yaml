@@ -9,3 +9,4 @@ smc_controller:
     boundary_layer: 7.8998
     equivalent_control: true
     torque_limit: 5.0
+    blend_time: 0.02

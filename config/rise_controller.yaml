@@ -27,3 +27,7 @@ rise_controller:
     handback_tolerance: 0.01
     realtime_priority: 0
     cpu: -1
+    autostart: true
+    failover: false
+    failover_timeout: 0.003
+    handover_at: 0.0

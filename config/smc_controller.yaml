@@ -7,6 +7,7 @@ smc_controller:
     boundary_layer: 0.2
     equivalent_control: true
     torque_limit: 5.0
+    blend_time: 0.02
     model_I0: 0.044761929920000006
     model_m0: 0.23170568000000002
     model_i2: 0.0004176
@@ -24,3 +25,7 @@ smc_controller:
     handback_tolerance: 0.01
     realtime_priority: 0
     cpu: -1
+    autostart: true
+    failover: false
+    failover_timeout: 0.003
+    handover_at: 0.0

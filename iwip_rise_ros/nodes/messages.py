@@ -214,9 +214,10 @@ class SampleInput:
         self._count(True)
         self.drops.drop(self.topic, reason)
 
-    def seen(self, ns: int):
-        """Record sample ``ns`` as accepted without an answer of this input."""
+    def skip(self, ns: int):
+        """Take sample ``ns`` as handled without an answer on this input; repeats get none."""
         self.gate.accept(ns)
+        self.last_out = None
 
     def answer(self, ns: int, out):
         """Publish the answer to sample ``ns`` and remember it for repeats."""

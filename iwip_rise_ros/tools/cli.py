@@ -27,6 +27,7 @@ COMMANDS = {
     'topic': ('iwip_rise_ros.tools.graph:topic', 'list/echo/hz/info of topics'),
     'bag': ('iwip_rise_ros.tools.bag', 'info and play of rosbag2 bags'),
     'replay': ('iwip_rise_ros.tools.replay', 'offline re-run of differentiator + controller'),
+    'switch': ('iwip_rise_ros.tools.switch', 'move the active role to another controller'),
 }
 
 
