@@ -26,8 +26,9 @@ def test_error_indices_of_a_hand_made_series():
 
 
 def test_error_indices_of_one_sample_and_of_none():
-    """One sample spans no time (ISE = IAE = 0, RMSE = |e|); no sample gives NaN."""
-    assert error_indices([3.0], [-0.5]) == {'ise': 0.0, 'iae': 0.0, 'rmse': 0.5}
+    """One sample spans no time: no integral (NaN, not a perfect 0), RMSE = |e|; none: NaN."""
+    one = error_indices([3.0], [-0.5])
+    assert math.isnan(one['ise']) and math.isnan(one['iae']) and one['rmse'] == 0.5
     assert all(math.isnan(v) for v in error_indices([], []).values())
 
 
