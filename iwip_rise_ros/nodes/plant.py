@@ -95,13 +95,15 @@ class PlantNode(Node):
 
     def _report(self):
         """Diagnostics: mode, fallen, missed periods, lockstep timeouts, watchdog."""
-        stale = self.started and self.torque_k is not None and self._command() == 0.0 \
-            and self.torque != 0.0
+        shake = self.handshake
+        stale = shake.started and shake.torque_k is not None and shake.torque != 0.0 and \
+            shake.command(shake.k, self.period, self.timeouts['command']) == 0.0
         fallen = self.plant.fallen
         level = 'error' if fallen else 'warn' if stale else 'ok'
         mode = 'lockstep' if self.lockstep else 'realtime'
-        return level, f'{mode}, k = {self.k}{", fallen" if fallen else ""}', {
-            'fallen': str(fallen), 'missed periods': str(self.missed),
+        missed = self.timing.missed if self.timing is not None else 0
+        return level, f'{mode}, k = {shake.k}{", fallen" if fallen else ""}', {
+            'fallen': str(fallen), 'missed periods': str(missed),
             'lockstep timeouts': str(self.timeouts_hit),
             'watchdog': 'stale effort: zero torque' if stale else 'ok'}
 
