@@ -10,3 +10,5 @@ smc_controller:
     equivalent_control: true
     torque_limit: 5.0
     blend_time: 0.02
+    max_torque: 10.0
+    max_wheel_speed: 11970.0

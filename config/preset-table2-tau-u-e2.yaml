@@ -11,3 +11,5 @@ rise_controller:
     use_initial_e2: true
     torque_limit: 1000.0
     anti_windup: false
+    max_torque: 2000.0
+    max_wheel_speed: 2394640.0

@@ -12,3 +12,5 @@ rise_controller:
     use_initial_e2: true
     torque_limit: 5.0
     anti_windup: false
+    max_torque: 10.0
+    max_wheel_speed: 11970.0

@@ -11,3 +11,5 @@ rise_controller:
     use_initial_e2: true
     torque_limit: 2.0
     anti_windup: false
+    max_torque: 4.0
+    max_wheel_speed: 4790.0

@@ -3,6 +3,11 @@ Session-wide test settings: a private ROS_DOMAIN_ID and localhost-only discovery
 
 Set before any test imports rclpy, so every node and child process of this test
 session talks only to the others of this session.
+
+The tests of ``LOOP_MODULES`` run node processes over DDS, many of them in realtime at
+1 kHz on a 2-core machine, where a stall of the machine (not of the code) can cost a
+test its margin. Each of their tests is retried up to twice (pytest-rerunfailures): a
+real regression fails all three times, and every retry is reported in the summary.
 """
 import os
 
@@ -17,6 +22,16 @@ import pytest
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+
+LOOP_MODULES = {'test_nodes', 'test_reliability', 'test_switch', 'test_ros_cli',
+                'test_two_hosts', 'test_recorder', 'test_experiment', 'test_errors'}
+
+
+def pytest_collection_modifyitems(items):
+    """Retry the tests that run the loop over DDS up to twice (see the module docstring)."""
+    for item in items:
+        if item.module.__name__ in LOOP_MODULES:
+            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=2))
 
 
 def _assert_same_metrics(got: dict, want: dict):

@@ -217,6 +217,13 @@ PLAUSIBILITY = (
          'the 5 N m torque limit; efforts in between are clamped by the plant).', 1e-6, 1e5),
 )
 
+
+def plausibility_for(torque_limit: float) -> dict:
+    """Return max_torque and max_wheel_speed for an actuator limit other than 5 N m."""
+    return {'max_torque': 2.0 * torque_limit,
+            'max_wheel_speed': float(round(torque_limit / _P['i2'], -1))}
+
+
 STAMP_RULES = (
     Spec('future_tolerance', 1.0, 'with use_sim_time: drop a sample stamped more than this '
          'ahead of the clock [s] (a node that stalled handles queued samples before the '

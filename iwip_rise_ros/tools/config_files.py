@@ -14,7 +14,7 @@ import textwrap
 
 import yaml
 
-from ..contract.parameters import NODE_TABLES
+from ..contract.parameters import NODE_TABLES, plausibility_for
 from ..core.presets import CONTROLLER_PRESETS, DEFAULT_PRESET, LEVANT_PRESETS
 from ..core.scenarios import scenario_parameters, SCENARIOS
 
@@ -68,7 +68,8 @@ def expected_config_files() -> dict:
         files[f'{node}.yaml'] = _file(node, values, comment)
     for name, preset in CONTROLLER_PRESETS.items():
         files[f'preset-{name}.yaml'] = _file(
-            f'{preset.kind}_controller', gain_parameters(preset.gains),
+            f'{preset.kind}_controller',
+            {**gain_parameters(preset.gains), **plausibility_for(preset.gains.torque_limit)},
             f'Controller preset {name} (presets.py), for a {preset.period * 1e3:g} ms '
             f'period (plant and controller rate {1.0 / preset.period:g} Hz): {preset.doc}')
     for name, scen in SCENARIOS.items():

@@ -20,6 +20,7 @@ import time
 from . import progress
 from .config_files import gain_parameters, levant_parameters, ros_parameters
 from .summary import format_table, json_ready
+from ..contract.parameters import plausibility_for
 from ..contract.stamps import stamp_ns, to_seconds
 from ..contract.topics import DIAGNOSTICS
 from ..core.differentiators import ESTIMATORS
@@ -80,15 +81,19 @@ def parse_override(text: str) -> tuple:
 def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_path) -> dict:
     """Parameters of every node of the run, by node name (``ros__parameters`` content)."""
     plant = scenario_parameters(scen)
+    bounds = plausibility_for(float(preset.gains.torque_limit))
     plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
                  torque_limit=float(preset.gains.torque_limit),
-                 ground_truth_subscribers=1, pendulum_rate_sensor=estimator == 'true')
+                 ground_truth_subscribers=1, pendulum_rate_sensor=estimator == 'true',
+                 max_torque=bounds['max_torque'])
     differentiator = {
         'use_sim_time': True, 'method': estimator if estimator != 'true' else 'levant',
+        **bounds,
         'rate': 1.0 / period, **levant_parameters(levant_preset(levant)),
         'use_initial_estimate': scen.theta1_hat0 is not None,
         'initial_estimate': scen.theta1_hat0 if scen.theta1_hat0 is not None else 0.0}
-    controller = {'use_sim_time': True, 'rate': 1.0 / period, **gain_parameters(preset.gains)}
+    controller = {'use_sim_time': True, 'rate': 1.0 / period, **gain_parameters(preset.gains),
+                  **bounds}
     recorder = {'use_sim_time': True, 'bag_path': str(bag_path),
                 'topics': list(DEFAULT_TOPICS)}
     return {'plant': plant, 'levant_differentiator': differentiator,
