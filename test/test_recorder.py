@@ -37,7 +37,7 @@ def publisher():
     node = rclpy.create_node('iwip_test_publisher', context=context)
     pubs = {topic: node.create_publisher(JointState if msgtype == bags.JOINT_STATE
                                          else Float64, topic, QOS)
-            for topic, msgtype in bags.DEFAULT_TOPICS.items()}
+            for topic, msgtype in bags.RUN_TOPICS.items()}
     pubs['/clock'] = node.create_publisher(Clock, '/clock', QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -47,6 +47,16 @@ def publisher():
 
 
 STARTED = []
+
+
+def recorded(data) -> dict:
+    """Return the message count of every default topic in the bag (0 if absent)."""
+    return {topic: data.counts.get(topic, 0) for topic in bags.DEFAULT_TOPICS}
+
+
+def expected(sent: int) -> dict:
+    """Every data topic of a run ``sent`` times; the others (no publisher here) none."""
+    return {topic: sent if topic in bags.RUN_TOPICS else 0 for topic in bags.DEFAULT_TOPICS}
 
 
 @pytest.fixture(autouse=True)
@@ -166,7 +176,7 @@ def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage,
     assert code == 0, err
     data = bags.read_bag(tmp_path / 'bag')
     assert data.storage == storage
-    assert data.counts == {topic: sent for topic in bags.DEFAULT_TOPICS}
+    assert recorded(data) == expected(sent)
     sim = type(run)({k: v[:rows] for k, v in run.columns.items()}, run.fell).metrics()
     same_metrics(bags.bag_metrics(data), sim)
     assert sim['samples'] == rows
@@ -228,7 +238,7 @@ def test_sigkill_then_recover(tmp_path, publisher, run):
     assert result.returncode == 0, result.stderr
     assert f'recovered {5 * sent} messages' in result.stdout
     data = bags.read_bag(bag)
-    assert data.counts == {topic: sent for topic in bags.DEFAULT_TOPICS}
+    assert recorded(data) == expected(sent)
     assert_prefix(data, run, sent)
 
 
