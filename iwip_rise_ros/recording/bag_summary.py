@@ -7,7 +7,7 @@ Anything unreadable raises ``bags.BagError`` with a one-line message.
 from dataclasses import dataclass
 from pathlib import Path
 
-from .bags import _one_line, BagError
+from .bags import _one_line, BagError, open_reader
 
 
 @dataclass
@@ -40,23 +40,6 @@ class BagSummary:
     def end_ns(self) -> int:
         """Return the end time, start + duration [ns since the epoch]."""
         return self.start_ns + self.duration_ns
-
-
-def open_reader(path):
-    """Open and return a rosbags ``Reader`` on bag directory ``path``; BagError if not one."""
-    from rosbags.rosbag2 import Reader
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f'{path}: no such bag')
-    if not path.is_dir() or not (path / 'metadata.yaml').is_file():
-        raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml)')
-    try:
-        reader = Reader(path)
-        reader.open()
-    except Exception as exc:  # rosbags raises several types for foreign or broken files
-        raise BagError(f'{path}: unreadable bag (truncated, corrupt or foreign): '
-                       f'{_one_line(exc)}') from None
-    return reader
 
 
 def summarize(path) -> BagSummary:

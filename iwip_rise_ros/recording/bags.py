@@ -168,13 +168,8 @@ def _joint_states(messages) -> JointStates:
                        arrays['effort'])
 
 
-def read_bag(path) -> BagData:
-    """
-    Read a rosbag2 directory (ours or ``ros2 bag record``'s, sqlite3 or mcap).
-
-    Topics of ``DEFAULT_TOPICS`` become series; other topics are only counted. Raises
-    ``BagError`` with a one-line message for anything that is not a readable bag of them.
-    """
+def open_reader(path):
+    """Open and return a rosbags ``Reader`` on bag directory ``path``; BagError if not one."""
     from rosbags.rosbag2 import Reader
     path = Path(path)
     if not path.exists():
@@ -183,13 +178,25 @@ def read_bag(path) -> BagData:
         hint = ('; a killed mcap recording can be rebuilt with `iwip recover`'
                 if path.is_dir() and any(path.glob('*.mcap')) else '')
         raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml){hint}')
-    store = typestore()
     try:
         reader = Reader(path)
         reader.open()
     except Exception as exc:  # rosbags raises several types for foreign or broken files
         raise BagError(f'{path}: unreadable bag (truncated, corrupt or foreign): '
                        f'{_one_line(exc)}') from None
+    return reader
+
+
+def read_bag(path) -> BagData:
+    """
+    Read a rosbag2 directory (ours or ``ros2 bag record``'s, sqlite3 or mcap).
+
+    Topics of ``DEFAULT_TOPICS`` become series; other topics are only counted. Raises
+    ``BagError`` with a one-line message for anything that is not a readable bag of them.
+    """
+    path = Path(path)
+    reader = open_reader(path)
+    store = typestore()
     try:
         wanted, counts = {}, {}
         for conn in reader.connections:

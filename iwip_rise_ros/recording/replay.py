@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag_summary import open_reader
-from .bags import _one_line, add_topic, BagError, finish_bag, open_writer, qos, typestore
+from .bags import (_one_line, add_topic, BagError, finish_bag, open_reader, open_writer, qos,
+                   typestore)
 from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, GROUND_TRUTH, JOINT_STATES
 from ..contract.topics import JOINTS
 
