@@ -189,9 +189,10 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
 
 
 def _topic_counts_by_reading(path) -> dict:
+    """Count the messages of every topic by reading them (a recorded topic may hold none)."""
     reader = Reader(path)
     reader.open()
-    counts = {}
+    counts = {conn.topic: 0 for conn in reader.connections}
     for conn, _, _ in reader.messages():
         counts[conn.topic] = counts.get(conn.topic, 0) + 1
     reader.close()
@@ -241,7 +242,8 @@ def test_bag_info_on_a_package_bag_and_a_ros2_record_sqlite3_bag(children, recor
     assert fields['Storage id'] == 'sqlite3'
     assert fields['Files'] == 'rosbag2_2026_12_13-09_00_00_0.db3'
     assert 'reliable, volatile, keep_last (10)' in proc.stdout
-    assert count_messages(sqlite) == _topic_counts_by_reading(sqlite)
+    assert count_messages(sqlite) == {t: n for t, n in _topic_counts_by_reading(sqlite).items()
+                                      if n}
 
 
 def test_recorder_bag_without_messages_starts_when_recorded(children, tmp_path):
