@@ -18,6 +18,7 @@ import tempfile
 
 from .cli import UsageError
 from .config_files import gain_parameters, levant_parameters
+from ..contract.parameters import NODE_TABLES
 from ..contract.topics import JOINTS
 from ..core.controllers import gains_from_dict, RiseController, RiseGains, SmcController
 from ..core.controllers import SmcGains
@@ -31,7 +32,9 @@ from ..recording.replay import write_replay_bag
 
 DIFFERENTIATOR = 'levant_differentiator'
 MODEL = ('I0', 'm0', 'i2', 'g')
-IGNORED = {'use_sim_time', 'input_timeout', 'start_type_description_service'}
+# Parameters every node has besides its table; with the table's rows that do not change the
+# algorithm offline (stamps, plausibility, scheduling, lifecycle), they are skipped.
+IGNORED = {'use_sim_time', 'start_type_description_service'}
 
 
 def add_arguments(parser):
@@ -83,7 +86,7 @@ def resolve_parameters(args) -> tuple:
         for name, value in sections.get(node, {}).items():
             if name in values:
                 values[name] = value
-            elif name not in IGNORED:
+            elif name not in IGNORED and name not in NODE_TABLES[node]:
                 raise UsageError(f'{args.params_file}: {node} has no parameter {name!r}')
     if args.estimator:
         diff['method'] = args.estimator
