@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 
+from iwip_rise_ros.contract.parameters import RISE_GAINS
 from iwip_rise_ros.recording import bags
 from iwip_rise_ros.recording.bag_summary import count_messages
 from iwip_rise_ros.recording.replay import REPRODUCTION_TOLERANCE
@@ -94,7 +95,8 @@ def test_param_verbs_against_running_nodes(children, tmp_path):
     assert described.returncode == 0, described.stderr
     text = described.stdout
     for line in ('Parameter name: ks', '  Type: double', '    Read only: false',
-                 '    Min value: 0.0', '    Max value: 1000000.0',
+                 f"    Min value: {RISE_GAINS['ks'].low}",
+                 f"    Max value: {RISE_GAINS['ks'].high}",
                  'Parameter name: model_I0', '    Read only: true'):
         assert line in text.splitlines(), (line, text)
     assert '  Description: ks of u = (ks+1)' in text
