@@ -33,6 +33,9 @@ def main() -> int:
     """Run the loop, switch, kill, print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--switches', type=int, default=10)
+    parser.add_argument('--failover-timeout', type=float, default=0.02,
+                        help="the standby's failover_timeout [s] (the default 3 ms fires on "
+                        'every stall of a loaded machine)')
     args = parser.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -51,10 +54,11 @@ def main() -> int:
     start('diff', 'iwip_rise_ros.nodes.differentiator', '--ros-args', *SIM)
     start('rise', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args', *SIM)
     start('smc', 'iwip_rise_ros.nodes.controller', 'smc', '--ros-args', *SIM,
-          '-p', 'autostart:=false', '-p', 'failover:=true')
+          '-p', 'autostart:=false', '-p', 'failover:=true',
+          '-p', f'failover_timeout:={args.failover_timeout}')
     time.sleep(4.0)
     start('plant', 'iwip_rise_ros.nodes.plant', '--ros-args', '-p', 'theta0:=0.05',
-          '-p', 'ground_truth_subscribers:=1')
+          '-p', 'ground_truth_subscribers:=1', '-p', 'clock_decimation:=10')
     try:
         time.sleep(5.0)
         active = 'rise'
@@ -63,7 +67,6 @@ def main() -> int:
             subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'switch', '--to', active],
                            env=env, check=True, capture_output=True, timeout=60)
             time.sleep(2.0)
-        killed_wall = time.monotonic()
         procs[active].send_signal(signal.SIGKILL)
         time.sleep(3.0)
     finally:
@@ -83,16 +86,18 @@ def main() -> int:
     settled = truth.t >= (switches[0].t - 1.0 if switches else 0.0)
     theta = np.abs(truth.joint('position', 'pendulum_joint')[settled])
     print(f'samples {result.samples}; switches {len(switches)} (asked {args.switches}); '
-          f'unanswered {len(result.unanswered)}; answered twice {len(result.doubled)}')
+          f'unanswered {len(result.unanswered)} (lost before a controller '
+          f'{len(result.lost)}, hand-over gaps {len(result.gaps)}); answered twice '
+          f'{len(result.doubled)}')
     if switches:
         gaps = [s.gap for s in switches]
         jumps = np.array([s.jump for s in switches])
         print(f'switch gap [periods]: max {max(gaps)}, all {gaps}')
         print(f'torque jump [N m]: median {np.median(jumps):.2e}, max {jumps.max():.2e}')
     if failover:
-        print(f'failover after SIGKILL: gap {failover[0].gap} periods, jump '
-              f'{failover[0].jump:.2e} N m (killed {time.monotonic() - killed_wall:.1f} s '
-              'before the end)')
+        print(f'failover after SIGKILL: gap {failover[-1].gap} periods, jump '
+              f'{failover[-1].jump:.2e} N m (failover_timeout {args.failover_timeout:g} s; '
+              f'{len(failover)} switch(es) after the asked ones)')
     else:
         print('failover: none seen in the bag')
     print(f'peak |theta1| from 1 s before the first switch: {theta.max():.2e} rad')

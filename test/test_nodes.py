@@ -47,6 +47,7 @@ LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true',
 JOINTS = ['pendulum_joint', 'wheel_joint']
 UPRIGHT = 1e-3      # rad: |theta1| bound of the closed-loop tests
 SETTLE = 6.0        # s of sim time from 0.2 rad
+PAUSE = 0.02        # s between the callbacks of a Monitor(samples=False)
 
 
 def _shm_mapped() -> set:
@@ -133,17 +134,30 @@ class Children:
 class Monitor:
     """A node in the test process: records the plant's topics, publishes test input."""
 
-    def __init__(self, context):
-        """Subscribe to the plant's outputs and the effort; create test publishers."""
+    def __init__(self, context, samples: bool = True):
+        """
+        Subscribe to the plant's outputs and the effort; create test publishers.
+
+        With ``samples`` false only ``/clock`` (the last one, as ``sim_time``) and
+        ``fallen`` are read, and the spins pause PAUSE between callbacks: three 1 kHz
+        topics, or one handled by a SingleThreadedExecutor as it comes, cost the test
+        process most of a core, which a realtime loop of five nodes on two cores does
+        not have.
+        """
+        self.pause = 0.0 if samples else PAUSE
         self.node = rclpy.create_node('test_monitor', context=context)
+        self.clients = {}      # (type, name) -> client (call)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         deep = QoSProfile(depth=1000)
         self.reset()
-        self.node.create_subscription(JointState, 'ground_truth/joint_states',
-                                      self._on_truth, deep)
-        self.node.create_subscription(JointState, 'joint_states', self._on_measured, deep)
-        self.node.create_subscription(Float64, 'effort', self._on_effort, deep)
+        if samples:
+            self.node.create_subscription(JointState, 'ground_truth/joint_states',
+                                          self._on_truth, deep)
+            self.node.create_subscription(JointState, 'joint_states', self._on_measured, deep)
+            self.node.create_subscription(Float64, 'effort', self._on_effort, deep)
+        else:
+            self.node.create_subscription(ClockMsg, '/clock', self._on_clock, 1)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.node.create_subscription(Bool, 'fallen', self._on_fallen, latched)
         self.js_pub = self.node.create_publisher(JointState, 'joint_states', 10)
@@ -156,10 +170,14 @@ class Monitor:
         self.applied = []      # wheel torque the plant reports as applied
         self.efforts = []
         self.fallen = None
+        self.sim_time = -1.0   # s: the last /clock (samples=False)
 
     def _on_truth(self, msg):
         t = to_seconds(stamp_ns(msg.header.stamp))
         self.truth.append((t, msg.position[0]))
+
+    def _on_clock(self, msg):
+        self.sim_time = to_seconds(stamp_ns(msg.clock))
 
     def _on_measured(self, msg):
         if len(msg.effort) == 2 and list(msg.name) == JOINTS:
@@ -176,6 +194,7 @@ class Monitor:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
+            time.sleep(self.pause)
 
     def spin_until(self, predicate, timeout: float, what: str):
         """Spin until ``predicate()``; fail after ``timeout`` seconds."""
@@ -183,17 +202,23 @@ class Monitor:
         while not predicate():
             assert time.monotonic() < end, f'timed out waiting for {what}'
             self.executor.spin_once(timeout_sec=0.01)
+            time.sleep(self.pause)
 
     def call(self, srv_type, name: str, request, timeout: float = 20.0):
-        """Call service ``name`` and return the response."""
-        client = self.node.create_client(srv_type, name)
-        try:
-            assert client.wait_for_service(timeout_sec=timeout), f'no service {name}'
-            future = client.call_async(request)
-            self.spin_until(future.done, timeout, name)
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+        """
+        Call service ``name`` and return the response.
+
+        The client is made once per name and kept: every new client is a discovery round
+        for each participant of a running loop (a storm of them stalls a realtime loop).
+        """
+        key = (srv_type, name)
+        if key not in self.clients:
+            self.clients[key] = self.node.create_client(srv_type, name)
+        client = self.clients[key]
+        assert client.wait_for_service(timeout_sec=timeout), f'no service {name}'
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout, name)
+        return future.result()
 
     def set_params(self, node: str, params, atomically: bool = False):
         """Set ``params`` (rclpy Parameters) on ``node``; return the SetParametersResult(s)."""

@@ -165,8 +165,8 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
         assert info.returncode == 0, info.stderr
         lines = info.stdout.splitlines()
         assert lines[:2] == ['Type: std_msgs/msg/Float64', 'Publisher count: 1'], lines
-        # Subscribers of effort: the plant, and the controller itself (failover watch).
-        assert 'Subscription count: 2' in lines and '  Node name: rise_controller' in lines
+        # Subscribers of effort: the plant (a controller reads it only with failover:=true).
+        assert 'Subscription count: 1' in lines and '  Node name: plant' in lines
         assert any(line.startswith('  QoS profile: Reliability: reliable') for line in lines)
         echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name',
                     '--spin-time', 5)

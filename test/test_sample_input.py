@@ -62,3 +62,36 @@ def test_a_run_of_backwards_samples_is_a_restart_of_the_source():
     assert admitted[-1] is not None and restarts == [1]
     gate.answer(admitted[-1][0], 'answer after the restart')
     assert abs(gate.admit(sample(StampGate.RUN))[3] - 1e-3) < 1e-12
+
+
+class ClockedNode(Node):
+    """A node whose sim time the test sets (``now_ms``)."""
+
+    now_ms = 0
+
+    def get_clock(self):
+        node = self
+
+        class Clock:
+            def now(self):
+                return type('Now', (), {'nanoseconds': node.now_ms * MS})()
+        return Clock()
+
+
+def test_going_back_below_junk_ahead_resumes_the_stream_without_a_crash():
+    """A resync without a gap (back below an accepted stamp that was ahead) is admitted."""
+    node = ClockedNode()
+    gate = SampleInput(node, 'joint_states', Publisher(), lambda: None,
+                       values={'use_sim_time': True, 'future_tolerance': 1.0,
+                               'max_stamp_jump': 50})
+    node.now_ms = 1000
+    for ms in (1000, 1500):         # 1500: junk ahead, within the clock
+        gate.skip(gate.admit(sample(ms))[0])
+    admitted = []
+    for k in range(StampGate.RUN):
+        node.now_ms = 1001 + k
+        admitted.append(gate.admit(sample(1001 + k)))
+    assert admitted[:-1] == [None] * (StampGate.RUN - 1)
+    ns, _, _, dt = admitted[-1]
+    assert ns == (1000 + StampGate.RUN) * MS and dt is None
+    assert gate.drops.counts == {'resync': 2, 'stamp went backwards': StampGate.RUN - 1}

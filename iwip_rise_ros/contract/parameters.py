@@ -355,8 +355,8 @@ CONTROLLER_LIFECYCLE = (
     Spec('failover', False, 'while inactive, once efforts have been seen, activate when no '
          'effort has appeared for failover_timeout (a standby taking over from a crashed '
          'controller).'),
-    Spec('failover_timeout', 0.003, "no-effort time that triggers the failover [s, node's "
-         'clock: sim time with use_sim_time].', 1e-4, 3600.0),
+    Spec('failover_timeout', 0.003, 'no-effort time that triggers the failover [s of sample '
+         'stamps: sim time, whatever the /clock rate].', 1e-4, 3600.0),
     Spec('handover_at', 0.0, 'on activation while another controller is active: answer '
          'from the sample stamped at this time [s, sample stamps] (0 or past: '
          'HANDOVER_LEAD periods after the activation; contract.topics).', 0.0, 1e9),

@@ -71,25 +71,32 @@ Hand-over (arbitration by the controllers; every sample answered by exactly one)
    that stamp, whoever answers meanwhile: a deterministic hand-over.
 2. The controller answering sees the newer claim and answers the samples before
    ``since`` only; at ``since`` it publishes no effort and deactivates itself. The lead
-   (20 ms at 1 kHz) covers the state message's delivery; in lockstep the plant waits, so
-   the hand-over is exact and, with ``handover_at``, deterministic.
+   (0.1 s at 1 kHz) covers the state message's delivery and a claimer that lags the loop
+   (it handles queued samples after a stall: up to 66 ms seen on a loaded 2-core
+   machine); in lockstep the plant waits, so the hand-over is exact and, with
+   ``handover_at``, deterministic.
 3. Conflicts: whenever two controllers answer the same sample (a claim seen late, a crashed
    controller restarted with autostart, a second one started by mistake), the newest claim
    wins ((since, node name) compared; the older one deactivates on the first sample at which
-   it sees the other's state marked answered, typically 1-2 periods; a claim not ahead of
+   it sees the other's state marked answered: typically 1-2 periods, at most about twice
+   SUBSCRIPTION_DEPTH when it lags the loop by a full queue; a claim not ahead of
    the sample where it was first seen is honoured only once its owner answers, so a claimer
    that stalls cannot open a gap). Torques are never averaged: the plant applies the latest
    effort; one controller always stops. A controller activated with no other claim in sight
    (no ``controller_state`` with a claim within PEER_WINDOW periods) answers at once,
    holding the applied torque; at stamp 0 (a loop's start) it starts as the paper does (v_f
    = 0, e2(0) taken).
-4. Failover: an inactive controller with ``failover:=true``, once it has seen efforts
-   flowing (FAILOVER_ARMING of them, past the start-up jitter), activates itself when no
-   ``effort`` has arrived for ``failover_timeout`` (its clock; default 3 ms) and answers
-   from that same sample (no lead): a SIGKILLed active controller costs failover_timeout
-   plus the standby's reaction, about 3-5 periods at 1 kHz. On a loaded machine a stall of
+4. Failover: an inactive controller with ``failover:=true`` (only it reads ``effort``),
+   once it has seen efforts flowing (FAILOVER_ARMING = 1000 of them, past the start-up
+   jitter), activates itself at the first sample stamped more than ``failover_timeout``
+   (default 3 ms) after the sample it had handled when the last ``effort`` arrived (time
+   in sample stamps: sim time, whatever the /clock rate, in realtime as in lockstep), and
+   answers from that same sample (no lead): a SIGKILLed active controller costs
+   failover_timeout plus the standby's reaction, about 3-5 periods at 1 kHz. A stall of
    the active controller longer than failover_timeout also triggers it; rule 3 then leaves
-   the standby in charge (bumpless), never both.
+   the standby in charge (bumpless), never both. Give the role to one standby at a time
+   (two would hand a stalling loop back and forth), and on a machine whose stalls exceed
+   3 ms (10-15 ms on a loaded 2-core VM) a failover_timeout above them.
 
 Time: the plant is the clock source and ignores ``use_sim_time`` for its own timers
 (steady wall clock); the other nodes take dt from the stamps and should run with
@@ -159,7 +166,10 @@ from dataclasses import dataclass
 JOINTS = ('pendulum_joint', 'wheel_joint')
 # Reliable history depth of the data topics: a recorder lagging up to 1 s at 1 kHz loses nothing.
 DATA_DEPTH = 1000
-# Queue depth of the nodes' own subscriptions (they answer each sample at once).
+# Queue depth of the nodes' own subscriptions: a node that falls behind loses samples
+# rather than answering old ones late (with 100, the answers of a controller that lagged
+# tens of ms kept the loop's delay that long and the SMC oscillated; with 10 a busy 2-core
+# machine loses a few % of the samples instead); a flood is bounded by it.
 SUBSCRIPTION_DEPTH = 10
 
 
@@ -198,8 +208,8 @@ TRANSITION_EVENTS = tuple(Topic(f'{node}/transition_event', 'lifecycle_msgs/msg/
                           for node in CONTROLLER_NODES)
 # Hand-over: the claim lead and the window in which a peer's state counts as current
 # (periods).
-HANDOVER_LEAD = 20
-PEER_WINDOW = 50
+HANDOVER_LEAD = 100
+PEER_WINDOW = 150
 
 # What a run's bag holds (the recorder's default topics).
 RECORDED = (JOINT_STATES, ESTIMATED_JOINT_STATES, EFFORT, GROUND_TRUTH, DISTURBANCE,

@@ -40,7 +40,7 @@ from ..core.differentiators import make_estimator
 from ..core.model import LumpedParams
 
 KINDS = {'rise': (RiseGains, RiseController), 'smc': (SmcGains, SmcController)}
-FAILOVER_ARMING = 200     # efforts seen before a standby may fail over (start-up jitter)
+FAILOVER_ARMING = 1000    # efforts seen before a standby may fail over (start-up jitter)
 FALLBACK_KEPT = 256     # fallback estimates kept by stamp, for the hand-back comparison
 SIGNALS = {'rise': ('e2', 'vf'), 'smc': ('s', 'blend')}
 LABELS = {kind: ('theta1d', 'e1', *(('v_f' if s == 'vf' else s) for s in signals),
@@ -89,7 +89,7 @@ class ControllerNode(LifecycleNode):
         self.take_over = False       # the next answered sample holds the applied torque
         self.failing_over = False
         self.peers = {}              # frame_id -> (stamp, answered, since or None, seen) [ns]
-        self.last_effort = None      # node clock [ns] of the last effort seen
+        self.last_effort = None      # stamp [ns] handled when the last effort came
         self.efforts_seen = 0
         self.input = self.fallback_input = None
         self.fallback = make_estimator('levant', LEVANT['lipschitz'].default,
@@ -102,6 +102,7 @@ class ControllerNode(LifecycleNode):
         self.first_js_ns = None     # first joint_states stamp (before any estimate)
         self.agree_since = None     # stamp since which the estimates agree with the fallback
         self._subs, self._pubs = [], []
+        self._effort_sub = None      # effort, read only with failover:=true
         self.watchdog = 'no input yet'
         self.diagnostics = Diagnostics(self, self._report,
                                        lambda: self.input.drops if self.input else None)
@@ -148,14 +149,29 @@ class ControllerNode(LifecycleNode):
                                      self._on_sample, SUBSCRIPTION_DEPTH),
             self.create_subscription(JointState, JOINT_STATES.name, self._on_joint_states,
                                      SUBSCRIPTION_DEPTH),
-            self.create_subscription(Float64, EFFORT.name, self._on_effort,
-                                     SUBSCRIPTION_DEPTH),
             self.create_subscription(JointState, CONTROLLER_STATE.name, self._on_peer,
                                      SUBSCRIPTION_DEPTH)]
         self._restart()
         self.using_fallback = False
-        self.peers, self.last_effort, self.efforts_seen = {}, None, 0
+        self.peers = {}
+        self._watch_efforts()
         return TransitionCallbackReturn.SUCCESS
+
+    def _watch_efforts(self):
+        """
+        Subscribe ``effort`` while ``failover`` is set (its only use), else not.
+
+        Every reader of ``effort`` costs the answering controller's publish (DDS delivers
+        to each one), so a node that will not fail over does not read it.
+        """
+        wanted = self.settings['failover'] and self.input is not None
+        if wanted and self._effort_sub is None:
+            self.last_effort, self.efforts_seen = None, 0
+            self._effort_sub = self.create_subscription(Float64, EFFORT.name, self._on_effort,
+                                                        SUBSCRIPTION_DEPTH)
+        elif not wanted and self._effort_sub is not None:
+            self.destroy_subscription(self._effort_sub)
+            self._effort_sub = None
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
         """Destroy the publishers and subscriptions."""
@@ -164,6 +180,7 @@ class ControllerNode(LifecycleNode):
         for pub in self._pubs:
             self.destroy_publisher(pub)
         self._subs, self._pubs, self.input, self.fallback_input = [], [], None, None
+        self._watch_efforts()
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -215,6 +232,7 @@ class ControllerNode(LifecycleNode):
         gains, self.settings = built
         self.controller.set_gains(gains)
         self._configure_inputs()
+        self._watch_efforts()
 
     def _restart(self):
         """Start the law afresh and place the claim again: the source restarted."""
@@ -222,6 +240,7 @@ class ControllerNode(LifecycleNode):
         self.fallback.reset()
         self.fallback_estimates.clear()
         self.handled_ns = self.primary_ns = self.first_js_ns = self.agree_since = None
+        self.last_effort, self.efforts_seen = None, 0    # failover armed again
         if self.active:
             self.since, self.take_over = None, True
 
@@ -238,8 +257,8 @@ class ControllerNode(LifecycleNode):
             self.first_js_ns = None
 
     def _on_effort(self, msg: Float64):
-        if math.isfinite(msg.data):
-            self.last_effort = self.get_clock().now().nanoseconds
+        if math.isfinite(msg.data) and self.handled_ns is not None:
+            self.last_effort = self.handled_ns
             self.efforts_seen += 1
 
     def _on_peer(self, msg: JointState):
@@ -260,15 +279,19 @@ class ControllerNode(LifecycleNode):
         return {name: peer for name, peer in self.peers.items()
                 if peer[0] >= ns - PEER_WINDOW * period_ns}
 
-    def _failover_due(self) -> bool:
+    def _failover_due(self, ns: int) -> bool:
+        """
+        Whether sample ``ns`` is more than failover_timeout after the last effort seen.
+
+        An effort is dated by the stamp of the last sample handled when it arrived (the
+        sample it answers, or one before): time in sample stamps, the loop's sim time,
+        whatever the rate of /clock and in lockstep as in realtime.
+        """
         if not self.settings['failover'] or self.lifecycle_state != 'inactive':
             return False
-        now = self.get_clock().now().nanoseconds
-        if now <= 0:
-            return False
-        if self.efforts_seen < FAILOVER_ARMING:
+        if self._effort_sub is None or self.efforts_seen < FAILOVER_ARMING:
             return False                    # armed once efforts have been flowing
-        return (now - self.last_effort) * 1e-9 > self.settings['failover_timeout']
+        return (ns - self.last_effort) * 1e-9 > self.settings['failover_timeout']
 
     # --- the sample -----------------------------------------------------------------------
 
@@ -377,7 +400,7 @@ class ControllerNode(LifecycleNode):
             dt = (ns - self.handled_ns) * 1e-9
         period_ns = int(round(dt * 1e9))
         applied = msg.effort[list(msg.name).index('wheel_joint')] if msg.effort else math.nan
-        if self._failover_due():
+        if self._failover_due(ns):
             self.get_logger().warning(
                 f'no effort for {self.settings["failover_timeout"]:g} s: failing over at '
                 f't = {ns * 1e-9:.3f} s')

@@ -195,7 +195,9 @@ class SampleInput:
             self.last_out = None
         elif kind == 'resync':
             self.drops.note('resync', f'{self.topic}: the stream resumed after a gap of '
-                                      f'{value:.3f} s')
+                                      f'{value:.3f} s' if value is not None else
+                                      f'{self.topic}: the stream resumed below an accepted '
+                                      'stamp that was ahead of it (junk)')
             self.last_out = None
         elif kind == 'repeat':
             if self.last_out is not None:

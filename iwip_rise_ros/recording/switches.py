@@ -24,13 +24,27 @@ class Switch:
 
 @dataclass
 class Answers:
-    """Samples answered by none, by more than one; the switches; segments between them."""
+    """
+    Samples answered by none, by more than one; the switches; segments between them.
+
+    ``lost`` are the unanswered samples that some controller of the bag never handled (no
+    ``controller_state`` of it for the stamp: the sample did not reach it, e.g. a full
+    subscription queue, or it was not running); the others, handled by every controller
+    and answered by none, are the ``gaps`` the hand-over itself left.
+    """
 
     samples: int
     unanswered: list = field(default_factory=list)      # stamps [s]
     doubled: list = field(default_factory=list)         # stamps [s]
     switches: list = field(default_factory=list)
     segments: list = field(default_factory=list)        # (t0, t1, controller)
+    lost: list = field(default_factory=list)            # stamps [s], within unanswered
+
+    @property
+    def gaps(self) -> list:
+        """Return the unanswered stamps every controller handled [s]."""
+        lost = set(self.lost)
+        return [t for t in self.unanswered if t not in lost]
 
 
 def answers(data, start: float = None, end: float = None) -> Answers:
@@ -41,11 +55,13 @@ def answers(data, start: float = None, end: float = None) -> Answers:
     """
     states = data.get('controller_state') or {}
     by_stamp = {}
+    handled = []              # per controller: the stamps it handled [ns]
     last_seen = -np.inf
     for node, series in states.items():
         active = series.signal('active') > 0.5
         torque = series.signal('torque')
         ns = np.round(series.t * 1e9).astype(np.int64)
+        handled.append(set(ns.tolist()))
         last_seen = max(last_seen, float(series.t[-1])) if len(series.t) else last_seen
         for k in np.flatnonzero(active):
             by_stamp.setdefault(int(ns[k]), []).append((node, float(torque[k])))
@@ -61,6 +77,8 @@ def answers(data, start: float = None, end: float = None) -> Answers:
         got = by_stamp.get(int(ns), [])
         if not got:
             out.unanswered.append(ns * 1e-9)
+            if not all(int(ns) in stamps for stamps in handled):
+                out.lost.append(ns * 1e-9)
             gap += 1
             continue
         if len(got) > 1:

@@ -119,7 +119,7 @@ def _switches(bag) -> dict:
     result = answers(bag)
     return {
         'samples': result.samples, 'unanswered': len(result.unanswered),
-        'answered_twice': len(result.doubled),
+        'lost': len(result.lost), 'answered_twice': len(result.doubled),
         'switches': [{'t': s.t, 'from': s.source, 'to': s.target, 'gap': s.gap,
                       'jump': s.jump} for s in result.switches],
         'segments': [{'t0': t0, 't1': t1, 'controller': node,
@@ -135,7 +135,8 @@ def format_switches(report: dict) -> str:
         if not sw:
             continue
         lines.append(f'{run["label"]}: {len(sw["switches"])} switches; samples without an '
-                     f'answer {sw["unanswered"]}, answered twice {sw["answered_twice"]}')
+                     f'answer {sw["unanswered"]} ({sw["lost"]} lost before a controller), '
+                     f'answered twice {sw["answered_twice"]}')
         lines += [f'  switch at {s["t"]:.3f} s {s["from"]} -> {s["to"]}: gap {s["gap"]} '
                   f'samples, torque jump {s["jump"]:.3g} N m' for s in sw['switches']]
         for seg in sw['segments']:

@@ -19,6 +19,8 @@ from .cli import UsageError
 from ..contract.topics import CONTROLLER_NODES
 
 KIND_NODES = {node.split('_')[0]: node for node in CONTROLLER_NODES}
+RESEND = 1.0    # s (wall) without an answer before a request is sent again
+POLL = 0.02     # s (wall) between the checks that the others are inactive
 
 
 def add_arguments(parser):
@@ -49,23 +51,39 @@ class _Caller:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.deadline = time.monotonic() + timeout
+        self.clients = {}    # service name -> client, made once: each new client is a
+        #                      discovery round for every participant of the loop
 
-    def call(self, srv_type, name: str, request, timeout: float = None):
+    def call(self, srv_type, name: str, request, timeout: float = None, resend=True):
+        """
+        Call service ``name``; send the request again every RESEND s without an answer.
+
+        A response can be lost when the request reaches the server before its response
+        writer has matched this client's reader (discovery still under way on a loaded
+        machine), so an unanswered request is sent again; ``resend`` false (a request
+        that is not idempotent) makes one attempt only.
+        """
         deadline = self.deadline if timeout is None else min(
             self.deadline, time.monotonic() + timeout)
-        client = self.node.create_client(srv_type, name)
-        try:
-            while not client.wait_for_service(timeout_sec=0.05):
-                if time.monotonic() > deadline:
-                    raise Absent(f'no service {name} (is the controller running?)')
+        client = self.clients.get(name)
+        if client is None:
+            client = self.clients[name] = self.node.create_client(srv_type, name)
+        while not client.wait_for_service(timeout_sec=0.05):
+            if time.monotonic() > deadline:
+                raise Absent(f'no service {name} (is the controller running?)')
+        while True:
             future = client.call_async(request)
+            sent = time.monotonic()
             while not future.done():
                 if time.monotonic() > deadline:
+                    client.remove_pending_request(future)
                     raise UsageError(f'{name} did not answer')
+                if resend and time.monotonic() - sent > RESEND:
+                    break
                 self.executor.spin_once(timeout_sec=0.01)
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
 
     def in_graph(self, node: str) -> bool:
         """Whether ``node`` (a fully qualified name) is in the discovered graph."""
@@ -76,12 +94,26 @@ class _Caller:
         return self.call(GetState, f'{node}/get_state', GetState.Request(),
                          timeout).current_state.label
 
-    def transition(self, node: str, transition_id: int, label: str):
+    def transition(self, node: str, transition_id: int, label: str, goal: str):
+        """Ask ``node`` for a transition; an unanswered request is checked against ``goal``."""
         request = ChangeState.Request(transition=Transition(id=transition_id))
-        if not self.call(ChangeState, f'{node}/change_state', request).success:
-            raise UsageError(f'{node} refused to {label} (see its log)')
+        while True:
+            try:
+                answer = self.call(ChangeState, f'{node}/change_state', request,
+                                   timeout=RESEND, resend=False)
+            except UsageError:
+                if time.monotonic() > self.deadline:
+                    raise
+                if self.state(node) == goal:   # done; only its response was lost
+                    return
+                continue
+            if not answer.success and self.state(node) != goal:   # not a repeat of a
+                raise UsageError(f'{node} refused to {label} (see its log)')  # done request
+            return
 
     def close(self):
+        for client in self.clients.values():
+            self.node.destroy_client(client)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
@@ -103,13 +135,13 @@ def run(args) -> int:
             print(f'{full} is already active')
             return 0
         if state == 'unconfigured':
-            caller.transition(full, Transition.TRANSITION_CONFIGURE, 'configure')
+            caller.transition(full, Transition.TRANSITION_CONFIGURE, 'configure', 'inactive')
         request = SetParameters.Request(parameters=[
             Parameter('handover_at', value=float(args.at)).to_parameter_msg()])
         (result,) = caller.call(SetParameters, f'{full}/set_parameters', request).results
         if not result.successful:
             raise UsageError(f'{full}: handover_at refused: {result.reason}')
-        caller.transition(full, Transition.TRANSITION_ACTIVATE, 'activate')
+        caller.transition(full, Transition.TRANSITION_ACTIVATE, 'activate', 'active')
         others = [prefix + n for n in names if n != target]
         while True:
             states = {}
@@ -125,7 +157,7 @@ def run(args) -> int:
             if time.monotonic() > caller.deadline:
                 raise UsageError(f'{", ".join(n for n, s in states.items() if s == "active")}'
                                  ' still active')
-            time.sleep(0.01)
+            time.sleep(POLL)
         print(f'{full} active; ' + ', '.join(f'{n} {s}' for n, s in states.items()))
         return 0
     finally:
