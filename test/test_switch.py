@@ -273,7 +273,10 @@ def test_realtime_failover_after_sigkill_of_the_active_controller(children, moni
     A standby with failover:=true takes over a SIGKILLed active controller within a few periods.
 
     Fast DDS runs on UDP only: with its shared-memory transport a SIGKILLed reader stalls
-    its writers (the plant) for seconds here (test_reliability, docs/reliability.md).
+    its writers (the plant) for seconds here (test_reliability, docs/reliability.md). On
+    UDP too, in one of four runs here the live readers of joint_states got nothing for
+    about 1 s after the SIGKILL while the plant kept publishing (a DDS matter: no node
+    can answer samples it never gets); conftest's retries cover that run.
     """
     children.env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
     monitor.reset()
