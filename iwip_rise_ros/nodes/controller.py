@@ -289,7 +289,7 @@ class ControllerNode(LifecycleNode):
         """
         if not self.settings['failover'] or self.lifecycle_state != 'inactive':
             return False
-        if self._effort_sub is None or self.efforts_seen < FAILOVER_ARMING:
+        if self.efforts_seen < FAILOVER_ARMING:
             return False                    # armed once efforts have been flowing
         return (ns - self.last_effort) * 1e-9 > self.settings['failover_timeout']
 
