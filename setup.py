@@ -21,7 +21,7 @@ setup(
     # What the package imports outside ROS; rosbags <0.12: bags.flush_mcap relies on its
     # mcap writer (test_bags checks it). Tested versions: constraints.txt.
     install_requires=['cma', 'matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12',
-                      'scipy', 'tqdm'],
+                      'numba', 'scipy', 'tqdm'],
     extras_require={'test': ['pytest', 'pytest-rerunfailures', 'flake8', 'pydocstyle',
                              'import-linter'],
                     'sweep': ['dask', 'distributed', 'pyarrow']},

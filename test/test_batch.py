@@ -10,18 +10,17 @@ import pytest
 ESTIMATORS = ('true', 'levant', 'levant-euler', 'levant-taylor', 'finite-difference')
 
 
-def assert_rows_agree(got: dict, i: int, want: dict, tol: float = 1e-9):
+def assert_rows_equal(got: dict, i: int, want: dict):
+    """Bit for bit: both engines run the same core.equations in the same order."""
     for name in batch.COLUMNS:
         a, b = float(got[name][i]), float(want[name])
-        if math.isnan(b):
-            assert math.isnan(a), (name, a, b)
-        else:
-            assert abs(a - b) <= tol * max(1.0, abs(b)), (name, a, b)
+        assert a == b or (math.isnan(a) and math.isnan(b)), (name, a, b)
 
 
 def random_overrides(rng, config) -> dict:
-    """Draw a random plant, sensor, estimator and gain set around ``config``."""
+    """Draw a random plant, sensor, disturbance, delay and gain set around ``config``."""
     node = config.controller_node
+    kind = rng.integers(0, 4)   # none, sawtooth, biased sine, added mass
     out = {'plant.uncertainty_I0': rng.uniform(-0.5, 1.0),
            'plant.uncertainty_m0': rng.uniform(-0.5, 1.0),
            'plant.theta0': rng.uniform(-0.4, 0.4), 'plant.theta1_dot0': rng.uniform(-1, 1),
@@ -29,34 +28,72 @@ def random_overrides(rng, config) -> dict:
            'plant.encoder_cpr': int(rng.choice([0, 1024, 4096])),
            'plant.seed': int(rng.integers(0, 1000)),
            'plant.actuation_delay': int(rng.integers(0, 3)),
-           'plant.sawtooth_amplitude': rng.uniform(0.0, 0.5),
-           'plant.sawtooth_start': 0.3, 'plant.sine_offset': rng.uniform(0.0, 0.2),
-           'plant.sine_amplitude': 0.1, 'plant.sine_start': 0.5, 'plant.sine_end': 1.0,
-           'plant.added_mass': rng.choice([0.0, 0.5]), 'plant.rate': rng.choice([1000.0, 500.0])}
+           'plant.sawtooth_amplitude': rng.uniform(0.1, 0.5) if kind == 1 else 0.0,
+           'plant.sawtooth_start': 0.3,
+           'plant.sine_offset': rng.uniform(0.0, 0.2) if kind == 2 else 0.0,
+           'plant.sine_amplitude': 0.1 if kind == 2 else 0.0, 'plant.sine_start': 0.5,
+           'plant.sine_end': 1.0, 'plant.added_mass': 0.5 if kind == 3 else 0.0,
+           'plant.rate': rng.choice([1000.0, 500.0]),
+           # The torque limit of the plant and of the controller: saturation is reached.
+           'plant.torque_limit': rng.uniform(0.5, 5.0)}
     for name, value in config.values.items():
         if name.startswith(node + '.') and type(value) is float and 'model_' not in name:
-            if 'torque_limit' not in name:
-                out[name] = value * rng.uniform(0.5, 2.0)
+            out[name] = value * rng.uniform(0.5, 2.0)
     if config.estimator.startswith('levant'):
         out['levant_differentiator.lipschitz'] = 10 ** rng.uniform(3.0, 4.5)
     return out
 
 
 @pytest.mark.parametrize('kind', ['rise', 'smc'])
-def test_batch_and_scalar_agree_on_random_configurations(kind):
-    # 2 controllers x 5 estimators x 3 random runs = 30 configurations, each with its own
-    # plant, noise seed, encoder, delay, disturbances, gains and L.
+def test_batch_and_scalar_agree_bit_for_bit_on_random_configurations(kind):
+    # 2 controllers x 5 estimators x 5 random runs = 50 configurations, each with its own
+    # plant, noise seed, encoder, delay, disturbance kind, torque limits, gains and L; some
+    # fall (a fall at the same sample is part of bit-for-bit equality: samples, fall_time).
     rng = np.random.default_rng(7 if kind == 'rise' else 8)
+    fell = 0
     for estimator in ESTIMATORS:
         scen = 'exp2' if estimator != 'true' else 'sim1-20'
         config = batch.base_config(controller=kind, estimator=estimator, scenario_name=scen,
                                    duration=1.5)
-        runs = [config.run_values(random_overrides(rng, config)) for _ in range(3)]
+        runs = [config.run_values(random_overrides(rng, config)) for _ in range(5)]
         got = batch.run_batch(config, runs)
         for i, values in enumerate(runs):
             result, period = batch.run_scalar(config, values)
-            assert_rows_agree(got, i, batch.result_row(result, period))
-    assert got['samples'].min() > 0
+            assert_rows_equal(got, i, batch.result_row(result, period))
+        fell += int(got['fell'].sum())
+        assert got['samples'].min() > 0
+    assert fell > 0
+
+
+def test_every_disturbance_kind_is_exercised_by_the_equality_test():
+    rng = np.random.default_rng(7)
+    config = batch.base_config(estimator='levant', scenario_name='exp2', duration=1.5)
+    kinds = set()
+    for _ in range(10):
+        o = random_overrides(rng, config)
+        kinds.add((o['plant.sawtooth_amplitude'] > 0, o['plant.sine_offset'] > 0,
+                   o['plant.added_mass'] > 0))
+    assert kinds == {(False, False, False), (True, False, False), (False, True, False),
+                     (False, False, True)}
+
+
+def test_what_the_kernel_cannot_run_is_an_error_with_its_name():
+    config = batch.base_config(estimator='levant', scenario_name='exp2', duration=0.1)
+    plant, est, ctrl, period = batch.build_scalar(config, config.run_values({}))
+
+    class Kalman:
+        initial = None
+
+    with pytest.raises(ValueError, match='Kalman'):
+        batch.describe([(plant, Kalman(), ctrl, period)])
+
+    class Lqr:
+        pass
+
+    with pytest.raises(ValueError, match='Lqr'):
+        batch.describe([(plant, est, Lqr(), period)])
+    with pytest.raises(ValueError, match='function'):
+        Plant(disturbance=lambda t: 0.0)
 
 
 @pytest.mark.parametrize('flags', [
@@ -75,11 +112,10 @@ def test_unswept_batch_run_is_iwip_sim(flags):
     assert got['samples'][0] == m['samples']
     for key in ('tracking', 'theta1'):
         for name in ('ise', 'iae', 'rmse'):
-            assert got[f'{key}_{name}'][0] == pytest.approx(m[key][name], rel=1e-9)
+            assert got[f'{key}_{name}'][0] == m[key][name]
     for name in ('e_tau', 'peak_torque', 'torque_tv', 'settling_time'):
-        assert got[name][0] == pytest.approx(m[name], rel=1e-9, nan_ok=True)
-    assert got['final_wheel_speed'][0] == pytest.approx(want['final']['wheel_speed'],
-                                                        rel=1e-9)
+        assert got[name][0] == pytest.approx(m[name], rel=0.0, abs=0.0, nan_ok=True)
+    assert got['final_wheel_speed'][0] == want['final']['wheel_speed']
 
 
 def test_a_fall_is_marked_at_the_same_sample_in_both_engines():
@@ -93,8 +129,8 @@ def test_a_fall_is_marked_at_the_same_sample_in_both_engines():
         assert result.fell
         assert got['fell'][i]
         assert got['samples'][i] == len(result.columns['t']) < 5000
-        assert got['fall_time'][i] == pytest.approx(result.columns['t'][-1] + period)
-        assert_rows_agree(got, i, batch.result_row(result, period))
+        assert got['fall_time'][i] == result.columns['t'][-1] + period
+        assert_rows_equal(got, i, batch.result_row(result, period))
 
 
 def test_runs_are_independent_of_how_a_batch_is_split():

@@ -1,7 +1,7 @@
 """Physics of the IWIP model (eqs. 27-36) and plant."""
 import math
 
-from iwip_rise_ros.core.disturbances import AddedMass, BiasedSine, Sawtooth, Sum
+from iwip_rise_ros.core.disturbances import AddedMass, BiasedSine, NoDisturbance, Sawtooth, Sum
 from iwip_rise_ros.core.model import (
     angular_momentum, derivatives, energy, from_strict_feedback, IwipParams, LumpedParams,
     NOMINAL, rk4_step, to_strict_feedback)
@@ -21,7 +21,7 @@ def test_energy_is_conserved_without_torque():
     e0 = energy(x, NOMINAL)
     swing = 0.0
     for k in range(2000):
-        x = rk4_step(x, 0.0, lambda t: 0.0, k * 1e-3, 1e-3, NOMINAL)
+        x = rk4_step(x, 0.0, NoDisturbance(), k * 1e-3, 1e-3, NOMINAL)
         swing = max(swing, abs(x[0]))
     assert swing > 3.0, 'the pendulum falls through the bottom'
     assert abs(energy(x, NOMINAL) - e0) / abs(e0) < 1e-6
@@ -44,7 +44,7 @@ def test_momentum_along_a_trajectory():
     z_prev = to_strict_feedback(x[0], x[1], x[3], NOMINAL)[0]
     for k in range(500):
         tau = 0.3 * math.sin(20 * k * h)
-        x_new = rk4_step(x, tau, lambda t: 0.0, k * h, h, NOMINAL)
+        x_new = rk4_step(x, tau, NoDisturbance(), k * h, h, NOMINAL)
         z_new = to_strict_feedback(x_new[0], x_new[1], x_new[3], NOMINAL)[0]
         mid = 0.5 * (x[0] + x_new[0])
         assert (z_new - z_prev) / h == pytest.approx(

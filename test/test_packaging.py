@@ -9,6 +9,7 @@ import xml.etree.ElementTree as ElementTree
 REPO = Path(__file__).resolve().parent.parent
 # Keys of ros/rosdistro rosdep/python.yaml for the Python libraries the package.xml names.
 ROSDEP_PYTHON = {'python3-matplotlib': 'matplotlib', 'python3-numpy': 'numpy',
+                 'python3-numba': 'numba',
                  'python3-rosbags-pip': 'rosbags', 'python3-scipy': 'scipy',
                  'python3-tqdm': 'tqdm', 'python3-yaml': 'pyyaml'}
 NO_ROSDEP_KEY = {'mcap', 'cma'}  # README's pip line

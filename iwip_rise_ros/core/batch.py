@@ -13,13 +13,22 @@ SMC, the torque limit, the actuation delay and fall detection. Per-run metrics a
 accumulated online as metrics.compute_metrics computes them over the whole run.
 test/test_batch.py proves both engines agree.
 """
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, fields
+import functools
+import hashlib
 import math
+import os
+import sys
+import tempfile
 
+import numba
+from numba.extending import register_jitable
 import numpy as np
 
-from .controllers import gains_from_dict, RiseGains, SmcGains
-from .differentiators import make_estimator
+from . import equations
+from .controllers import gains_from_dict, RiseController, RiseGains, SmcController, SmcGains
+from .differentiators import FiniteDifference, LevantDifferentiator, make_estimator
 from .model import LumpedParams, NOMINAL
 from .plant import plant_from_parameters
 from .presets import levant_preset
@@ -193,311 +202,269 @@ def result_row(result, period: float) -> dict:
     return row
 
 
-def _spow(x, p):
-    """Signed power |x|^p sgn(x), as differentiators._spow."""
-    return np.sign(x) * np.power(np.abs(x), p)
+def describe(built: list) -> dict:
+    """
+    Return the kernel's per-run constants of runs built by :func:`build_scalar`.
+
+    They are read from the public descriptions of the scalar objects (plant, estimator,
+    controller, disturbance terms).
+
+    An estimator, controller or disturbance the kernel cannot run raises ValueError with
+    its name.
+    """
+    n = len(built)
+    plants = [b[0] for b in built]
+    kind = _controller_code([b[2] for b in built])
+    estimator, levant = _estimator_code([b[1] for b in built], [b[3] for b in built])
+    runs = np.zeros((n, len(_P)))
+    ints = np.zeros((n, len(_Q)), dtype=np.int64)
+    terms = [p.disturbance_terms for p in plants]
+    width = max(len(t) for t in terms)
+    table = np.zeros((n, max(width, 1), equations.TERM_WIDTH))
+    for i, (plant, est, ctrl, period) in enumerate(built):
+        p = plant.params
+        runs[i, :11] = (period, p.I0, p.m0, p.i2, p.g, plant.x[0], plant.x[1],
+                        plant.torque_limit, plant.fall_limit, plant.added_mass.mass,
+                        plant.added_mass.arm)
+        runs[i, 11] = plant.sensor.noise_std
+        m = ctrl.model
+        runs[i, 12:16] = (m.I0, m.m0, m.i2, m.g)
+        if est is not None:
+            runs[i, 16] = 0.0 if est.initial is None else est.initial
+            ints[i, 3] = est.initial is not None
+        ints[i, 0] = plant.actuation_delay
+        ints[i, 1] = plant.sensor.encoder_cpr
+        ints[i, 2] = len(terms[i])
+        if terms[i]:
+            table[i, :len(terms[i])] = terms[i]
+    gains = np.array([[float(getattr(b[2].gains, f.name)) for f in fields(b[2].gains)]
+                      for b in built])
+    intervals = [p.added_mass.intervals for p in plants]
+    if any(iv != intervals[0] for iv in intervals):
+        raise ValueError('plant.added_mass_intervals must be common to all runs of a batch')
+    substeps = {p.substeps for p in plants}
+    if len(substeps) != 1:
+        raise ValueError('plant.substeps must be common to all runs of a batch')
+    return {'runs': runs, 'ints': ints, 'terms': table, 'gains': gains, 'levant': levant,
+            'kind': kind, 'estimator': estimator, 'substeps': substeps.pop(),
+            'intervals': np.array(intervals[0], dtype=float).reshape(-1, 2),
+            'rngs': [p.sensor.rng for p in plants]}
 
 
-def _cubic_root(a, b, c):
-    """Solve the cubic of differentiators._positive_cubic_root for arrays (same rule)."""
-    x = np.minimum(np.minimum(np.power(c, 1 / 3), c / b), np.sqrt(c / a))
-    going = np.ones(x.shape, dtype=bool)
-    for _ in range(60):
-        f = ((x + a) * x + b) * x - c
-        step = f / ((3.0 * x + 2.0 * a) * x + b)
-        new = x - step
-        x = np.where(going, new, x)
-        going &= ~(np.abs(step) <= 1e-15 * np.maximum(new, 1e-300))
-        if not going.any():
-            break
-    return x
+_P = ('period', 'I0', 'm0', 'i2', 'g', 'theta0', 'theta1_dot0', 'torque_limit', 'fall_limit',
+      'added_mass', 'added_mass_arm', 'noise_std', 'model_I0', 'model_m0', 'model_i2',
+      'model_g', 'initial_estimate')
+_Q = ('actuation_delay', 'encoder_cpr', 'terms', 'use_initial_estimate')
+TRUE_STATE, FINITE_DIFFERENCE, LEVANT_STEP = 0, 1, 2
+RISE, SMC = 0, 1
 
 
-def _array(items, name, dtype=float):
-    return np.array([getattr(item, name) for item in items], dtype=dtype)
+def _estimator_code(ests: list, periods) -> tuple:
+    """(estimator code, Levant scheme, per-run Levant constants) of the runs' estimators."""
+    kinds = {type(e) for e in ests}
+    if len(kinds) != 1:
+        raise ValueError(f'a batch runs one estimator, got {sorted(k.__name__ for k in kinds)}')
+    kind = kinds.pop()
+    constants = np.zeros((len(ests), 10))
+    if kind is type(None):
+        return (TRUE_STATE, 0), constants
+    if kind is FiniteDifference:
+        return (FINITE_DIFFERENCE, 0), constants
+    if kind is not LevantDifferentiator:
+        raise ValueError(f'the batch engine cannot run the estimator {kind.__name__}')
+    schemes = {e.scheme_code for e in ests}
+    if len(schemes) != 1:
+        raise ValueError('a batch runs one Levant scheme')
+    for i, (e, h) in enumerate(zip(ests, periods)):
+        constants[i] = equations.levant_constants(e.lipschitz, *e.lambdas, float(h))
+    return (LEVANT_STEP, schemes.pop()), constants
 
 
-class _Loop:
-    """Per-run constants and state of a batch, built from the scalar objects of each run."""
+def _controller_code(ctrls: list) -> int:
+    """Return the kernel's code of the runs' controller class."""
+    kinds = {type(c) for c in ctrls}
+    codes = {RiseController: RISE, SmcController: SMC}
+    if len(kinds) != 1 or next(iter(kinds)) not in codes:
+        names = sorted(k.__name__ for k in kinds)
+        raise ValueError(f'the batch engine runs one of RiseController, SmcController; got '
+                         f'{names}')
+    return codes[kinds.pop()]
 
-    def __init__(self, config: BatchConfig, runs: list):
-        built = [build_scalar(config, values) for values in runs]
-        plants = [b[0] for b in built]
-        ctrls = [b[2] for b in built]
-        self.n = len(runs)
-        self.h = np.array([b[3] for b in built])
-        self.steps = np.array([int(round(run_duration(v) / h)) for v, h in zip(runs, self.h)])
-        self.substeps = plants[0].substeps
-        params = [p.params for p in plants]
-        self.I0, self.m0 = _array(params, 'I0'), _array(params, 'm0')
-        self.i2, self.g = _array(params, 'i2'), _array(params, 'g')
-        self.x0 = np.array([p.x[0] for p in plants])
-        self.x1 = np.array([p.x[1] for p in plants])
-        self.tlim = _array(plants, 'torque_limit')
-        self.fall_limit = _array(plants, 'fall_limit')
-        self.delay = _array(plants, 'actuation_delay', int)
-        saws = [p.disturbance.parts[0] for p in plants]
-        sines = [p.disturbance.parts[1] for p in plants]
-        self.saw = {n: _array(saws, n) for n in ('amplitude', 'start', 'duration', 'period')}
-        self.saw['end'] = self.saw['start'] + self.saw['duration']
-        self.sine = {n: _array(sines, n) for n in ('offset', 'amplitude', 'omega', 'start',
-                                                   'end')}
-        self.disturbed = bool(np.any(self.saw['amplitude'] != 0.0)
-                              or np.any(self.sine['offset'] != 0.0)
-                              or np.any(self.sine['amplitude'] != 0.0))
-        masses = [p.added_mass for p in plants]
-        self.mass, self.arm = _array(masses, 'mass'), _array(masses, 'arm')
-        self.intervals = masses[0].intervals
-        sensors = [p.sensor for p in plants]
-        self.noise_std = _array(sensors, 'noise_std')
-        cpr = _array(sensors, 'encoder_cpr', int)
-        self.quantised = cpr > 0
-        self.qstep = np.array([2.0 * math.pi / c if c else 1.0 for c in cpr])
-        self.rngs = [s.rng for s in sensors]
-        self.estimator = config.estimator
-        self._levant_constants([b[1] for b in built])
-        self.kind = config.kind
-        self.gains = {f.name: _array([c.gains for c in ctrls], f.name,
-                                     bool if f.type is bool else float)
-                      for f in fields(GAINS[config.kind])}
-        models = [c.model for c in ctrls]
-        self.model = {n: _array(models, n) for n in ('I0', 'm0', 'i2', 'g')}
 
-    def _levant_constants(self, ests):
-        """Per-run constants of the estimator, computed in scalar arithmetic as the core does."""
-        h = self.h.tolist()
-        if self.estimator == 'true':
-            return
-        initial = [e._initial for e in ests]
-        self.use_initial = np.array([v is not None for v in initial])
-        self.initial = np.array([0.0 if v is None else float(v) for v in initial])
-        if self.estimator == 'finite-difference':
-            return
-        self.scheme = ests[0].scheme
-        lam = [e.lambdas for e in ests]
-        big_l = [e.lipschitz for e in ests]
-        rows = []
-        for (lam0, lam1, lam2), L, hk in zip(lam, big_l, h):
-            k1 = lam1 * lam2 ** 0.5
-            rows.append((lam2 * L ** (1 / 3), lam1 * L ** 0.5, -lam0 * L, 0.5 * hk * hk,
-                         hk ** 3 * lam0 * L, hk * lam2 * L ** (1 / 3),
-                         hk * hk * k1 * L ** (2 / 3), hk * lam0 * L, k1 * L ** (2 / 3),
-                         hk * hk))
-        names = ('lam2l', 'lam1l', 'mlam0l', 'hh2', 'c3', 'a', 'b', 'hk2l', 'k1l', 'hh')
-        self.lev = dict(zip(names, np.array(rows).T))
-
-    def disturbance(self, t):
-        """Pendulum torque of every run at its time ``t`` (disturbances.Sum of the two)."""
-        if not self.disturbed:
-            return 0.0
-        saw, sine = self.saw, self.sine
-        on = (saw['start'] <= t) & (t < saw['end'])
-        phase = np.mod((t - saw['start']) / saw['period'], 1.0)
-        d = np.where(on, saw['amplitude'] * phase, 0.0)
-        on = (sine['start'] <= t) & (t < sine['end'])
-        return d + np.where(on, sine['offset'] + sine['amplitude'] * np.sin(sine['omega'] * t),
-                            0.0)
+CHUNK_SAMPLES = 20_000_000
+"""Noise samples pre-drawn at once (8 bytes each): runs are cut into chunks of this size."""
 
 
 def run_batch(config: BatchConfig, runs: list) -> dict:
     """
     Run every entry of ``runs`` (dicts of full values, BatchConfig.run_values) at once.
 
-    Returns a dict of per-run arrays, one per name of :data:`COLUMNS`.
+    Returns a dict of per-run arrays, one per name of :data:`COLUMNS`. Each run's sensor
+    noise is drawn from its own generator exactly as SensorModel.measure draws it (two
+    normals a sample), in chunks of runs.
     """
     if not runs:
         return {name: np.empty(0) for name in COLUMNS}
-    with np.errstate(all='ignore'):
-        return _run(_Loop(config, runs))
+    built = [build_scalar(config, values) for values in runs]
+    d = describe(built)
+    steps = np.array([int(round(run_duration(v) / b[3])) for v, b in zip(runs, built)],
+                     dtype=np.int64)
+    out = np.empty((len(runs), len(COLUMNS)))
+    per_chunk = max(1, CHUNK_SAMPLES // int(steps.max()))
+    kernel = _compiled()
+    for lo in range(0, len(runs), per_chunk):
+        hi = min(len(runs), lo + per_chunk)
+        noise = _draw_noise(d['rngs'][lo:hi], d['runs'][lo:hi, 11], steps[lo:hi])
+        kernel(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'], steps[lo:hi],
+               d['runs'][lo:hi], d['ints'][lo:hi], d['terms'][lo:hi], d['intervals'],
+               d['gains'][lo:hi], d['levant'][lo:hi], noise,
+               np.array([NOMINAL.I0, NOMINAL.i2]), out[lo:hi])
+    result = {name: out[:, i] for i, name in enumerate(COLUMNS)}
+    result['fell'] = result['fell'] != 0.0
+    result['samples'] = result['samples'].astype(np.int64)
+    return result
 
 
-def _run(lp: _Loop) -> dict:  # noqa: C901 (one loop, kept in one piece like the scalar one)
-    n, h = lp.n, lp.h
-    idx = np.arange(n)
-    x0, x1, x3 = lp.x0.copy(), lp.x1.copy(), np.zeros(n)
-    t = np.zeros(n)
-    fallen = np.zeros(n, dtype=bool)
-    # Sensor noise in blocks: each run's generator draws (theta1, theta2) per sample.
-    block = max(1, min(int(lp.steps.max()), 4_000_000 // n))
-    draws = np.zeros((n, block, 2))
-    noisy = np.nonzero(lp.noise_std > 0.0)[0]
-    noise = np.zeros((n, block))
-    # Actuation delay: a ring of past commands per run.
-    ring = np.zeros((int(lp.delay.max()) + 1, n))
-    # Estimator and controller state.
-    z = [None, np.zeros(n), np.zeros(n)]
-    fd_prev = [np.zeros(n), np.zeros(n)]
-    vf = np.zeros(n)
-    e2_initial = None
-    # Online metrics (metrics.compute_metrics over the whole run).
-    acc = {k: np.zeros(n) for k in ('tr_ise', 'tr_iae', 'tr_sq', 'th_ise', 'th_iae', 'th_sq',
-                                    'e_tau', 'peak', 'tv')}
-    pend = {k: np.zeros(n) for k in ('tr_e2', 'tr_ae', 'th_e2', 'th_ae', 'dt')}
-    last_dt = np.zeros(n)
-    count = np.zeros(n, dtype=np.int64)
-    prev_tau = np.zeros(n)
-    last_out = np.full(n, -1, dtype=np.int64)
-    settle_at = np.full(n, math.nan)
-    final_wheel = np.zeros(n)
-    fall_time = np.full(n, math.nan)
-    pn = NOMINAL
-    g = lp.gains
-    mdl = lp.model
-    S = lp.substeps
-    dt = h / S
-    hdt, dt6 = 0.5 * dt, dt / 6.0
-    for k in range(int(lp.steps.max())):
-        live = ~fallen & (k < lp.steps)
-        if not live.any():
-            break
-        j = k % block
-        if j == 0:
-            for i in noisy:
-                lp.rngs[i].standard_normal(out=draws[i])
-            noise = lp.noise_std[:, None] * draws[:, :, 0]
-        # Measure (sensor.SensorModel.measure): theta1 with noise, quantised.
-        meas = x0 + noise[:, j]
-        meas = np.where(lp.quantised, lp.qstep * np.round(meas / lp.qstep), meas)
-        wheel = x3
-        # Estimate.
-        if lp.estimator == 'true':
-            th, thd = x0, x1
-        elif lp.estimator == 'finite-difference':
-            if k == 0:
-                start = np.where(lp.use_initial, lp.initial, meas)
-                fd_prev = [start, np.zeros(n)]
-                th, thd = start, np.zeros(n)
+def _draw_noise(rngs: list, stds, steps) -> np.ndarray:
+    """Draw theta1's standard normals: each generator draws (theta1, theta2) a sample."""
+    noise = np.zeros((len(rngs), int(steps.max())))
+
+    def draw(i):
+        if stds[i] > 0.0:
+            noise[i, :steps[i]] = rngs[i].standard_normal((int(steps[i]), 2))[:, 0]
+
+    with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # numpy draws without the GIL
+        list(pool.map(draw, range(len(rngs))))
+    return noise
+
+
+def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals, gains,
+          levant, noise, nominal, out):
+    """
+    Run the closed loop of simulation.run_closed_loop for every run (prange: one run a thread).
+
+    Every equation is core.equations'; the order of operations is the scalar engine's.
+    """
+    for r in numba.prange(len(steps)):
+        h = runs[r, 0]
+        x0, x1, x2, x3 = runs[r, 5], runs[r, 6], 0.0, 0.0
+        ring = np.zeros(ints[r, 0] + 1)
+        acc = np.zeros(equations.N_ACC)
+        cpr = ints[r, 1]
+        dist = terms[r, :ints[r, 2]]
+        g = gains[r]
+        c = (levant[r, 0], levant[r, 1], levant[r, 2], levant[r, 3], levant[r, 4],
+             levant[r, 5], levant[r, 6], levant[r, 7], levant[r, 8], levant[r, 9])
+        z0 = z1 = z2 = 0.0
+        vf = e2_initial = 0.0
+        blend_from = blend_elapsed = 0.0
+        blending = False
+        t = 0.0
+        fell = False
+        final = 0.0
+        for k in range(steps[r]):
+            meas = equations.measure(x0, x2, x3, 0.0 + runs[r, 11] * noise[r, k], 0.0, cpr)
+            if estimator == TRUE_STATE:
+                th, thd = x0, x1
+            elif k == 0:
+                th = equations.first_estimate(meas[0], runs[r, 16], ints[r, 3] != 0)
+                thd = 0.0
+                z0, z1, z2 = th, 0.0, 0.0
+            elif estimator == FINITE_DIFFERENCE:
+                th, thd, _ = equations.finite_difference(meas[0], z0, z1, h)
+                z0, z1 = th, thd
             else:
-                v = (meas - fd_prev[0]) / h
-                fd_prev = [meas, v]
-                th, thd = meas, v
-        else:
-            if k == 0:
-                z = [np.where(lp.use_initial, lp.initial, meas), np.zeros(n), np.zeros(n)]
+                z0, z1, z2 = equations.levant_step(z0, z1, z2, meas[0], h, scheme, c)
+                th, thd = z0, z1
+            theta1d, theta1d_dot, zz = equations.reference(th, thd, meas[2], runs[r, 12],
+                                                           runs[r, 13], runs[r, 14],
+                                                           runs[r, 15])
+            e1 = th - theta1d
+            e1_dot = thd - theta1d_dot
+            if kind == RISE:
+                raw, _, vf, e2_initial = equations.rise_law(
+                    e1, e1_dot, h, vf, e2_initial, k > 0, 0.0, False, g[0], g[1], g[2], g[3],
+                    g[4], g[5] != 0.0, g[6], g[7] != 0.0)
+                limit = g[6]
             else:
-                z = _levant(lp, z, meas, h)
-            th, thd = z[0], z[1]
-        # Control (controllers.desired_trajectory, RiseController / SmcController.step).
-        z1 = (mdl['I0'] + mdl['i2']) * thd + mdl['i2'] * wheel
-        q = 1.0 + z1 * z1
-        mg = mdl['m0'] * mdl['g']
-        s = np.sin(th)
-        d1 = -mg * s / q
-        e1 = th - -np.arctan(z1)
-        e1_dot = thd - d1
-        if lp.kind == 'rise':
-            e2 = e1_dot + g['alpha1'] * e1
-            if e2_initial is None:
-                e2_initial = e2
-            offset = np.where(g['use_initial_e2'], e2_initial, 0.0)
-            vf_rate = (g['ks'] + 1.0) * g['alpha2'] * e2 + g['beta'] * np.sign(e2)
-            vf_new = vf + h * vf_rate
-            tau_raw = g['torque_scale'] * ((g['ks'] + 1.0) * (e2 - offset) + vf_new)
-            tau = np.maximum(-g['torque_limit'], np.minimum(g['torque_limit'], tau_raw))
-            hold = g['anti_windup'] & (tau != tau_raw) & (vf_rate * tau_raw > 0.0)
-            vf = np.where(hold, vf, vf_new)
-        else:
-            sv = e1_dot + g['surface_slope'] * e1
-            tau = g['switching_gain'] * np.maximum(-1.0, np.minimum(1.0, sv / g['boundary_layer']))
-            d2 = (-mg * np.cos(th) * thd / q + 2.0 * mg * mg * z1 * s * s / (q * q))
-            eq = mg * s + mdl['I0'] * (g['surface_slope'] * e1_dot - d2)
-            tau = np.where(g['equivalent_control'], tau + eq, tau)
-            tau = np.maximum(-g['torque_limit'], np.minimum(g['torque_limit'], tau))
-        # Plant (plant.Plant.step): delay, clamp, RK4 over the period.
-        if ring.shape[0] > 1:
-            ring[k % ring.shape[0]] = tau
-            tau = ring[(k - lp.delay) % ring.shape[0], idx]
-        tau = np.where(np.isfinite(tau), np.maximum(-lp.tlim, np.minimum(lp.tlim, tau)), 0.0)
-        I0, m0 = lp.I0, lp.m0
-        if lp.intervals and np.any(lp.mass > 0.0):
-            on = (lp.mass > 0.0) & np.any([(a <= t) & (t < b) for a, b in lp.intervals], axis=0)
-            I0 = np.where(on, I0 + lp.mass * lp.arm ** 2, I0)
-            m0 = np.where(on, m0 + lp.mass * lp.arm, m0)
-        m0g = m0 * lp.g
-        tau_i2 = tau / lp.i2
-        a0, a1, a3 = x0, x1, x3
-        for sub in range(S):
-            tk = t + sub * dt
-            dmid = lp.disturbance(tk + 0.5 * dt)
-            f1 = (m0g * np.sin(a0) + lp.disturbance(tk) - tau) / I0
-            b0, b1 = a0 + hdt * a1, a1 + hdt * f1
-            f2 = (m0g * np.sin(b0) + dmid - tau) / I0
-            c0, c1 = a0 + hdt * b1, a1 + hdt * f2
-            f3 = (m0g * np.sin(c0) + dmid - tau) / I0
-            e0, e1_ = a0 + dt * c1, a1 + dt * f3
-            f4 = (m0g * np.sin(e0) + lp.disturbance(tk + dt) - tau) / I0
-            a0, a1, a3 = (a0 + dt6 * (a1 + 2.0 * b1 + 2.0 * c1 + e1_),
-                          a1 + dt6 * (f1 + 2.0 * f2 + 2.0 * f3 + f4),
-                          a3 + dt6 * ((tau_i2 - f1) + 2.0 * (tau_i2 - f2)
-                                      + 2.0 * (tau_i2 - f3) + (tau_i2 - f4)))
-        t_next = t + h
-        # Record the row of sample k (pre-step state, applied torque) in the metrics.
-        ref = -np.arctan((pn.I0 + pn.i2) * x1 + pn.i2 * x3)
-        tr = x0 - ref
-        later = live & (k > 0)
-        for key, val in (('tr_ise', pend['tr_e2']), ('tr_iae', pend['tr_ae']),
-                         ('th_ise', pend['th_e2']), ('th_iae', pend['th_ae'])):
-            acc[key] += np.where(later, val * pend['dt'], 0.0)
-        last_dt = np.where(later, pend['dt'], last_dt)
-        pend['tr_e2'] = np.where(live, tr * tr, pend['tr_e2'])
-        pend['tr_ae'] = np.where(live, np.abs(tr), pend['tr_ae'])
-        pend['th_e2'] = np.where(live, x0 * x0, pend['th_e2'])
-        pend['th_ae'] = np.where(live, np.abs(x0), pend['th_ae'])
-        pend['dt'] = np.where(live, t_next - t, pend['dt'])
-        acc['tr_sq'] += np.where(live, tr * tr, 0.0)
-        acc['th_sq'] += np.where(live, x0 * x0, 0.0)
-        acc['e_tau'] += np.where(live, np.abs(tau), 0.0)
-        acc['peak'] = np.where(live, np.maximum(acc['peak'], np.abs(tau)), acc['peak'])
-        acc['tv'] += np.where(later, np.abs(tau - prev_tau), 0.0)
-        prev_tau = np.where(live, tau, prev_tau)
-        out = live & (np.abs(x0) > 1e-2)
-        last_out = np.where(out, k, last_out)
-        settle_at = np.where(out, t_next, settle_at)
-        final_wheel = np.where(live, x3, final_wheel)
-        count += live
-        # Fall detection (Plant.step): the state is frozen at the fall.
-        bad = (np.abs(a0) > lp.fall_limit) | ~np.isfinite(a0) | ~np.isfinite(a1) \
-            | ~np.isfinite(a3)
-        newly = live & bad
-        fallen |= newly
-        fall_time = np.where(newly, t_next, fall_time)
-        keep = live & ~bad
-        x0 = np.where(keep, a0, x0)
-        x1 = np.where(keep, a1, x1)
-        x3 = np.where(keep, a3, x3)
-        t = t_next
-    for key, val in (('tr_ise', pend['tr_e2']), ('tr_iae', pend['tr_ae']),
-                     ('th_ise', pend['th_e2']), ('th_iae', pend['th_ae'])):
-        acc[key] += val * last_dt
-    settling = np.where(last_out < 0, 0.0, np.where(last_out + 1 < count, settle_at, math.nan))
-    return {
-        'fell': fallen, 'fall_time': fall_time, 'settling_time': settling,
-        'tracking_ise': acc['tr_ise'], 'tracking_iae': acc['tr_iae'],
-        'tracking_rmse': np.sqrt(acc['tr_sq'] / count),
-        'theta1_ise': acc['th_ise'], 'theta1_iae': acc['th_iae'],
-        'theta1_rmse': np.sqrt(acc['th_sq'] / count), 'e_tau': acc['e_tau'],
-        'peak_torque': acc['peak'], 'torque_tv': acc['tv'], 'final_wheel_speed': final_wheel,
-        'samples': count,
-    }
+                d2 = 0.0
+                if g[3] != 0.0:
+                    d2 = equations.reference_acceleration(th, thd, zz, runs[r, 13],
+                                                          runs[r, 15])
+                raw, _, _, blending, blend_from, blend_elapsed = equations.smc_law(
+                    th, e1, e1_dot, d2, h, blend_from, blend_elapsed, blending, 0.0, False,
+                    g[0], g[1], g[2], g[3] != 0.0, g[5], runs[r, 12], runs[r, 13],
+                    runs[r, 15])
+                limit = g[4]
+            command = equations.delay_line(ring, k, equations.saturate(raw, limit))
+            tau = equations.clamp_torque(command, runs[r, 7])
+            reference = equations.desired_angle(x1, x3, nominal[0], nominal[1])[0]
+            equations.accumulate(acc, t, x0, x0 - reference, tau, 1e-2)
+            i0, m0 = runs[r, 1], runs[r, 2]
+            if equations.mass_on(t, runs[r, 9], intervals):
+                i0, m0 = equations.with_added_mass(i0, m0, runs[r, 9], runs[r, 10])
+            n0, n1, n2, n3 = equations.rk4_period(x0, x1, x2, x3, tau, t, h, substeps, i0, m0,
+                                                  runs[r, 3], runs[r, 4], dist)
+            final = x3
+            t += h
+            if equations.has_fallen(n0, n1, n2, n3, runs[r, 8]):
+                fell = True
+                break
+            x0, x1, x2, x3 = n0, n1, n2, n3
+        ind = equations.indices(acc)
+        out[r, 0] = 1.0 if fell else 0.0
+        out[r, 1] = t if fell else np.nan
+        out[r, 2] = ind[9]
+        for j in range(9):
+            out[r, 3 + j] = ind[j]
+        out[r, 12] = final
+        out[r, 13] = ind[10]
 
 
-def _levant(lp: _Loop, z: list, f, h) -> list:
-    """One step of differentiators.LevantDifferentiator for every run."""
-    c = lp.lev
-    z0, z1, z2 = z
-    if lp.scheme != 'implicit':
-        v0 = z1 - c['lam2l'] * _spow(z0 - f, 2 / 3)
-        v1 = z2 - c['lam1l'] * _spow(z1 - v0, 0.5)
-        v2 = c['mlam0l'] * np.sign(z2 - v1)
-        z0n = z0 + h * v0
-        if lp.scheme == 'taylor':
-            z0n = z0n + c['hh2'] * z2
-        return [z0n, z1 + h * v1, z2 + h * v2]
-    p = z0 + h * z1 + c['hh'] * z2 - f
-    inside = np.abs(p) <= c['c3']
-    s = np.where(inside, p / c['c3'], np.sign(p))
-    rest = np.where(inside, 1.0, np.abs(p) - c['c3'])
-    sigma = np.where(inside, 0.0, s * np.power(_cubic_root(c['a'], c['b'], rest), 3.0))
-    z2n = z2 - c['hk2l'] * s
-    z1n = z1 + h * (z2n - c['k1l'] * _spow(sigma, 1 / 3))
-    return [f + sigma, z1n, z2n]
+def _cache_dir() -> str:
+    """
+    Numba's cache directory for the kernel, keyed by the source it is compiled from.
+
+    Numba checks only the cached function's own file; the key (a hash of core.equations
+    and this module) keeps a stale kernel from being loaded after an equation changed. Base:
+    NUMBA_CACHE_DIR, else the user's cache directory, else the temporary one (a read-only
+    clone works).
+    """
+    digest = hashlib.sha256()
+    for module in (equations, sys.modules[__name__]):
+        with open(module.__file__, 'rb') as f:
+            digest.update(f.read())
+    digest.update(numba.__version__.encode())
+    bases = [os.environ.get('NUMBA_CACHE_DIR'),
+             os.path.join(os.environ.get('XDG_CACHE_HOME') or os.path.expanduser('~/.cache'),
+                          'iwip_rise_ros', 'numba'),
+             os.path.join(tempfile.gettempdir(), f'iwip_rise_ros-numba-{os.getuid()}')]
+    for base in bases:
+        if not base:
+            continue
+        path = os.path.join(base, digest.hexdigest()[:16])
+        try:
+            os.makedirs(path, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(path, os.W_OK):
+            return path
+    raise RuntimeError('no writable directory for the numba cache (set NUMBA_CACHE_DIR)')
+
+
+JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass',
+           'derivatives', 'rk4_period', 'has_fallen', 'saturate', 'clamp_torque', 'delay_line',
+           'quantise', 'measure', 'power', 'signed_power', 'sign', 'positive_cubic_root',
+           'first_estimate', 'levant_step', 'finite_difference', 'angular_momentum',
+           'desired_angle', 'reference', 'reference_acceleration', 'rise_law', 'smc_law',
+           'accumulate', 'indices')
+"""The functions of core.equations the kernel calls, compiled from their plain source."""
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled():
+    """Compile (or load from the cache) the kernel: numba njit, parallel over runs."""
+    for name in JITABLE:
+        register_jitable(getattr(equations, name))
+    numba.config.CACHE_DIR = _cache_dir()
+    return numba.njit(parallel=True, cache=True)(_loop)

@@ -16,15 +16,14 @@ has no integral state, blends linearly from ``torque`` to its law over ``blend_t
 blend, the law at once). A controller taking over a running loop holds the torque last
 applied; an inactive (standby) controller holds it at every sample, so its state follows the
 loop; ``set_gains`` on a running controller holds its own last torque, so a live gain change
-never steps the torque.
+never steps the torque. The laws are core.equations' (reference, reference_acceleration,
+rise_law, smc_law, saturate); the classes validate and keep the state.
 """
 from dataclasses import dataclass, fields
-import math
 
-import numpy as np
-
+from . import equations
 from .checks import finite, positive, require
-from .model import angular_momentum, LumpedParams, NOMINAL
+from .model import LumpedParams, NOMINAL
 from ..contract.parameters import check_fields, RISE_GAINS, SMC_GAINS
 
 
@@ -44,15 +43,11 @@ def desired_trajectory(theta1: float, theta1_dot: float, wheel_speed: float,
     theta1d = -atan(z1) (eq. 37) with theta1d' = -m0 g sin(theta1) / (1 + z1^2).
 
     Eq. 38 lacks the minus sign; theta1d'' follows from z1' = m0 g sin(theta1) (eq. 34).
-    The arctangent is numpy's, as in core.batch and metrics.tracking_reference.
     """
-    z1 = angular_momentum(theta1_dot, wheel_speed, p)
-    q = 1.0 + z1 * z1
-    mg = p.m0 * p.g
-    s = math.sin(theta1)
-    d1 = -mg * s / q
-    d2 = -mg * math.cos(theta1) * theta1_dot / q + 2.0 * mg * mg * z1 * s * s / (q * q)
-    return DesiredTrajectory(-float(np.arctan(z1)), d1, d2, z1)
+    theta1d, d1, z1 = equations.reference(theta1, theta1_dot, wheel_speed, p.I0, p.m0, p.i2,
+                                          p.g)
+    d2 = equations.reference_acceleration(theta1, theta1_dot, z1, p.m0, p.g)
+    return DesiredTrajectory(theta1d, d1, d2, z1)
 
 
 def _check_estimate(estimate, dt: float) -> tuple:
@@ -63,19 +58,15 @@ def _check_estimate(estimate, dt: float) -> tuple:
     return values
 
 
-def _saturate(tau: float, limit: float) -> float:
-    return max(-limit, min(limit, tau))
-
-
 class OuterLoopController:
     """
     What RISE and SMC share: gains, nominal model, the outer loop, bumpless hold.
 
     Subclasses set ``GAINS`` (their gains dataclass) and implement ``_clear()`` (forget the
-    internal state) and ``_law(theta1, e1, e1_dot, ref, dt, hold)`` returning ``(raw torque,
-    signals)``; ``hold`` is the torque to start from, or None. ``last`` holds the signals of
-    the last step (the controller state): e1, theta1d, z1, the law's own signals,
-    raw_torque, torque and saturated.
+    internal state) and ``_law(theta1, theta1_dot, z1, e1, e1_dot, dt, hold)`` returning
+    ``(raw torque, signals)``; ``hold`` is the torque to start from, or None. ``last``
+    holds the signals of the last step (the controller state): e1, theta1d, z1, the law's
+    own signals, raw_torque, torque and saturated.
     """
 
     GAINS = None
@@ -109,21 +100,23 @@ class OuterLoopController:
     def step(self, estimate, dt: float) -> float:
         """Return the torque for ``estimate`` after ``dt`` seconds."""
         theta1, theta1_dot, wheel_speed = _check_estimate(estimate, dt)
-        ref = desired_trajectory(theta1, theta1_dot, wheel_speed, self.model)
-        e1 = theta1 - ref.theta1d
-        e1_dot = theta1_dot - ref.theta1d_dot
+        m = self.model
+        theta1d, theta1d_dot, z1 = equations.reference(theta1, theta1_dot, wheel_speed, m.I0,
+                                                       m.m0, m.i2, m.g)
+        e1 = theta1 - theta1d
+        e1_dot = theta1_dot - theta1d_dot
         hold, self._hold = self._hold, None
-        raw, signals = self._law(theta1, e1, e1_dot, ref, dt, hold)
-        tau = _saturate(raw, self.gains.torque_limit)
+        raw, signals = self._law(theta1, theta1_dot, z1, e1, e1_dot, dt, hold)
+        tau = equations.saturate(raw, self.gains.torque_limit)
         self.torque = tau
-        self.last = {'theta1d': ref.theta1d, 'z1': ref.z1, 'e1': e1, **signals,
+        self.last = {'theta1d': theta1d, 'z1': z1, 'e1': e1, **signals,
                      'raw_torque': raw, 'torque': tau, 'saturated': tau != raw}
         return tau
 
     def _clear(self):
         raise NotImplementedError
 
-    def _law(self, theta1, e1, e1_dot, ref, dt, hold):
+    def _law(self, theta1, theta1_dot, z1, e1, e1_dot, dt, hold):
         raise NotImplementedError
 
 
@@ -199,23 +192,14 @@ class RiseController(OuterLoopController):
         self.vf = 0.0
         self.e2_initial = None
 
-    def _law(self, theta1, e1, e1_dot, ref, dt, hold):
+    def _law(self, theta1, theta1_dot, z1, e1, e1_dot, dt, hold):
         g = self.gains
-        k = g.ks + 1.0
-        e2 = e1_dot + g.alpha1 * e1
-        if self.e2_initial is None or hold is not None:
-            self.e2_initial = e2
-        offset = self.e2_initial if g.use_initial_e2 else 0.0
-        if hold is not None:
-            self.vf = hold / g.torque_scale - k * (e2 - offset)
-            return hold, {'e2': e2, 'vf': self.vf}
-        vf_rate = k * g.alpha2 * e2 + g.beta * math.copysign(1.0, e2) * (e2 != 0.0)
-        vf = self.vf + dt * vf_rate
-        tau_raw = g.torque_scale * (k * (e2 - offset) + vf)
-        if g.anti_windup and abs(tau_raw) > g.torque_limit and vf_rate * tau_raw > 0.0:
-            vf = self.vf
-        self.vf = vf
-        return tau_raw, {'e2': e2, 'vf': vf}
+        started = self.e2_initial is not None
+        raw, e2, self.vf, self.e2_initial = equations.rise_law(
+            e1, e1_dot, dt, self.vf, self.e2_initial if started else 0.0, started,
+            0.0 if hold is None else hold, hold is not None, g.alpha1, g.alpha2, g.beta, g.ks,
+            g.torque_scale, g.use_initial_e2, g.torque_limit, g.anti_windup)
+        return raw, {'e2': e2, 'vf': self.vf}
 
 
 @dataclass(frozen=True)
@@ -250,24 +234,18 @@ class SmcController(OuterLoopController):
         self.blend_from = None
         self.blend_elapsed = 0.0
 
-    def _law(self, theta1, e1, e1_dot, ref, dt, hold):
+    def _law(self, theta1, theta1_dot, z1, e1, e1_dot, dt, hold):
         g = self.gains
         p = self.model
-        s = e1_dot + g.surface_slope * e1
-        tau = g.switching_gain * max(-1.0, min(1.0, s / g.boundary_layer))
-        if g.equivalent_control:
-            tau += (p.m0 * p.g * math.sin(theta1)
-                    + p.I0 * (g.surface_slope * e1_dot - ref.theta1d_ddot))
-        if hold is not None and g.blend_time > 0.0:
-            self.blend_from, self.blend_elapsed = hold, 0.0
-        elif self.blend_from is not None:
-            self.blend_elapsed += dt
-        weight = 0.0
-        if self.blend_from is not None:
-            weight = max(0.0, 1.0 - self.blend_elapsed / g.blend_time)
-            tau = weight * self.blend_from + (1.0 - weight) * tau
-            if weight == 0.0:
-                self.blend_from = None
+        d2 = (equations.reference_acceleration(theta1, theta1_dot, z1, p.m0, p.g)
+              if g.equivalent_control else 0.0)
+        blending = self.blend_from is not None
+        tau, s, weight, blending, blend_from, self.blend_elapsed = equations.smc_law(
+            theta1, e1, e1_dot, d2, dt, self.blend_from if blending else 0.0,
+            self.blend_elapsed, blending, 0.0 if hold is None else hold, hold is not None,
+            g.surface_slope, g.switching_gain, g.boundary_layer, g.equivalent_control,
+            g.blend_time, p.I0, p.m0, p.g)
+        self.blend_from = blend_from if blending else None
         return tau, {'s': s, 'blend': weight}
 
 

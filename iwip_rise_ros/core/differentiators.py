@@ -5,42 +5,13 @@ Every estimator has ``reset(initial=None)`` and ``update(sample, dt)`` returning
 ``(position, velocity, acceleration)`` estimates. Non-finite samples and non-positive
 ``dt`` raise ``ValueError`` and leave the state untouched.
 """
-import math
-
-import numpy as np
-
+from . import equations
 from .checks import finite, positive, require
 from ..contract.parameters import ESTIMATORS, LEVANT
 
 LEVANT_SCHEMES = ('euler', 'taylor', 'implicit')
+"""Discretisations, in the order of the codes core.equations.EULER, TAYLOR, IMPLICIT."""
 DEFAULT_LAMBDAS = tuple(LEVANT[f'lambda{i}'].default for i in range(3))
-
-
-def _pow(x: float, p: float) -> float:
-    """x^p with numpy's power, so that core.batch (numpy arrays) computes the same bits."""
-    return float(np.power(x, p))
-
-
-def _spow(x: float, p: float) -> float:
-    """Signed power |x|^p sgn(x)."""
-    return math.copysign(_pow(abs(x), p), x) if x != 0.0 else 0.0
-
-
-def _sgn(x: float) -> float:
-    return float(x > 0.0) - float(x < 0.0)
-
-
-def _positive_cubic_root(a: float, b: float, c: float) -> float:
-    """Return the root x >= 0 of x^3 + a x^2 + b x = c, a, b >= 0, c > 0 (Newton, monotone)."""
-    x = min(_pow(c, 1 / 3), c / b if b > 0.0 else math.inf,
-            math.sqrt(c / a) if a > 0.0 else math.inf)
-    for _ in range(60):
-        f = ((x + a) * x + b) * x - c
-        step = f / ((3.0 * x + 2.0 * a) * x + b)
-        x -= step
-        if abs(step) <= 1e-15 * max(x, 1e-300):
-            break
-    return x
 
 
 class LevantDifferentiator:
@@ -71,57 +42,40 @@ class LevantDifferentiator:
         self.lipschitz = positive('Levant L', lipschitz)
         self.lambdas = tuple(positive(f'Levant lambda{i}', v) for i, v in enumerate(lambdas))
         self.scheme = scheme
+        self._code = self.scheme_code
+        self._key = None
+        self._constants = None
         self.z = None
         self._initial = None
 
     def reset(self, initial: float = None):
         """Forget the state; the next sample (or ``initial``) starts z0, z1 = z2 = 0."""
-        self._initial = initial
+        self._initial = None if initial is None else float(initial)
         self.z = None
+
+    @property
+    def initial(self):
+        """Return the first z0 set by ``reset`` (None: the first sample)."""
+        return self._initial
+
+    @property
+    def scheme_code(self) -> int:
+        """Return the scheme as core.equations' code (EULER, TAYLOR or IMPLICIT)."""
+        return LEVANT_SCHEMES.index(self.scheme)
 
     def update(self, sample: float, dt: float) -> tuple:
         """Take one sample ``f(t_k)`` after a step ``dt``; return (z0, z1, z2)."""
         sample, dt = finite('sample', sample), positive('dt', dt)
         if self.z is None:
-            z0 = sample if self._initial is None else float(self._initial)
-            self.z = (float(z0), 0.0, 0.0)
+            z0 = equations.first_estimate(sample, self._initial, self._initial is not None)
+            self.z = (z0, 0.0, 0.0)
             return self.z
-        if self.scheme == 'implicit':
-            self.z = self._implicit(sample, dt)
-        else:
-            self.z = self._explicit(sample, dt)
+        key = (dt, self.lipschitz, self.lambdas)
+        if key != self._key:  # L and lambdas may be set live (the differentiator node)
+            self._constants = equations.levant_constants(self.lipschitz, *self.lambdas, dt)
+            self._key = key
+        self.z = equations.levant_step(*self.z, sample, dt, self._code, self._constants)
         return self.z
-
-    def _explicit(self, f: float, h: float) -> tuple:
-        lam0, lam1, lam2 = self.lambdas
-        big_l = self.lipschitz
-        z0, z1, z2 = self.z
-        v0 = z1 - lam2 * big_l ** (1 / 3) * _spow(z0 - f, 2 / 3)
-        v1 = z2 - lam1 * big_l ** 0.5 * _spow(z1 - v0, 0.5)
-        v2 = -lam0 * big_l * _sgn(z2 - v1)
-        z0_next = z0 + h * v0 + (0.5 * h * h * z2 if self.scheme == 'taylor' else 0.0)
-        return z0_next, z1 + h * v1, z2 + h * v2
-
-    def _implicit(self, f: float, h: float) -> tuple:
-        """Backward Euler; sigma = z0(k+1) - f(k+1) solves a cubic in |sigma|^(1/3)."""
-        lam0, lam1, lam2 = self.lambdas
-        big_l = self.lipschitz
-        k0, k1, k2 = lam2, lam1 * lam2 ** 0.5, lam0
-        z0, z1, z2 = self.z
-        p = z0 + h * z1 + h * h * z2 - f
-        c3 = h ** 3 * k2 * big_l
-        if abs(p) <= c3:
-            sigma, s = 0.0, p / c3
-        else:
-            s = _sgn(p)
-            # x = |sigma|^(1/3): x^3 + a x^2 + b x = |p| - c3, unique positive root.
-            a = h * k0 * big_l ** (1 / 3)
-            b = h * h * k1 * big_l ** (2 / 3)
-            sigma = s * _pow(_positive_cubic_root(a, b, abs(p) - c3), 3.0)
-        z2n = z2 - h * k2 * big_l * s
-        z1n = z1 + h * (z2n - k1 * big_l ** (2 / 3) * _spow(sigma, 1 / 3))
-        z0n = f + sigma
-        return z0n, z1n, z2n
 
 
 class FiniteDifference:
@@ -135,20 +89,23 @@ class FiniteDifference:
     def reset(self, initial: float = None):
         """Forget the previous samples."""
         self._prev = None
-        self._initial = initial
+        self._initial = None if initial is None else float(initial)
+
+    @property
+    def initial(self):
+        """Return the first estimate set by ``reset`` (None: the first sample)."""
+        return self._initial
 
     def update(self, sample: float, dt: float) -> tuple:
-        """Return (sample, (y_k - y_k-1)/dt, (v_k - v_k-1)/dt)."""
+        """Return (sample, (y_k - y_k-1)/dt, (v_k - v_k-1)/dt) (core.equations)."""
         sample, dt = finite('sample', sample), positive('dt', dt)
         if self._prev is None:
-            start = sample if self._initial is None else float(self._initial)
+            start = equations.first_estimate(sample, self._initial, self._initial is not None)
             self._prev = (start, 0.0)
             return start, 0.0, 0.0
-        y_prev, v_prev = self._prev
-        v = (sample - y_prev) / dt
-        a = (v - v_prev) / dt
-        self._prev = (sample, v)
-        return sample, v, a
+        out = equations.finite_difference(sample, *self._prev, dt)
+        self._prev = out[:2]
+        return out
 
 
 def make_estimator(name: str, lipschitz: float = LEVANT['lipschitz'].default,

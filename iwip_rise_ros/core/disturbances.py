@@ -2,11 +2,14 @@
 Disturbances of the paper's scenarios (simulation scenario 2, experiment scenario 2); no ROS.
 
 Each torque disturbance is a callable of time returning N m on the pendulum joint.
-They compose by summation with :class:`Sum`.
+They compose by summation with :class:`Sum`. Each has ``terms``, its public description
+as rows of core.equations (what the plant and the batch engine integrate); the equations
+themselves are core.equations.sawtooth, biased_sine and disturbance.
 """
 from dataclasses import dataclass
 import math
 
+from . import equations
 from .checks import at_least, finite, positive, require
 from ..contract.parameters import PLANT
 
@@ -18,6 +21,11 @@ class NoDisturbance:
     def __call__(self, t: float) -> float:
         """Return 0 N m."""
         return 0.0
+
+    @property
+    def terms(self) -> tuple:
+        """No term."""
+        return ()
 
 
 @dataclass(frozen=True)
@@ -42,10 +50,13 @@ class Sawtooth:
 
     def __call__(self, t: float) -> float:
         """Torque at time ``t``."""
-        if not self.start <= t < self.start + self.duration:
-            return 0.0
-        phase = ((t - self.start) / self.period) % 1.0
-        return self.amplitude * phase
+        return equations.sawtooth(t, self.amplitude, self.start, self.duration, self.period)
+
+    @property
+    def terms(self) -> tuple:
+        """One sawtooth row of core.equations."""
+        return ((equations.SAWTOOTH, float(self.amplitude), float(self.start),
+                 float(self.duration), float(self.period), 0.0),)
 
 
 @dataclass(frozen=True)
@@ -66,9 +77,14 @@ class BiasedSine:
 
     def __call__(self, t: float) -> float:
         """Torque at time ``t``."""
-        if not self.start <= t < self.end:
-            return 0.0
-        return self.offset + self.amplitude * math.sin(self.omega * t)
+        return equations.biased_sine(t, self.offset, self.amplitude, self.omega, self.start,
+                                     self.end)
+
+    @property
+    def terms(self) -> tuple:
+        """One biased-sine row of core.equations."""
+        return ((equations.BIASED_SINE, float(self.offset), float(self.amplitude),
+                 float(self.omega), float(self.start), float(self.end)),)
 
 
 @dataclass(frozen=True)
@@ -79,7 +95,12 @@ class Sum:
 
     def __call__(self, t: float) -> float:
         """Sum of the parts at time ``t``."""
-        return sum(part(t) for part in self.parts)
+        return equations.disturbance(t, self.terms)
+
+    @property
+    def terms(self) -> tuple:
+        """Return the rows of every part, in order."""
+        return tuple(row for part in self.parts for row in terms_of(part))
 
 
 @dataclass(frozen=True)
@@ -104,4 +125,13 @@ class AddedMass:
 
     def active(self, t: float) -> bool:
         """Whether the mass is on the body at time ``t``."""
-        return self.mass > 0.0 and any(a <= t < b for a, b in self.intervals)
+        return equations.mass_on(t, self.mass, self.intervals)
+
+
+def terms_of(disturbance) -> tuple:
+    """Return the rows of core.equations describing ``disturbance``; ValueError if none."""
+    terms = getattr(disturbance, 'terms', None)
+    if terms is None:
+        raise ValueError(f'disturbance {type(disturbance).__name__} has no description '
+                         '(terms) the plant and the batch engine can integrate')
+    return terms

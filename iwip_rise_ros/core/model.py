@@ -14,7 +14,9 @@ import math
 
 import numpy as np
 
+from . import equations
 from .checks import at_least, finite, require
+from .disturbances import terms_of
 from ..contract.parameters import PLANT
 
 
@@ -71,7 +73,8 @@ class LumpedParams:
 
     def with_added_mass(self, mass: float, arm: float) -> 'LumpedParams':
         """Add a point mass on the body: I0 += mass arm^2, m0 += mass arm."""
-        return replace(self, I0=self.I0 + mass * arm ** 2, m0=self.m0 + mass * arm)
+        I0, m0 = equations.with_added_mass(self.I0, self.m0, mass, arm)  # noqa: N806
+        return replace(self, I0=I0, m0=m0)
 
 
 NOMINAL = LumpedParams.from_physical(IwipParams())
@@ -79,8 +82,8 @@ NOMINAL = LumpedParams.from_physical(IwipParams())
 
 def derivatives(x, tau: float, d: float, p: LumpedParams) -> tuple:
     """Right-hand side of eq. 28 with torque ``tau`` and pendulum disturbance ``d``."""
-    th1_dd = (p.m0 * p.g * math.sin(x[0]) + d - tau) / p.I0
-    return x[1], th1_dd, x[3], tau / p.i2 - th1_dd
+    return equations.derivatives(float(x[0]), float(x[1]), float(x[3]), tau, d, p.I0, p.m0,
+                                 p.i2, p.g)
 
 
 def rk4_step(x, tau: float, disturbance, t: float, h: float, p: LumpedParams,
@@ -88,20 +91,12 @@ def rk4_step(x, tau: float, disturbance, t: float, h: float, p: LumpedParams,
     """
     Advance eq. 28 by ``h`` with a held torque, fixed-step RK4 in ``substeps``.
 
-    ``disturbance`` is a callable of time (N m on the pendulum joint). Scalar arithmetic:
-    this is on the critical path of every control period.
+    ``disturbance`` is a core.disturbances object (its ``terms`` are integrated); the
+    arithmetic is core.equations.rk4_period's, scalar.
     """
-    x = tuple(float(v) for v in x)
-    dt = h / substeps
-    for k in range(substeps):
-        tk = t + k * dt
-        dm = disturbance(tk + 0.5 * dt)
-        k1 = derivatives(x, tau, disturbance(tk), p)
-        k2 = derivatives([a + 0.5 * dt * b for a, b in zip(x, k1)], tau, dm, p)
-        k3 = derivatives([a + 0.5 * dt * b for a, b in zip(x, k2)], tau, dm, p)
-        k4 = derivatives([a + dt * b for a, b in zip(x, k3)], tau, disturbance(tk + dt), p)
-        x = tuple(a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                  for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4))
+    x0, x1, x2, x3 = (float(v) for v in x)
+    x = equations.rk4_period(x0, x1, x2, x3, float(tau), float(t), float(h), int(substeps),
+                             p.I0, p.m0, p.i2, p.g, terms_of(disturbance))
     return np.array(x)
 
 
@@ -117,7 +112,7 @@ def angular_momentum(theta1_dot, wheel_speed, p: LumpedParams):
 
     Scalars or numpy arrays alike; theta1d = -atan(z1) (eq. 37) is built on it.
     """
-    return (p.I0 + p.i2) * theta1_dot + p.i2 * wheel_speed
+    return equations.angular_momentum(theta1_dot, wheel_speed, p.I0, p.i2)
 
 
 def to_strict_feedback(theta1: float, theta1_dot: float, wheel_speed: float,

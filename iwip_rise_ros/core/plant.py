@@ -3,14 +3,12 @@ The simulated IWIP plant: eq. 28 with uncertainty, disturbances, added mass, sen
 
 Used alike by the offline simulator and the ROS ``plant`` node.
 """
-from collections import deque
-import math
-
 import numpy as np
 
+from . import equations
 from .checks import positive
-from .disturbances import AddedMass, BiasedSine, NoDisturbance, Sawtooth, Sum
-from .model import IwipParams, LumpedParams, NOMINAL, rk4_step
+from .disturbances import AddedMass, BiasedSine, NoDisturbance, Sawtooth, Sum, terms_of
+from .model import IwipParams, LumpedParams, NOMINAL
 from .sensor import SensorModel
 from ..contract.parameters import PLANT
 
@@ -24,6 +22,8 @@ class Plant:
     (|theta1| > ``fall_limit``) freezes the state and sets ``fallen``. With
     ``actuation_delay`` = d periods, the torque given to step k is applied over period
     k + d (zero before): a transport delay in sim time, exact and deterministic.
+    Every equation is core.equations' (rk4_period, clamp_torque, delay_line, has_fallen,
+    mass_on, with_added_mass); ``disturbance`` must have ``terms`` (core.disturbances).
     """
 
     def __init__(self, theta0: float = PLANT['theta0'].default, nominal: LumpedParams = NOMINAL,
@@ -46,6 +46,7 @@ class Plant:
             PLANT['uncertainty'].check(value)
         self.params = nominal.scaled(*uncertainty)
         self.disturbance = disturbance
+        self.disturbance_terms = terms_of(disturbance)
         self.added_mass = added_mass
         self.sensor = sensor if sensor is not None else SensorModel()
         self.torque_limit = PLANT['torque_limit'].check(torque_limit)
@@ -56,7 +57,8 @@ class Plant:
         self.fallen = False
         self.applied_torque = 0.0
         self.actuation_delay = int(actuation_delay)
-        self._queue = deque([0.0] * self.actuation_delay)
+        self._ring = [0.0] * (self.actuation_delay + 1)
+        self._steps = 0
 
     def params_at(self, t: float) -> LumpedParams:
         """Return the plant's I0, m0 at time ``t`` (with the added mass when it is on)."""
@@ -66,24 +68,24 @@ class Plant:
 
     def clamp(self, torque: float) -> float:
         """Return the torque applied: 0 for a non-finite command, else clamped to the limit."""
-        if not math.isfinite(torque):
-            return 0.0
-        return max(-self.torque_limit, min(self.torque_limit, float(torque)))
+        return float(equations.clamp_torque(float(torque), self.torque_limit))
 
     def step(self, torque: float, h: float) -> np.ndarray:
         """Apply ``torque`` (clamped) for ``h`` seconds and return the new true state."""
         h = positive('step', h)
-        if self.actuation_delay:
-            self._queue.append(torque)
-            torque = self._queue.popleft()
+        torque = equations.delay_line(self._ring, self._steps, torque)
+        self._steps += 1
         self.applied_torque = self.clamp(torque)
         if not self.fallen:
-            x = rk4_step(self.x, self.applied_torque, self.disturbance, self.t, h,
-                         self.params_at(self.t), self.substeps)
-            if abs(x[0]) > self.fall_limit or not np.all(np.isfinite(x)):
+            p = self.params_at(self.t)
+            x0, x1, x2, x3 = (float(v) for v in self.x)
+            x = equations.rk4_period(x0, x1, x2, x3, self.applied_torque, self.t, h,
+                                     self.substeps, p.I0, p.m0, p.i2, p.g,
+                                     self.disturbance_terms)
+            if equations.has_fallen(*x, self.fall_limit):
                 self.fallen = True
             else:
-                self.x = x
+                self.x = np.array(x)
         self.t += h
         return self.x
 

@@ -1,8 +1,7 @@
 """Sensor model: encoder quantisation and Gaussian noise on the pendulum angle; no ROS."""
-import math
-
 import numpy as np
 
+from . import equations
 from .checks import at_least
 
 
@@ -12,6 +11,7 @@ class SensorModel:
 
     ``noise_std`` [rad] is Gaussian noise on both angles, ``encoder_cpr`` counts per revolution
     (0 disables quantisation). The wheel speed is measured directly (tachometer), unquantised.
+    The equations are core.equations.measure and quantise.
     """
 
     def __init__(self, noise_std: float = 0.0, encoder_cpr: int = 0, seed: int = 0):
@@ -29,14 +29,12 @@ class SensorModel:
 
     def quantise(self, angle: float) -> float:
         """Round ``angle`` to the encoder's resolution."""
-        if self.encoder_cpr == 0:
-            return angle
-        step = 2.0 * math.pi / self.encoder_cpr
-        return step * round(angle / step)
+        return equations.quantise(angle, self.encoder_cpr)
 
     def measure(self, x) -> tuple:
         """Return measured (theta1, theta2, wheel_speed) for plant state ``x``."""
-        noise = self._rng.normal(0.0, self.noise_std, 2) if self.noise_std > 0.0 else (0.0, 0.0)
-        theta1 = self.quantise(x[0] + noise[0])
-        theta2 = self.quantise(x[2] + noise[1])
-        return theta1, theta2, float(x[3])
+        noise0, noise1 = 0.0, 0.0
+        if self.noise_std > 0.0:
+            noise0, noise1 = self._rng.normal(0.0, self.noise_std, 2).tolist()
+        return equations.measure(float(x[0]), float(x[2]), float(x[3]), noise0, noise1,
+                                 self.encoder_cpr)
