@@ -145,3 +145,20 @@ def test_controller_gain_set_applies_whole_or_not_at_all(context):
         assert not result.successful and 'read-only' in result.reason
     finally:
         node.destroy_node()
+
+
+def test_each_table_has_a_typed_frozen_view():
+    """Table.view: one field per row, typed, with its default; checked; frozen."""
+    for table in NODE_TABLES.values():
+        view = table.view()
+        assert [f.name for f in fields(view)] == list(table.specs)
+        assert asdict(view) == table.defaults()
+        assert {f.name: f.type for f in fields(view)} == {s.name: s.kind for s in table}
+    rise = NODE_TABLES['rise_controller'].view({'ks': 50})
+    assert rise.ks == 50.0 and isinstance(rise.ks, float)
+    with pytest.raises(ValueError, match='rise_controller has no parameter kss'):
+        NODE_TABLES['rise_controller'].view({'kss': 1.0})
+    with pytest.raises(ValueError, match=r'ks must be in'):
+        NODE_TABLES['rise_controller'].view({'ks': -1.0})
+    with pytest.raises(AttributeError):
+        rise.ks = 1.0

@@ -6,13 +6,14 @@ and the validation of the nodes (``nodes.parameters``), the defaults and checks 
 core's dataclasses (``RiseGains``, ``SmcGains``, ``IwipParams``, the Levant defaults,
 ``Plant``), the ``config/*.yaml`` files, ``docs/parameters.md`` and what
 ``ros2 param describe`` shows (``python -m iwip_rise_ros.tools.config_files`` writes the
-files; a test fails when they are stale). No ROS import.
+files; a test fails when they are stale), and the typed, frozen view of a node's values
+(``Table.view``: ``RISE_CONTROLLER.view(values).ks``). No ROS import.
 
 The defaults are the package's default reading of the paper: Table 1 plant, Table 2 RISE
 gains with tau = Theta0 u and the e2(0) term (preset ``table2-theta0``), the paper-like SMC
 (``smc-paper-like``) and the standard Levant gains (``standard``).
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, field, make_dataclass
 import math
 
 from .topics import RECORDED
@@ -99,6 +100,16 @@ class Table:
                 if spec.name in self.specs:
                     raise ValueError(f'{node}: parameter {spec.name} declared twice')
                 self.specs[spec.name] = spec
+        words = node.replace('_', ' ').split()
+        self.view_type = make_dataclass(
+            ''.join(word.capitalize() for word in words) + 'Parameters',
+            [(spec.name, spec.kind, field(default=spec.default)) for spec in self],
+            frozen=True)
+        self.view_type.__doc__ = f'The parameter values of {node} (contract.parameters).'
+
+    def view(self, values: dict = None):
+        """Return the frozen view of ``values`` checked (missing ones: the defaults)."""
+        return self.view_type(**self.check(values or {}))
 
     def __getitem__(self, name: str) -> Spec:
         """Return the row of ``name``."""
