@@ -110,7 +110,7 @@ ONCE = {
 ROLES = {
     'failover: activates itself and answers that sample': (
         STANDBY + est(0) + [('efforts', FAILOVER_ARMING)] + est(3, 4, 5) + [('lifecycle',)]
-        + [('activate',)] + est(6), {'failover': True},
+        + est(6), {'failover': True},
         ['track=applied', 'track=applied', 'answer=applied +activate', 'answer', 'active',
          'answer']),
     'no failover without the parameter': (
@@ -118,7 +118,7 @@ ROLES = {
         ['track=applied', 'track=applied']),
     'yield: deactivates itself': (
         ACTIVE + est(0, 1) + [('peer', OTHER, 5, True, 5)] + est(6) + [('lifecycle',)]
-        + [('deactivate',)] + est(7), {},
+        + est(7), {},
         ['answer=paper', 'answer', 'track=applied +deactivate', 'inactive', 'track=applied']),
     'a planned hand-over: the lead': (
         STANDBY + est(0) + [('peer', OTHER, 0, True, 0), ('activate',)] + est(1, 100, 101),

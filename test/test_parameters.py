@@ -132,15 +132,15 @@ def test_controller_gain_set_applies_whole_or_not_at_all(context):
     node = ControllerNode('rise', context=context,
                           parameter_overrides=[Parameter('ks', value=50.0)])
     try:
-        assert node.controller.gains.ks == 50.0
+        assert node.core.controller.gains.ks == 50.0
         result = node.set_parameters_atomically([Parameter('ks', value=80.0),
                                                  Parameter('alpha1', value=-1.0)])
         assert not result.successful and 'alpha1' in result.reason
-        assert (node.controller.gains.ks, node.controller.gains.alpha1) == (50.0, 15.3)
+        assert (node.core.controller.gains.ks, node.core.controller.gains.alpha1) == (50.0, 15.3)
         result = node.set_parameters_atomically([Parameter('ks', value=80.0),
                                                  Parameter('alpha1', value=10.0)])
         assert result.successful
-        assert (node.controller.gains.ks, node.controller.gains.alpha1) == (80.0, 10.0)
+        assert (node.core.controller.gains.ks, node.core.controller.gains.alpha1) == (80.0, 10.0)
         result, = node.set_parameters([Parameter('model_I0', value=1.0)])
         assert not result.successful and 'read-only' in result.reason
     finally:

@@ -24,8 +24,8 @@ process can run N of them through the same rules the nodes follow (``docs/contra
 - ``report()``: the diagnostics (level, message, key-values).
 
 It makes its own lifecycle changes (a failover activates it, a yield deactivates it) at
-once and lists them in ``Output.requests``, for the node to bring its lifecycle state in
-line (``activate()`` when already active is a no-op, as is ``deactivate()`` when inactive).
+once and lists them in ``Output.requests``: done already, for a node to bring its
+lifecycle state machine in line without calling ``activate()`` or ``deactivate()`` again.
 """
 from dataclasses import asdict, dataclass
 import math
@@ -174,8 +174,6 @@ class ManagedController:
 
     def activate(self) -> str:
         """Take the active role: the claim is placed at the next sample (rule 1)."""
-        if self.lifecycle == 'active':
-            return ''           # it activated itself (a failover)
         reason = self._transition('activate')
         if not reason:
             self.handover.activate()
@@ -183,8 +181,6 @@ class ManagedController:
 
     def deactivate(self) -> str:
         """Become a standby: track the loop, answer nothing."""
-        if self.lifecycle == 'inactive':
-            return ''           # it deactivated itself (a yield)
         reason = self._transition('deactivate')
         if not reason:
             self.handover.deactivate()

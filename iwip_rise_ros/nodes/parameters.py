@@ -52,14 +52,18 @@ class ParameterTable:
     """
     Declare ``table`` on ``node``; keep ``values``; validate and apply changes atomically.
 
-    ``build(values)`` turns a complete dict of values into the object the node uses and
+    ``build(values)`` turns a complete set of values into the object the node uses and
     raises ``ValueError`` (the reason) when the set is invalid; ``apply(obj)`` installs it.
-    Invalid values at start-up raise ``ValueError`` from the constructor.
+    ``view`` is the current set as the table's frozen dataclass (``Table.view``); with
+    ``typed``, ``build`` is given that view instead of a dict. Invalid values at start-up
+    raise ``ValueError`` from the constructor.
     """
 
-    def __init__(self, node, table: Table, build, apply):
+    def __init__(self, node, table: Table, build, apply, typed: bool = False):
         """Declare every parameter (overrides from --params-file or -p apply), then build."""
         self.specs = table.specs
+        self._view_type = table.view_type
+        self._typed = typed
         self._build = build
         self._apply = apply
         self._integers_for_doubles = {}
@@ -74,14 +78,16 @@ class ParameterTable:
                 raise ValueError(f'parameter {spec.name!r} ({spec.kind_name}'
                                  f'{" in " + allowed if allowed else ""}): {exc}') from exc
             self.values[spec.name] = tuple(value) if spec.kind is tuple else value
-        self.current = self._validate(self.values)
+        self.view, self.current = self._validate(self.values)
         node.add_pre_set_parameters_callback(self._pre_set)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
 
-    def _validate(self, values: dict):
-        return self._build({name: self.specs[name].check(value)
-                            for name, value in values.items()})
+    def _validate(self, values: dict) -> tuple:
+        """Return (view, built object) of a complete set; ValueError when it is invalid."""
+        checked = {name: self.specs[name].check(value) for name, value in values.items()}
+        view = self._view_type(**checked)
+        return view, self._build(view if self._typed else checked)
 
     def _pre_set(self, parameters):
         """Turn integers given for doubles into doubles, and remember them for _on_set."""
@@ -123,5 +129,5 @@ class ParameterTable:
         """Install the set validated by _on_set."""
         if self._pending is None:
             return
-        (self.values, self.current), self._pending = self._pending, None
+        (self.values, (self.view, self.current)), self._pending = self._pending, None
         self._apply(self.current)
