@@ -1,15 +1,19 @@
 """
-Session-wide test settings: a private ROS_DOMAIN_ID and localhost-only discovery.
+Session-wide test settings: a private ROS_DOMAIN_ID, localhost-only discovery, the ``ros`` mark.
 
 Set before any test imports rclpy, so every node and child process of this test
-session talks only to the others of this session.
+session talks only to the others of this session. Shared-memory segments of Fast DDS
+(``/dev/shm/fastrtps_*``) that the session created and no live process maps any more
+(left by SIGKILLed nodes) are removed at its end, whatever its outcome.
 
-The tests of ``LOOP_MODULES`` run node processes over DDS, many of them in realtime at
-1 kHz on a 2-core machine, where a stall of the machine (not of the code) can cost a
-test its margin. Each of their tests is retried up to twice (pytest-rerunfailures): a
-real regression fails all three times, and every retry is reported in the summary.
+Tests that start rclpy or DDS (in this process or as node processes) are marked
+``ros`` (pytest.ini): the modules of ``ROS_MODULES``, the tests using a fixture of
+``ROS_FIXTURES``, and those marked in their module. ``-m "not ros"`` runs the ROS-free
+tier; a test outside the mark that initialises an rclpy context fails, naming the mark.
+No test is retried: a test that needs a retry is a defect.
 """
 import os
+from pathlib import Path
 
 from iwip_rise_ros.core.controllers import RiseController
 from iwip_rise_ros.core.differentiators import make_estimator
@@ -23,15 +27,73 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 
-LOOP_MODULES = {'test_nodes', 'test_reliability', 'test_switch', 'test_ros_cli',
-                'test_two_hosts', 'test_recorder', 'test_experiment', 'test_errors'}
+ROS_MODULES = {'test_nodes', 'test_reliability', 'test_switch', 'test_ros_cli',
+               'test_two_hosts', 'test_recorder', 'test_experiment', 'test_errors',
+               'test_bag_completeness', 'test_colcon_build', 'test_launch'}
+ROS_FIXTURES = {'context', 'monitor', 'children'}
+SHM = Path('/dev/shm')
+_running = []          # the test item being set up, run or torn down
+
+
+def _is_ros(item) -> bool:
+    return (item.module.__name__ in ROS_MODULES or bool(ROS_FIXTURES & set(item.fixturenames))
+            or item.get_closest_marker('ros') is not None)
 
 
 def pytest_collection_modifyitems(items):
-    """Retry the tests that run the loop over DDS up to twice (see the module docstring)."""
+    """Mark ``ros`` every test that starts rclpy or DDS (see the module docstring)."""
     for item in items:
-        if item.module.__name__ in LOOP_MODULES:
-            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=2))
+        if _is_ros(item):
+            item.add_marker(pytest.mark.ros)
+
+
+def _shm_segments() -> set:
+    return set(SHM.glob('fastrtps_*'))
+
+
+def _shm_mapped() -> set:
+    """Shared-memory files mapped by any live process."""
+    mapped = set()
+    for maps in Path('/proc').glob('[0-9]*/maps'):
+        try:
+            mapped.update(line.split()[-1] for line in maps.read_text().splitlines()
+                          if '/dev/shm/fastrtps_' in line)
+        except OSError:
+            continue
+    return mapped
+
+
+def pytest_sessionstart(session):
+    """Note the shm segments that exist already; guard rclpy contexts (the ``ros`` mark)."""
+    session.config.shm_before = _shm_segments()
+    try:
+        from rclpy.context import Context
+    except ImportError:
+        return
+    original = Context.init
+
+    def init(self, *args, **kwargs):
+        if _running and _running[-1].get_closest_marker('ros') is None:
+            raise AssertionError(f'{_running[-1].nodeid} starts rclpy: mark it ros '
+                                 '(pytest.mark.ros, or test/conftest.py ROS_MODULES)')
+        return original(self, *args, **kwargs)
+    Context.init = init
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Know which test runs (the rclpy guard above)."""
+    _running.append(item)
+    yield
+    _running.pop()
+
+
+def pytest_sessionfinish(session):
+    """Remove the shm segments this session created that no live process maps."""
+    mapped = _shm_mapped()
+    for path in _shm_segments() - getattr(session.config, 'shm_before', set()):
+        if str(path) not in mapped:
+            path.unlink(missing_ok=True)
 
 
 def _assert_same_metrics(got: dict, want: dict):

@@ -1,6 +1,7 @@
 """The lockstep handshake of the topic contract (contract.lockstep), without ROS."""
-from iwip_rise_ros.contract.lockstep import (ADVANCE, Handshake, OFFER, REPEAT, START,
-                                             TIMEOUT)
+from iwip_rise_ros.contract.lockstep import (ADVANCE, Handshake, LAGGING, OFFER, REPEAT,
+                                             START, TIMEOUT)
+import pytest
 
 
 def _offered(subscribers=1, lockstep=True) -> Handshake:
@@ -86,3 +87,78 @@ def test_the_command_goes_to_zero_once_stale_and_nothing_happens_when_done():
     shake.done = True
     shake.published(1, 0.02)
     assert shake.effort(1.0, 0.03, 0)[0] is None and shake.poll(10.0, 0) is None
+
+
+def _running(window=5, lockstep=True) -> Handshake:
+    """Return a started run at sample 1 (published at t = 0), recorder window ``window``."""
+    shake = Handshake(0, timeout=1.0, lockstep=lockstep, window=window)
+    shake.poll(0.0, 0)
+    shake.published(0, 0.0)
+    assert shake.effort(0.0, 0.0, 0)[0] == START
+    shake.published(1, 0.0)
+    return shake
+
+
+def _play(shake: Handshake, events) -> list:
+    """
+    Feed events, return the actions; an ADVANCE or a step publishes the next sample.
+
+    Events: ('ack', recorder, k, t), ('effort', t), ('poll', t).
+    """
+    actions = []
+    for kind, *args in events:
+        if kind == 'ack':
+            action = shake.recorded(*args)
+        elif kind == 'effort':
+            action = shake.effort(0.1, args[0], 0)[0]
+        else:
+            action = shake.poll(args[0], 0)
+        if action in (ADVANCE, TIMEOUT, LAGGING):
+            shake.published(shake.k + 1, args[-1])
+        actions.append(action)
+    return actions
+
+
+# (why, window, events, expected actions, expected last sample published)
+RECORDER_CASES = [
+    ('no recorder heard of: answers advance freely', 2,
+     [('effort', 0.1), ('effort', 0.2), ('effort', 0.3)], [ADVANCE] * 3, 4),
+    ('a recorder within the window does not hold the plant', 2,
+     [('ack', 'r', 0, 0.0), ('effort', 0.1), ('effort', 0.2)], [None, ADVANCE, None], 2),
+    ('held at the window; the acknowledgement that brings it within frees it', 2,
+     [('ack', 'r', 0, 0.0), ('effort', 0.1), ('effort', 0.2), ('ack', 'r', 0, 0.3),
+      ('ack', 'r', 1, 0.4), ('effort', 0.5)],
+     [None, ADVANCE, None, None, ADVANCE, None], 3),
+    ('the slowest recorder counts', 2,
+     [('ack', 'fast', 5, 0.0), ('ack', 'slow', 0, 0.0), ('effort', 0.1), ('effort', 0.2),
+      ('ack', 'fast', 9, 0.3), ('ack', 'slow', 1, 0.4)],
+     [None, None, ADVANCE, None, None, ADVANCE], 3),
+    ('a silent recorder is dropped after the timeout, then waited for again', 1,
+     [('ack', 'r', 0, 0.0), ('effort', 0.1), ('poll', 0.5), ('poll', 1.1), ('effort', 1.2),
+      ('ack', 'r', 1, 1.3), ('effort', 1.4), ('poll', 2.5)],
+     [None, None, None, LAGGING, ADVANCE, None, None, LAGGING], 4),
+    ('a timed-out answer does not wait for the recorder', 1,
+     [('ack', 'r', 0, 0.0), ('poll', 1.0)], [None, TIMEOUT], 2),
+]
+
+
+@pytest.mark.parametrize('why, window, events, actions, last', RECORDER_CASES,
+                         ids=[case[0] for case in RECORDER_CASES])
+def test_the_lockstep_plant_never_runs_more_than_the_window_ahead_of_a_recorder(
+        why, window, events, actions, last):
+    """Recorders' acknowledgements hold an answered plant (no lost messages in a bag)."""
+    shake = _running(window)
+    assert _play(shake, events) == actions, why
+    assert shake.k == last, why
+
+
+def test_lagging_names_the_dropped_recorders_and_realtime_ignores_recorders():
+    """LAGGING drops only the recorders behind; in realtime acknowledgements change nothing."""
+    shake = _running(window=1)
+    _play(shake, [('ack', 'ok', 1, 0.0), ('ack', 'late', 0, 0.0), ('effort', 0.1),
+                  ('ack', 'ok', 2, 0.2)])
+    assert shake.poll(1.2, 0) == LAGGING and shake.lagging == ('late',)
+    assert set(shake.acks) == {'ok'}
+    shake = _running(window=1, lockstep=False)
+    assert shake.recorded('r', 0, 0.0) is None
+    assert shake.effort(0.1, 0.1, 0)[0] is None and shake.poll(9.0, 0) is None

@@ -8,7 +8,18 @@ they are matched by order: the first effort after sample k is published answers 
 lockstep the plant advances on that answer, or after ``timeout`` seconds without one,
 holding the last torque (a late answer then counts for the next sample). The plant node
 wires a :class:`Handshake` to its topics and its steady clock; nothing here publishes.
+
+Recorders (flow control, lockstep only): a recorder publishes on ``RECORDED`` the stamp of
+the latest stamped message it has written (header.frame_id: its name), every
+``ACK_PERIOD`` s. The plant heard from, at the latest acknowledgement k_r of each
+recorder r, does not advance to sample k + 1 while k + 1 - k_r > ``RECORDER_WINDOW``: the
+answered loop waits for the recorder, whatever the loop's speed, so no queue holds more
+than RECORDER_WINDOW samples of a topic, far below the publishers' history (DATA_DEPTH)
+and the recorder's (``qos_depth``): nothing is lost. A recorder that acknowledges nothing
+for ``timeout`` s while the plant waits for it is dropped (LAGGING) and waited for again
+once it acknowledges; a timed-out answer (TIMEOUT) does not wait for recorders.
 """
+from .topics import DATA_DEPTH, Topic
 
 # What the plant does next (returned by Handshake.poll and Handshake.effort).
 OFFER = 'offer'        # publish sample 0 for the first time
@@ -16,6 +27,13 @@ REPEAT = 'repeat'      # publish sample 0 again, the same messages
 START = 'start'        # time starts: sample 0 is answered and its subscribers are there
 ADVANCE = 'advance'    # lockstep: the last sample is answered: step and publish the next
 TIMEOUT = 'timeout'    # lockstep: no answer within the timeout: step holding the torque
+LAGGING = 'lagging'    # lockstep: answered, but a recorder stayed behind: drop it and step
+
+RECORDED = Topic('recorded', 'std_msgs/msg/Header', depth=10,
+                 doc='recorders: stamp of the latest stamped message written (frame_id: '
+                 'the recorder)')
+ACK_PERIOD = 0.01                  # s (wall): how often a recorder acknowledges
+RECORDER_WINDOW = DATA_DEPTH // 4  # samples the plant may be ahead of a recorder
 
 
 class Handshake:
@@ -25,10 +43,11 @@ class Handshake:
     ``subscribers`` is the number of ``ground_truth/joint_states`` subscribers to wait
     for, ``timeout`` the lockstep timeout [s] (settable), ``lockstep`` whether answers
     (and timeouts) advance the plant; in realtime a schedule does, once started. Times
-    are seconds of one steady clock.
+    are seconds of one steady clock. ``window`` is RECORDER_WINDOW (see the module).
     """
 
-    def __init__(self, subscribers: int, timeout: float, lockstep: bool):
+    def __init__(self, subscribers: int, timeout: float, lockstep: bool,
+                 window: int = RECORDER_WINDOW):
         """Nothing offered yet."""
         self.subscribers = subscribers
         self.timeout = timeout
@@ -41,12 +60,17 @@ class Handshake:
         self.torque = 0.0         # last effort received
         self.torque_k = None      # index of the sample it answers
         self.published_at = None  # time of the last publication still awaiting an answer
+        self.window = window
+        self.acks = {}            # recorder name -> index of the last sample it wrote
+        self.held_since = None    # answered, waiting for a recorder since then
+        self.lagging = ()         # the recorders dropped by the last LAGGING
 
     def published(self, k: int, now: float):
         """Sample ``k`` (or sample 0 again) went out at ``now``."""
         self.k = k
         self.answered = False
         self.published_at = now
+        self.held_since = None
 
     def poll(self, now: float, subscribers: int):
         """Return what to do on the plant's periodic wait timer (or None)."""
@@ -61,7 +85,25 @@ class Handshake:
             return self._start(subscribers) or REPEAT
         if self.lockstep and not self.answered and now - self.published_at >= self.timeout:
             return TIMEOUT
+        if self.held_since is not None and now - self.held_since >= self.timeout:
+            self.lagging = tuple(sorted(self._behind()))
+            for name in self.lagging:
+                del self.acks[name]
+            self.held_since = None
+            return LAGGING
         return None
+
+    def recorded(self, name: str, k: int, now: float):
+        """Take recorder ``name``'s acknowledgement of sample ``k``; ADVANCE if it frees k + 1."""
+        self.acks[name] = k
+        if self.held_since is not None and not self._behind() and not self.done:
+            self.held_since = None
+            return ADVANCE
+        return None
+
+    def _behind(self) -> list:
+        """Return the recorders too far behind for the plant to publish sample k + 1."""
+        return [name for name, k in self.acks.items() if self.k + 1 - k > self.window]
 
     def effort(self, value: float, now: float, subscribers: int) -> tuple:
         """
@@ -82,7 +124,12 @@ class Handshake:
             return None, latency
         if not self.started:
             return self._start(subscribers), latency
-        return (ADVANCE if self.lockstep and not already else None), latency
+        if not self.lockstep or already:
+            return None, latency
+        if self._behind():
+            self.held_since = now
+            return None, latency
+        return ADVANCE, latency
 
     def _start(self, subscribers: int):
         if self.offered and self.torque_k is not None and subscribers >= self.subscribers:

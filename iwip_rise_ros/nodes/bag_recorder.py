@@ -17,6 +17,11 @@ reports for the topic's publishers when it first delivers (history ``unknown``, 
 as ``ros2 bag record`` writes them), else the subscription's. SIGINT and SIGTERM close
 the bag: metadata written, all readable, with Jazzy's ``ros_distro`` and mcap
 ``topic_type_hash`` (``bags.finish_bag``).
+
+Given a topic whose messages carry a header, the recorder acknowledges what it wrote: every
+``ACK_PERIOD`` s (steady clock) it publishes on ``recorded`` (std_msgs/Header) the latest
+header stamp written, frame_id its name; a lockstep plant waits for it
+(``contract.lockstep``), so a bag of a lockstep run loses nothing at any loop speed.
 """
 import datetime
 import errno
@@ -34,8 +39,10 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Header
 
 from .parameters import ParameterTable
+from ..contract.lockstep import ACK_PERIOD, RECORDED
 from ..contract.parameters import RECORDER
 from ..contract.stamps import header_stamp_ns
 from ..recording import bags
@@ -91,6 +98,8 @@ class BagRecorder(Node):
         self.types = {}
         self.connections = {}
         self.counts = {}
+        self.written = None        # the latest header stamp written [ns]
+        stamped = False
         for name, msgtype in topics.items():
             cls = message_class(msgtype)
             if msgtype not in self.store.types:
@@ -100,6 +109,7 @@ class BagRecorder(Node):
             topic = self.resolve_topic_name(name)
             self.types[topic] = msgtype
             self.counts[topic] = 0
+            stamped = stamped or has_header
             self.create_subscription(cls, topic, self._callback(topic, msgtype, has_header),
                                      self.qos, raw=True)
         if storage == 'mcap' and flush_period > 0.0:
@@ -108,6 +118,11 @@ class BagRecorder(Node):
                 raise ValueError(f'flush_period: cannot flush mcap chunks: {reason}; '
                                  'set flush_period:=0.0 to record without flushing')
             self.create_timer(flush_period, self.flush,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if stamped:
+            self.acked = None
+            self.ack_pub = self.create_publisher(Header, RECORDED.name, RECORDED.depth)
+            self.create_timer(ACK_PERIOD, self._acknowledge,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.opened_ns = time.time_ns()
         self.writer = bags.open_writer(self.path, storage)
@@ -118,21 +133,31 @@ class BagRecorder(Node):
         def record(raw):
             if has_header:
                 stamp = header_stamp_ns(raw)
+                if self.write(topic, msgtype, stamp, raw) and (self.written or 0) < stamp:
+                    self.written = stamp
             else:
-                stamp = self.get_clock().now().nanoseconds
-            self.write(topic, msgtype, stamp, raw)
+                self.write(topic, msgtype, self.get_clock().now().nanoseconds, raw)
         return record
 
-    def write(self, topic: str, msgtype: str, stamp: int, raw: bytes) -> None:
+    def _acknowledge(self):
+        """Publish the latest header stamp written, when it changed (0 until one is)."""
+        if self.acked is not None and self.written == self.acked:
+            return
+        self.acked = self.written
+        msg = Header(frame_id=self.get_fully_qualified_name())
+        msg.stamp.sec, msg.stamp.nanosec = divmod(self.written or 0, 1_000_000_000)
+        self.ack_pub.publish(msg)
+
+    def write(self, topic: str, msgtype: str, stamp: int, raw: bytes) -> bool:
         """
-        Write one serialized message (registering its topic on first use).
+        Write one serialized message (registering its topic on first use); True if written.
 
         Every ``SPACE_CHECK`` messages the free space is checked: under ``RESERVE`` bytes
         (a pending 1 MiB chunk, the summary and metadata.yaml must still fit), recording
         stops and main() closes the bag; an ENOSPC from the writer stops it too.
         """
         if self.stopped:
-            return
+            return False
         total = sum(self.counts.values())
         if total % self.SPACE_CHECK == 0:
             stat = os.statvfs(self.path)
@@ -150,12 +175,14 @@ class BagRecorder(Node):
                 raise
             return self._stop(f'{self.path}: no space left on device')
         self.counts[topic] += 1
+        return True
 
     SPACE_CHECK = 20
     RESERVE = 4 * 2**20
 
-    def _stop(self, reason: str):
+    def _stop(self, reason: str) -> bool:
         self.stopped = reason
+        return False
 
     def _connect(self, topic: str, msgtype: str, graph: bool = True):
         offered = [bag_qos(info.qos_profile)

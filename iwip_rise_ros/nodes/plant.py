@@ -8,8 +8,9 @@ deadlines of the steady clock at ``rate`` (core ``DeadlineSchedule``; the execut
 of nodes/runtime.py sleeps to them), reports the steps' lateness every
 ``timing_report_period`` and warns about steps more than one period late; ``lockstep``
 steps it when the effort answering the last sample arrives, or after
-``lockstep_timeout`` wall seconds holding the last torque. The topic contract is in
-:mod:`iwip_rise_ros.contract.topics`.
+``lockstep_timeout`` wall seconds holding the last torque, and not further ahead of a
+recorder than its acknowledgements on ``recorded`` allow (``Handshake``: no lost
+messages in a bag). The topic contract is in :mod:`iwip_rise_ros.contract.topics`.
 """
 import math
 import time
@@ -19,14 +20,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, Float64, Header
 
 from .diagnostics import Diagnostics
 from .messages import DropCounter, to_stamp
 from .parameters import ParameterTable
 from .runtime import run_nodes
-from ..contract.lockstep import ADVANCE, Handshake, OFFER, REPEAT, START, TIMEOUT
+from ..contract.lockstep import (ADVANCE, Handshake, LAGGING, OFFER, RECORDED, REPEAT, START,
+                                 TIMEOUT)
 from ..contract.parameters import PLANT
+from ..contract.stamps import stamp_ns
 from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
                                JOINTS, SUBSCRIPTION_DEPTH)
 from ..core.plant import plant_from_parameters
@@ -70,6 +73,8 @@ class PlantNode(Node):
         latched = QoSProfile(depth=FALLEN.depth, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.fallen_pub = self.create_publisher(Bool, FALLEN.name, latched)
         self.create_subscription(Float64, EFFORT.name, self._on_effort, SUBSCRIPTION_DEPTH)
+        if self.lockstep:
+            self.create_subscription(Header, RECORDED.name, self._on_recorded, RECORDED.depth)
         self.fallen_pub.publish(Bool(data=False))
         self.started_at = time.monotonic()
         self.timer = self.create_timer(min(HANDSHAKE_PERIOD, self.timeouts['lockstep'] / 4),
@@ -129,6 +134,11 @@ class PlantNode(Node):
         elif action == ADVANCE:
             self._advance()
 
+    def _on_recorded(self, msg: Header):
+        k = round(stamp_ns(msg.stamp) / self.period_ns)
+        if self.handshake.recorded(msg.frame_id, k, time.monotonic()) == ADVANCE:
+            self._advance()
+
     def _on_wait_timer(self):
         action = self.handshake.poll(time.monotonic(), self._subscribers())
         if action in (OFFER, REPEAT):
@@ -143,6 +153,11 @@ class PlantNode(Node):
             self.get_logger().warning(f'no effort for sample {self.handshake.k} within '
                                       f'{self.handshake.timeout:g} s; holding the torque',
                                       throttle_duration_sec=1.0)
+            self._advance()
+        elif action == LAGGING:
+            self.get_logger().warning(
+                f'recorder {", ".join(self.handshake.lagging)} acknowledged nothing within '
+                f'{self.handshake.timeout:g} s; not waiting for it until it does')
             self._advance()
 
     def deadline_ns(self):
