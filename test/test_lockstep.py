@@ -162,3 +162,15 @@ def test_lagging_names_the_dropped_recorders_and_realtime_ignores_recorders():
     shake = _running(window=1, lockstep=False)
     assert shake.recorded('r', 0, 0.0) is None
     assert shake.effort(0.1, 0.1, 0)[0] is None and shake.poll(9.0, 0) is None
+
+
+def test_the_last_sample_ends_the_run_once_answered_and_recorded_by_every_recorder():
+    """Ending: the answer to the last sample advances only when each recorder reached it."""
+    shake = _running(window=5)
+    shake.recorded('r', 0, 0.0)
+    shake.ending = True
+    assert shake.effort(0.1, 0.1, 0)[0] is None          # r is 1 sample behind the last
+    assert shake.recorded('r', 1, 0.2) == ADVANCE        # the node finishes on it
+    shake = _running(window=5)
+    shake.ending = True
+    assert shake.effort(0.1, 0.1, 0)[0] == ADVANCE       # no recorder: at once

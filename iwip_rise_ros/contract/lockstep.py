@@ -17,7 +17,10 @@ answered loop waits for the recorder, whatever the loop's speed, so no queue hol
 than RECORDER_WINDOW samples of a topic, far below the publishers' history (DATA_DEPTH)
 and the recorder's (``qos_depth``): nothing is lost. A recorder that acknowledges nothing
 for ``timeout`` s while the plant waits for it is dropped (LAGGING) and waited for again
-once it acknowledges; a timed-out answer (TIMEOUT) does not wait for recorders.
+once it acknowledges; a timed-out answer (TIMEOUT) does not wait for recorders. The
+last sample of a lockstep run (``ending``) is waited for like any other (its answer or
+timeout), and its ADVANCE, TIMEOUT or LAGGING ends the run instead of stepping; its
+ADVANCE waits until every recorder has acknowledged it (window 0).
 """
 from .topics import DATA_DEPTH, Topic
 
@@ -64,6 +67,7 @@ class Handshake:
         self.acks = {}            # recorder name -> index of the last sample it wrote
         self.held_since = None    # answered, waiting for a recorder since then
         self.lagging = ()         # the recorders dropped by the last LAGGING
+        self.ending = False       # sample k is the run's last: recorders must reach it
 
     def published(self, k: int, now: float):
         """Sample ``k`` (or sample 0 again) went out at ``now``."""
@@ -103,7 +107,8 @@ class Handshake:
 
     def _behind(self) -> list:
         """Return the recorders too far behind for the plant to publish sample k + 1."""
-        return [name for name, k in self.acks.items() if self.k + 1 - k > self.window]
+        ahead = self.k - (0 if self.ending else self.window - 1)
+        return [name for name, k in self.acks.items() if ahead - k > 0]
 
     def effort(self, value: float, now: float, subscribers: int) -> tuple:
         """

@@ -196,6 +196,9 @@ class PlantNode(Node):
     def _advance(self):
         """Apply the command over one period and publish the new sample: joint_states first."""
         shake = self.handshake
+        if shake.ending:
+            self._finish()
+            return
         self.plant.step(shake.command(shake.k, self.period, self.timeouts['command']),
                         self.period)
         k = shake.k + 1
@@ -215,7 +218,10 @@ class PlantNode(Node):
         self._check_fall()
         duration = self.params.values['duration']
         if duration > 0.0 and k * self.period_ns >= duration * 1e9 - 0.5 * self.period_ns:
-            self._finish()
+            if self.lockstep:      # finish on its answer, once the recorders have it
+                shake.ending = True
+            else:
+                self._finish()
 
     def _measured(self, k: int) -> tuple:
         """Return (joint_states, clock) of sample ``k``: the sensor model's reading."""
