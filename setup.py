@@ -18,7 +18,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
-    # What the package imports outside ROS; rosbags <0.12: bags.flush_mcap relies on its
+    # What the package imports outside ROS; rosbags <0.12: bag_write.flush_mcap relies on its
     # mcap writer (test_bags checks it). Tested versions: constraints.txt.
     install_requires=['cma', 'matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12',
                       'scipy', 'tqdm'],

@@ -20,7 +20,7 @@ import sys
 import tempfile
 import time
 
-from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.switches import answers
 import numpy as np
 

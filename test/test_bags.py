@@ -2,7 +2,7 @@
 from pathlib import Path
 import shutil
 
-from iwip_rise_ros.recording import bags
+from iwip_rise_ros.recording import bag_format, bag_read, bag_recover, bag_write, recorded_metrics
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
@@ -14,17 +14,17 @@ INF = {'sec': 9223372036, 'nsec': 854775807}
 @pytest.fixture(scope='module')
 def source(tmp_path_factory, run):
     """Write the run as an mcap bag with write_run_bag."""
-    return bags.write_run_bag(tmp_path_factory.mktemp('src') / 'run', run.columns)
+    return bag_write.write_run_bag(tmp_path_factory.mktemp('src') / 'run', run.columns)
 
 
-@pytest.mark.parametrize('storage', bags.STORAGES)
+@pytest.mark.parametrize('storage', bag_format.STORAGES)
 def test_round_trip(tmp_path, run, storage, same_metrics):
     """write_run_bag then read_bag: all rows on all topics, columns and metrics unchanged."""
-    data = bags.read_bag(bags.write_run_bag(tmp_path / 'bag', run.columns, storage))
+    data = bag_read.read_bag(bag_write.write_run_bag(tmp_path / 'bag', run.columns, storage))
     n = len(run.columns['t'])
     assert data.storage == storage
-    assert data.counts == {topic: n for topic in bags.RUN_TOPICS}
-    cols = bags.ground_truth_columns(data)
+    assert data.counts == {topic: n for topic in bag_format.RUN_TOPICS}
+    cols = recorded_metrics.ground_truth_columns(data)
     for name in ('theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'torque'):
         np.testing.assert_array_equal(cols[name], run.columns[name])
     np.testing.assert_allclose(cols['t'], run.columns['t'], rtol=0, atol=1e-12)
@@ -33,14 +33,15 @@ def test_round_trip(tmp_path, run, storage, same_metrics):
                                   run.columns['theta1_dot_est'])
     assert np.isnan(data.get('joint_states').joint('velocity', 'pendulum_joint')).all()
     np.testing.assert_array_equal(data.get('disturbance').value, run.columns['disturbance'])
-    same_metrics(bags.bag_metrics(data), run.metrics())
-    same_metrics(bags.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
+    same_metrics(recorded_metrics.bag_metrics(data), run.metrics())
+    same_metrics(recorded_metrics.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
 
 
 def test_joint_lookup_by_name():
     """Joints are found by name whatever their order; a missing one reads NaN."""
-    js = bags.JointStates(np.array([0.0]), ('wheel_joint', 'pendulum_joint'),
-                          np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]]), np.array([[5.0, 6.0]]))
+    js = bag_read.JointStates(np.array([0.0]), ('wheel_joint', 'pendulum_joint'),
+                              np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]]),
+                              np.array([[5.0, 6.0]]))
     assert js.joint('position', 'pendulum_joint')[0] == 2.0
     assert js.joint('effort', 'wheel_joint')[0] == 5.0
     assert np.isnan(js.joint('position', 'other_joint')).all()
@@ -48,23 +49,24 @@ def test_joint_lookup_by_name():
 
 def test_joints_by_name_in_a_bag(tmp_path):
     """Joints line up by name whatever the order; nameless messages read in JOINTS order."""
-    store = bags.typestore()
+    store = bag_format.typestore()
     types = store.types
-    writer = bags.open_writer(tmp_path / 'bag', 'sqlite3')
+    writer = bag_write.open_writer(tmp_path / 'bag', 'sqlite3')
     try:
-        conn = bags.add_topic(writer, '/ground_truth/joint_states', bags.JOINT_STATE, store=store)
+        conn = bag_write.add_topic(writer, '/ground_truth/joint_states', bag_format.JOINT_STATE,
+                                   store=store)
         for ns, names, pos in ((1_000_000, ['wheel_joint', 'pendulum_joint'], [10.0, 1.0]),
                                (3_000_000, ['pendulum_joint', 'wheel_joint'], [3.0, 30.0]),
                                (2_000_000, [], [2.0, 20.0])):
-            msg = types[bags.JOINT_STATE](
+            msg = types[bag_format.JOINT_STATE](
                 header=types['std_msgs/msg/Header'](
                     stamp=types['builtin_interfaces/msg/Time'](sec=0, nanosec=ns), frame_id=''),
                 name=names, position=np.array(pos), velocity=np.array([]),
                 effort=np.array([]))
-            writer.write(conn, ns, store.serialize_cdr(msg, bags.JOINT_STATE))
+            writer.write(conn, ns, store.serialize_cdr(msg, bag_format.JOINT_STATE))
     finally:
         writer.close()
-    truth = bags.read_bag(tmp_path / 'bag').get('ground_truth/joint_states')
+    truth = bag_read.read_bag(tmp_path / 'bag').get('ground_truth/joint_states')
     np.testing.assert_array_equal(truth.t, [1e-3, 2e-3, 3e-3])
     np.testing.assert_array_equal(truth.joint('position', 'pendulum_joint'), [1.0, 2.0, 3.0])
     np.testing.assert_array_equal(truth.joint('position', 'wheel_joint'), [10.0, 20.0, 30.0])
@@ -74,8 +76,8 @@ def test_joints_by_name_in_a_bag(tmp_path):
 def test_writer_refuses_existing_directory(tmp_path):
     """open_writer never writes into an existing directory."""
     (tmp_path / 'bag').mkdir()
-    with pytest.raises(bags.BagError, match='exists already'):
-        bags.open_writer(tmp_path / 'bag')
+    with pytest.raises(bag_format.BagError, match='exists already'):
+        bag_write.open_writer(tmp_path / 'bag')
 
 
 def ros2_metadata(storage, file_name, topics, start, duration):
@@ -114,7 +116,7 @@ def ros2_style_bag(source: Path, target: Path, storage: str) -> Path:
     metadata.yaml in rosbag2's own layout (ros_distro jazzy, custom_data ~).
     """
     from mcap.writer import CompressionType, Writer
-    store = bags.typestore()
+    store = bag_format.typestore()
     reader = Reader(source)
     reader.open()
     messages = list(reader.messages())
@@ -145,9 +147,10 @@ def ros2_style_bag(source: Path, target: Path, storage: str) -> Path:
                 writer.add_message(channels[conn.id], stamp, raw, stamp, sequence=seq)
             writer.finish()
     else:
-        writer = bags.open_writer(target / '.tmp', 'sqlite3')
+        writer = bag_write.open_writer(target / '.tmp', 'sqlite3')
         try:
-            out = {c.id: bags.add_topic(writer, c.topic, c.msgtype, [bags.qos(10)], store)
+            out = {c.id: bag_write.add_topic(writer, c.topic, c.msgtype, [bag_write.qos(10)],
+                                             store)
                    for c in conns}
             for conn, stamp, raw in messages:
                 writer.write(out[conn.id], stamp, raw)
@@ -165,14 +168,14 @@ def ros2_style_bag(source: Path, target: Path, storage: str) -> Path:
     return target
 
 
-@pytest.mark.parametrize('storage', bags.STORAGES)
+@pytest.mark.parametrize('storage', bag_format.STORAGES)
 def test_reads_ros2_bag_record_layout(tmp_path, source, run, storage, same_metrics):
     """A bag as ``ros2 bag record`` writes it (v9 metadata, <dir>_0 file) reads the same."""
     bag = ros2_style_bag(source, tmp_path / 'rosbag2_2026_12_13-09_00_00', storage)
-    data = bags.read_bag(bag)
+    data = bag_read.read_bag(bag)
     assert data.storage == storage
-    assert data.counts == {topic: len(run.columns['t']) for topic in bags.RUN_TOPICS}
-    same_metrics(bags.bag_metrics(data), run.metrics())
+    assert data.counts == {topic: len(run.columns['t']) for topic in bag_format.RUN_TOPICS}
+    same_metrics(recorded_metrics.bag_metrics(data), run.metrics())
     reader = Reader(bag)
     reader.open()
     qos = reader.connections[0].ext.offered_qos_profiles
@@ -191,10 +194,10 @@ def killed_copy(source: Path, target: Path, keep: float) -> Path:
 def test_recover_keeps_every_complete_chunk(tmp_path, source, run):
     """recover: a readable bag of an unbroken prefix of every topic; the original kept."""
     bag = killed_copy(source, tmp_path / 'killed', 0.75)
-    with pytest.raises(bags.BagError, match='iwip recover'):
-        bags.read_bag(bag)
-    counts = bags.recover(bag)
-    data = bags.read_bag(bag)
+    with pytest.raises(bag_format.BagError, match='iwip recover'):
+        bag_read.read_bag(bag)
+    counts = bag_recover.recover(bag)
+    data = bag_read.read_bag(bag)
     assert data.counts == {topic.lstrip('/'): n for topic, n in counts.items()}
     total = len(run.columns['t'])
     truth = data.get('ground_truth/joint_states')
@@ -204,19 +207,19 @@ def test_recover_keeps_every_complete_chunk(tmp_path, source, run):
                                   run.columns['theta1'][:len(truth.t)])
     assert (bag / 'killed.mcap.truncated').is_file()
     assert not (bag / '.recover').exists()
-    with pytest.raises(bags.BagError, match='nothing to recover'):
-        bags.recover(bag)
+    with pytest.raises(bag_format.BagError, match='nothing to recover'):
+        bag_recover.recover(bag)
 
 
 def test_recover_refusals(tmp_path, source, run):
     """Nothing to recover: no directory, no complete chunk, a killed sqlite3 recording."""
-    with pytest.raises(bags.BagError, match='no such bag directory'):
-        bags.recover(tmp_path / 'missing')
+    with pytest.raises(bag_format.BagError, match='no such bag directory'):
+        bag_recover.recover(tmp_path / 'missing')
     bag = killed_copy(source, tmp_path / 'early', 0.05)
-    with pytest.raises(bags.BagError, match='no complete chunk'):
-        bags.recover(bag)
+    with pytest.raises(bag_format.BagError, match='no complete chunk'):
+        bag_recover.recover(bag)
     assert sorted(p.name for p in bag.iterdir()) == ['early.mcap']
     (tmp_path / 'sql').mkdir()
     (tmp_path / 'sql' / 'sql.db3').write_bytes(b'')
-    with pytest.raises(bags.BagError, match='sqlite3'):
-        bags.recover(tmp_path / 'sql')
+    with pytest.raises(bag_format.BagError, match='sqlite3'):
+        bag_recover.recover(tmp_path / 'sql')

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 from iwip_rise_ros.core import metrics
-from iwip_rise_ros.recording import bags
+from iwip_rise_ros.recording import bag_write
 from iwip_rise_ros.recording.provenance import provenance
 from iwip_rise_ros.tools import cli
 import pytest
@@ -22,7 +22,7 @@ def no_nan(text: str):
 
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory, run):
-    return bags.write_run_bag(tmp_path_factory.mktemp('cli') / 'bag', run.columns)
+    return bag_write.write_run_bag(tmp_path_factory.mktemp('cli') / 'bag', run.columns)
 
 
 def test_version_names_the_package_and_its_revision(capsys):

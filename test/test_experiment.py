@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.provenance import provenance
 import pytest
 

@@ -19,7 +19,7 @@ from iwip_rise_ros.contract.stamps import stamp_ns, to_seconds
 from iwip_rise_ros.core.controllers import RiseController, RiseGains
 from iwip_rise_ros.core.presets import controller_preset
 from iwip_rise_ros.nodes.messages import to_stamp
-from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.bag_read import read_bag
 import numpy as np
 import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically

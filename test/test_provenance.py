@@ -5,7 +5,7 @@ import re
 import subprocess
 import sys
 
-from iwip_rise_ros.recording import bags, provenance
+from iwip_rise_ros.recording import bag_format, bag_read, bag_write, provenance
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
@@ -54,24 +54,24 @@ def test_custom_data_round_trip():
     assert provenance.from_custom_data({'other': 'x'}) is None
 
 
-@pytest.mark.parametrize('storage', bags.STORAGES)
+@pytest.mark.parametrize('storage', bag_format.STORAGES)
 def test_bags_record_the_provenance(tmp_path, run, storage):
     """write_run_bag's metadata.yaml holds the provenance; read_bag returns it."""
-    path = bags.write_run_bag(tmp_path / 'bag', run.columns, storage)
+    path = bag_write.write_run_bag(tmp_path / 'bag', run.columns, storage)
     text = (path / 'metadata.yaml').read_text()
     assert provenance.provenance()['git_revision'] in text
-    assert bags.read_bag(path).provenance == provenance.provenance()
+    assert bag_read.read_bag(path).provenance == provenance.provenance()
 
 
 def test_the_installed_rosbags_is_the_one_flush_mcap_was_tested_with():
     """setup.py's rosbags range, the flush's tested versions and the install agree."""
     installed = importlib.metadata.version('rosbags')
-    assert bags.flush_support() is None, bags.flush_support()
-    assert installed.startswith(bags.ROSBAGS_FLUSH_VERSIONS)
+    assert bag_write.flush_support() is None, bag_write.flush_support()
+    assert installed.startswith(bag_write.ROSBAGS_FLUSH_VERSIONS)
     setup = (REPO / 'setup.py').read_text()
     low, high = re.search(r"'rosbags>=([\d.]+),<([\d.]+)'", setup).groups()
     assert all(v.startswith(low + '.') and not v.startswith(high)
-               for v in bags.ROSBAGS_FLUSH_VERSIONS)
+               for v in bag_write.ROSBAGS_FLUSH_VERSIONS)
 
 
 def test_flush_mcap_puts_every_message_on_disk_before_close(tmp_path, run):
@@ -79,16 +79,16 @@ def test_flush_mcap_puts_every_message_on_disk_before_close(tmp_path, run):
     from mcap.exceptions import EndOfFile
     from mcap.records import Message
     from mcap.stream_reader import StreamReader
-    writer = bags.open_writer(tmp_path / 'bag', 'mcap')
+    writer = bag_write.open_writer(tmp_path / 'bag', 'mcap')
     try:
-        conn = bags.add_topic(writer, '/effort', bags.FLOAT64, [bags.qos(10)])
-        store = bags.typestore()
-        float64 = store.types[bags.FLOAT64]
+        conn = bag_write.add_topic(writer, '/effort', bag_format.FLOAT64, [bag_write.qos(10)])
+        store = bag_format.typestore()
+        float64 = store.types[bag_format.FLOAT64]
         for k in range(50):  # far below the 1 MiB chunk size: nothing written unflushed
-            writer.write(conn, k, store.serialize_cdr(float64(data=float(k)), bags.FLOAT64))
+            writer.write(conn, k, store.serialize_cdr(float64(data=float(k)), bag_format.FLOAT64))
         mcap = tmp_path / 'bag' / 'bag.mcap'
         before = mcap.read_bytes()
-        bags.flush_mcap(writer)
+        bag_write.flush_mcap(writer)
         after = mcap.read_bytes()
         stamps = []
         with open(mcap, 'rb') as stream:
@@ -98,8 +98,8 @@ def test_flush_mcap_puts_every_message_on_disk_before_close(tmp_path, run):
                         stamps.append(record.log_time)
         assert len(after) > len(before)
         assert stamps == list(range(50))
-        bags.flush_mcap(writer)  # nothing pending: no empty chunk
+        bag_write.flush_mcap(writer)  # nothing pending: no empty chunk
         assert mcap.read_bytes() == after
     finally:
         writer.close()
-    assert bags.read_bag(tmp_path / 'bag').counts['effort'] == 50
+    assert bag_read.read_bag(tmp_path / 'bag').counts['effort'] == 50

@@ -7,7 +7,8 @@ import sys
 import time
 
 from iwip_rise_ros.contract.stamps import from_seconds
-from iwip_rise_ros.recording import bags
+from iwip_rise_ros.contract.topics import JOINTS
+from iwip_rise_ros.recording import bag_format, bag_read, recorded_metrics
 import numpy as np
 import pytest
 import rclpy
@@ -35,9 +36,9 @@ def publisher():
     context = Context()
     rclpy.init(context=context, domain_id=DOMAIN_ID)
     node = rclpy.create_node('iwip_test_publisher', context=context)
-    pubs = {topic: node.create_publisher(JointState if msgtype == bags.JOINT_STATE
+    pubs = {topic: node.create_publisher(JointState if msgtype == bag_format.JOINT_STATE
                                          else Float64, topic, QOS)
-            for topic, msgtype in bags.RUN_TOPICS.items()}
+            for topic, msgtype in bag_format.RUN_TOPICS.items()}
     pubs['/clock'] = node.create_publisher(Clock, '/clock', QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -51,12 +52,13 @@ STARTED = []
 
 def recorded(data) -> dict:
     """Return the message count of every default topic in the bag (0 if absent)."""
-    return {topic: data.counts.get(topic, 0) for topic in bags.DEFAULT_TOPICS}
+    return {topic: data.counts.get(topic, 0) for topic in bag_format.DEFAULT_TOPICS}
 
 
 def expected(sent: int) -> dict:
     """Every data topic of a run ``sent`` times; the others (no publisher here) none."""
-    return {topic: sent if topic in bags.RUN_TOPICS else 0 for topic in bags.DEFAULT_TOPICS}
+    return {topic: sent if topic in bag_format.RUN_TOPICS else 0
+            for topic in bag_format.DEFAULT_TOPICS}
 
 
 @pytest.fixture(autouse=True)
@@ -107,7 +109,7 @@ def wait_matched(publisher, proc, timeout=30.0):
 
 def joint_state(stamp, position, velocity, effort):
     """Build a JointState of both joints."""
-    msg = JointState(name=list(bags.JOINTS), position=[float(x) for x in position],
+    msg = JointState(name=list(JOINTS), position=[float(x) for x in position],
                      velocity=[float(x) for x in velocity], effort=[float(x) for x in effort])
     msg.header.stamp = stamp
     return msg
@@ -174,11 +176,11 @@ def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage,
     time.sleep(1.0)
     code, err = stop_recorder(proc, sig)
     assert code == 0, err
-    data = bags.read_bag(tmp_path / 'bag')
+    data = bag_read.read_bag(tmp_path / 'bag')
     assert data.storage == storage
     assert recorded(data) == expected(sent)
     sim = type(run)({k: v[:rows] for k, v in run.columns.items()}, run.fell).metrics()
-    same_metrics(bags.bag_metrics(data), sim)
+    same_metrics(recorded_metrics.bag_metrics(data), sim)
     assert sim['samples'] == rows
     # Float64 has no header: stamped with the recorder's clock, which is /clock's sim time.
     dist = data.get('disturbance')
@@ -214,7 +216,7 @@ def test_signal_mid_recording_keeps_everything_before_it(tmp_path, publisher, ru
     sent = publish_rows(publisher, run, 3000, stop=stop)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
-    data = bags.read_bag(tmp_path / 'bag')
+    data = bag_read.read_bag(tmp_path / 'bag')
     assert_prefix(data, run, sent)
     assert data.counts['ground_truth/joint_states'] >= 1000
 
@@ -230,14 +232,14 @@ def test_sigkill_then_recover(tmp_path, publisher, run):
     proc.communicate(timeout=30)
     bag = tmp_path / 'bag'
     assert not (bag / 'metadata.yaml').exists()
-    with pytest.raises(bags.BagError):
-        bags.read_bag(bag)
+    with pytest.raises(bag_format.BagError):
+        bag_read.read_bag(bag)
     result = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'recover', str(bag)],
                             env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert f'recovered {5 * sent} messages' in result.stdout
-    data = bags.read_bag(bag)
+    data = bag_read.read_bag(bag)
     assert recorded(data) == expected(sent)
     assert_prefix(data, run, sent)
 

@@ -5,7 +5,7 @@ import shutil
 import struct
 
 from iwip_rise_ros.core.simulation import build_run, run_closed_loop
-from iwip_rise_ros.recording import bags
+from iwip_rise_ros.recording import bag_format, bag_read, bag_write
 from iwip_rise_ros.recording.figures import write_figures
 from iwip_rise_ros.tools import cli
 from iwip_rise_ros.tools.report import flat
@@ -30,7 +30,7 @@ def runs(tmp_path_factory):
     out = {}
     for kind, storage in (('rise', 'mcap'), ('smc', 'sqlite3')):
         result = simulate(kind)
-        out[kind] = (bags.write_run_bag(root / kind, result.columns, storage), result)
+        out[kind] = (bag_write.write_run_bag(root / kind, result.columns, storage), result)
     return out
 
 
@@ -125,7 +125,7 @@ def test_figures(tmp_path, capsys, runs):
         width, height = png_size(path)
         assert width >= 600 and height >= 300
         assert path.stat().st_size > 20_000
-    written = write_figures(bags.read_bag(rise), tmp_path / 'one')
+    written = write_figures(bag_read.read_bag(rise), tmp_path / 'one')
     assert [p.name for p in written] == list(FIGURES)
     assert all(png_size(p)[0] > 0 for p in written)
 
@@ -145,20 +145,21 @@ def bad_bags(root, good):
         cases[kind] = shutil.copytree(bag, root / kind.replace(' ', '_'))
         data = next(p for p in cases[kind].iterdir() if p.name != 'metadata.yaml')
         data.write_bytes(data.read_bytes()[:data.stat().st_size // 3])
-    writer = bags.open_writer(root / 'empty')
-    bags.add_topic(writer, '/ground_truth/joint_states', bags.JOINT_STATE)
+    writer = bag_write.open_writer(root / 'empty')
+    bag_write.add_topic(writer, '/ground_truth/joint_states', bag_format.JOINT_STATE)
     writer.close()
     cases['empty'] = root / 'empty'
-    store = bags.typestore()
-    writer = bags.open_writer(root / 'wrong_types')
-    conn = bags.add_topic(writer, '/effort', 'std_msgs/msg/String', store=store)
+    store = bag_format.typestore()
+    writer = bag_write.open_writer(root / 'wrong_types')
+    conn = bag_write.add_topic(writer, '/effort', 'std_msgs/msg/String', store=store)
     writer.write(conn, 1, store.serialize_cdr(store.types['std_msgs/msg/String'](data='x'),
                                               'std_msgs/msg/String'))
     writer.close()
     cases['wrong types'] = root / 'wrong_types'
-    writer = bags.open_writer(root / 'no_truth')
-    conn = bags.add_topic(writer, '/effort', bags.FLOAT64, store=store)
-    writer.write(conn, 1, store.serialize_cdr(store.types[bags.FLOAT64](data=1.0), bags.FLOAT64))
+    writer = bag_write.open_writer(root / 'no_truth')
+    conn = bag_write.add_topic(writer, '/effort', bag_format.FLOAT64, store=store)
+    writer.write(conn, 1, store.serialize_cdr(store.types[bag_format.FLOAT64](data=1.0),
+                                              bag_format.FLOAT64))
     writer.close()
     cases['no ground truth'] = root / 'no_truth'
     return cases

@@ -7,7 +7,7 @@ here it must agree with rclpy.time.Time and with the CDR that rosbags serializes
 from iwip_rise_ros.contract.stamps import (from_seconds, header_stamp_ns, join_ns, split_ns,
                                            stamp_ns, to_seconds)
 from iwip_rise_ros.nodes.messages import to_stamp
-from iwip_rise_ros.recording.bags import typestore
+from iwip_rise_ros.recording.bag_format import typestore
 import numpy as np
 import pytest
 import rclpy.time

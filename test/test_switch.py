@@ -19,7 +19,7 @@ import sys
 
 from iwip_rise_ros.contract.topics import (CONTROLLER_STATE, GROUND_TRUTH, JOINT_STATES,
                                            SUBSCRIPTION_DEPTH, TRANSITION_EVENTS)
-from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.switches import answers
 from lifecycle_msgs.msg import Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState

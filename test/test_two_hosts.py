@@ -18,7 +18,7 @@ import signal
 import subprocess
 import sys
 
-from iwip_rise_ros.recording.bags import read_bag
+from iwip_rise_ros.recording.bag_read import read_bag
 import numpy as np
 import pytest
 

@@ -7,7 +7,7 @@ contract, ``name:pkg/msg/Type`` for any other; quote it on the command line:
 ``-p 'topics:=["/chatter:std_msgs/msg/String"]'``), ``qos_depth`` and ``flush_period``
 (mcap: how often the pending chunk is written to disk, bounding what a SIGKILL loses;
 ``iwip recover``; refused with the reason when the installed rosbags is not a tested
-one, ``bags.flush_support``).
+one, ``bag_write.flush_support``).
 
 Messages are taken as serialized CDR (raw subscriptions) and written as is. Bag
 timestamps: the header stamp of messages that begin with a std_msgs/Header (sim time);
@@ -16,7 +16,7 @@ from /clock when ``use_sim_time`` is true. Offered QoS profiles are those DDS di
 reports for the topic's publishers when it first delivers (history ``unknown``, depth 0,
 as ``ros2 bag record`` writes them), else the subscription's. SIGINT and SIGTERM close
 the bag: metadata written, all readable, with Jazzy's ``ros_distro`` and mcap
-``topic_type_hash`` (``bags.finish_bag``).
+``topic_type_hash`` (``bag_metadata.finish_bag``).
 """
 import datetime
 import errno
@@ -38,7 +38,7 @@ from rclpy.signals import SignalHandlerOptions
 from .parameters import ParameterTable
 from ..contract.parameters import RECORDER
 from ..contract.stamps import header_stamp_ns
-from ..recording import bags
+from ..recording import bag_format, bag_metadata, bag_write
 
 
 def message_class(msgtype: str):
@@ -55,7 +55,7 @@ def parse_topics(entries) -> dict:
     topics = {}
     for entry in entries:
         name, _, msgtype = entry.partition(':')
-        msgtype = msgtype or bags.DEFAULT_TOPICS.get(name.lstrip('/'))
+        msgtype = msgtype or bag_format.DEFAULT_TOPICS.get(name.lstrip('/'))
         if not msgtype or msgtype.count('/') != 2:
             raise ValueError(f'topic {entry!r}: give its type as name:pkg/msg/Type')
         topics[name] = msgtype
@@ -64,11 +64,11 @@ def parse_topics(entries) -> dict:
 
 def bag_qos(profile):
     """Convert an rclpy ``QoSProfile`` to a rosbags ``Qos``."""
-    return bags.qos(profile.depth, int(profile.history), int(profile.reliability),
-                    int(profile.durability), profile.deadline.nanoseconds,
-                    profile.lifespan.nanoseconds, int(profile.liveliness),
-                    profile.liveliness_lease_duration.nanoseconds,
-                    profile.avoid_ros_namespace_conventions)
+    return bag_write.qos(profile.depth, int(profile.history), int(profile.reliability),
+                         int(profile.durability), profile.deadline.nanoseconds,
+                         profile.lifespan.nanoseconds, int(profile.liveliness),
+                         profile.liveliness_lease_duration.nanoseconds,
+                         profile.avoid_ros_namespace_conventions)
 
 
 class BagRecorder(Node):
@@ -86,8 +86,8 @@ class BagRecorder(Node):
                               reliability=ReliabilityPolicy.RELIABLE)
         self.path = Path(path)
         if self.path.exists():
-            raise bags.BagError(f'{self.path} exists already; not overwriting it')
-        self.store = bags.typestore()
+            raise bag_format.BagError(f'{self.path} exists already; not overwriting it')
+        self.store = bag_format.typestore()
         self.types = {}
         self.connections = {}
         self.counts = {}
@@ -103,14 +103,14 @@ class BagRecorder(Node):
             self.create_subscription(cls, topic, self._callback(topic, msgtype, has_header),
                                      self.qos, raw=True)
         if storage == 'mcap' and flush_period > 0.0:
-            reason = bags.flush_support()
+            reason = bag_write.flush_support()
             if reason:
                 raise ValueError(f'flush_period: cannot flush mcap chunks: {reason}; '
                                  'set flush_period:=0.0 to record without flushing')
             self.create_timer(flush_period, self.flush,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.opened_ns = time.time_ns()
-        self.writer = bags.open_writer(self.path, storage)
+        self.writer = bag_write.open_writer(self.path, storage)
         self.stopped = ''           # why recording stopped early (a full disk), '' if not
         self.get_logger().info(f'recording {len(topics)} topics into {self.path} ({storage})')
 
@@ -160,13 +160,13 @@ class BagRecorder(Node):
     def _connect(self, topic: str, msgtype: str, graph: bool = True):
         offered = [bag_qos(info.qos_profile)
                    for info in (self.get_publishers_info_by_topic(topic) if graph else ())]
-        return bags.add_topic(self.writer, topic, msgtype, offered or [bag_qos(self.qos)],
-                              self.store)
+        return bag_write.add_topic(self.writer, topic, msgtype, offered or [bag_qos(self.qos)],
+                                   self.store)
 
     def flush(self) -> None:
         """Write the pending mcap chunk to disk (not once the recorder stopped)."""
         if not self.stopped:
-            bags.flush_mcap(self.writer)
+            bag_write.flush_mcap(self.writer)
 
     def close(self) -> int:
         """
@@ -178,7 +178,7 @@ class BagRecorder(Node):
             if topic not in self.connections:
                 self.connections[topic] = self._connect(topic, msgtype, graph=False)
         self.writer.close()
-        bags.finish_bag(self.path, self.opened_ns)
+        bag_metadata.finish_bag(self.path, self.opened_ns)
         return sum(self.counts.values())
 
 
@@ -202,7 +202,7 @@ def main(args=None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
-    except ValueError as exc:  # a bad parameter or an existing bag (bags.BagError)
+    except ValueError as exc:  # a bad parameter or an existing bag (bag_format.BagError)
         print(f'bag_recorder: {exc}', file=sys.stderr)
         code = 2
     except OSError as exc:     # a read-only or missing output directory

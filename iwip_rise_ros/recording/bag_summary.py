@@ -2,12 +2,13 @@
 What ``ros2 bag info`` shows of a rosbag2 directory, and its messages for a player; no ROS.
 
 Works on sqlite3 and mcap bags, from ``ros2 bag record`` or from the package's recorder.
-Anything unreadable raises ``bags.BagError`` with a one-line message.
+Anything unreadable raises ``bag_format.BagError`` with a one-line message.
 """
 from dataclasses import dataclass
 from pathlib import Path
 
-from .bags import _one_line, BagError, open_reader
+from .bag_format import _one_line, BagError
+from .bag_read import open_reader
 
 
 @dataclass

@@ -2,7 +2,7 @@
 PNG figures of recorded runs in the style of the paper's Figures 3, 4, 6, 7 and 9.
 
 Drawn with matplotlib's Agg canvas (no display, no pyplot state). ``write_figures`` takes
-one or more ``bags.BagData`` and writes:
+one or more ``bag_read.BagData`` and writes:
 
 - ``states.png``: (a) theta1, (b) theta1_dot, (c) wheel speed, (d) torque and disturbance,
   one line a run (true state): the analogue of Figures 3, 4 and 9;

@@ -20,8 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .bags import (_one_line, add_topic, BagError, finish_bag, open_reader, open_writer, qos,
-                   typestore)
+from .bag_format import _one_line, BagError, typestore
+from .bag_metadata import finish_bag
+from .bag_read import open_reader
+from .bag_write import add_topic, open_writer, qos
 from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, GROUND_TRUTH, JOINT_STATES
 from ..contract.topics import JOINTS
 

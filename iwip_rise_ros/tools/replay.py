@@ -26,7 +26,7 @@ from ..core.differentiators import ESTIMATORS, make_estimator
 from ..core.model import LumpedParams, NOMINAL
 from ..core.presets import levant_preset
 from ..core.simulation import resolve_controller
-from ..recording.bags import STORAGES
+from ..recording.bag_format import STORAGES
 from ..recording.replay import compare, load_measurements, replay, REPRODUCTION_TOLERANCE
 from ..recording.replay import write_replay_bag
 

@@ -3,7 +3,8 @@
 
 For each bag: ISE, IAE, RMSE for both error definitions (tracking e = theta1 - theta1d,
 and e = theta1), E_tau, peak torque, torque total variation and settling time, computed by
-``bags.bag_metrics`` from ``ground_truth/joint_states`` over an optional window of sim time.
+``recorded_metrics.bag_metrics`` from ``ground_truth/joint_states`` over an optional window
+of sim time.
 With ``--baseline`` every other bag gets the paper's improvement percentage
 100 (baseline - value) / baseline (``metrics.improvement``). ``--json`` prints, ``--csv``
 writes the same numbers; ``--figures DIR`` writes the PNGs of ``figures.write_figures``.
@@ -17,8 +18,9 @@ from pathlib import Path
 
 from .summary import json_ready
 from ..core.metrics import improvement
-from ..recording.bags import bag_metrics, read_bag
+from ..recording.bag_read import read_bag
 from ..recording.provenance import provenance
+from ..recording.recorded_metrics import bag_metrics
 from ..recording.switches import answers
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
@@ -84,7 +86,7 @@ def build_report(paths, window=None, baseline=None) -> dict:
     Read the bags and compute the report: runs with metrics and improvements.
 
     ``baseline`` (a path) is put first if it is not among ``paths``. Raises ValueError
-    (``bags.BagError``) for a bad bag or a window without samples.
+    (``bag_format.BagError``) for a bad bag or a window without samples.
     """
     paths = [Path(p) for p in paths]
     if baseline is not None and Path(baseline).resolve() not in [p.resolve() for p in paths]:

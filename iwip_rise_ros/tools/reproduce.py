@@ -259,7 +259,7 @@ ZOOM = {'table3': None, 'table4': (9.0, 14.0), 'table6': (6.0, 7.0), 'table7': (
 
 def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading) -> str:
     """Overlay the SMC runs and the first reading's RISE runs of ``table``; markdown links."""
-    from ..recording.bags import read_bag
+    from ..recording.bag_read import read_bag
     from ..recording.figures import write_figures
     chosen = [c for c in selected if c.table == table and (c.role == 'smc' or
                                                            c.preset == reading)]
