@@ -14,7 +14,7 @@ import sys
 import time
 
 from iwip_rise_ros.contract.parameters import RISE_GAINS
-from iwip_rise_ros.recording import bags
+from iwip_rise_ros.recording import bag_format, bag_read, bag_write
 from iwip_rise_ros.recording.bag_summary import count_messages
 from iwip_rise_ros.recording.replay import REPRODUCTION_TOLERANCE
 import pytest
@@ -144,7 +144,7 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     children.start('rise', 'rise_controller', '-p', 'use_sim_time:=true')
     children.wait_log('rise', 'rise:')
     hz = subprocess.Popen([sys.executable, '-m', 'iwip_rise_ros', 'topic', 'hz',
-                           '/joint_states', '--window', '12000', '--spin-time', '30'],
+                           '/joint_states', '--window', '12000', '--timeout', '30'],
                           env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True)
     listener = EffortListener()
@@ -154,24 +154,23 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
         plant = children.start('plant', 'plant', '-p', 'duration:=12.0',
                                '-p', 'exit_when_done:=true')
         children.wait_log('plant', 'realtime at')
-        nodes = iwip(children, 'node', 'list', '--spin-time', 3).stdout.split()
+        nodes = iwip(children, 'node', 'list').stdout.split()
         assert {'/plant', '/levant_differentiator', '/rise_controller'} <= set(nodes), nodes
         assert not [n for n in nodes if '_iwip_cli' in n]
-        topics = iwip(children, 'topic', 'list', '-t', '--spin-time', 3).stdout.splitlines()
+        topics = iwip(children, 'topic', 'list', '-t').stdout.splitlines()
         for line in ('/joint_states [sensor_msgs/msg/JointState]',
                      '/effort [std_msgs/msg/Float64]', '/clock [rosgraph_msgs/msg/Clock]'):
             assert line in topics, (line, topics)
-        info = iwip(children, 'topic', 'info', '/effort', '-v', '--spin-time', 3)
+        info = iwip(children, 'topic', 'info', '/effort', '-v')
         assert info.returncode == 0, info.stderr
         lines = info.stdout.splitlines()
         assert lines[:2] == ['Type: std_msgs/msg/Float64', 'Publisher count: 1'], lines
         # Subscribers of effort: the plant (a controller reads it only with failover:=true).
         assert 'Subscription count: 1' in lines and '  Node name: plant' in lines
         assert any(line.startswith('  QoS profile: Reliability: reliable') for line in lines)
-        echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name',
-                    '--spin-time', 5)
+        echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name')
         assert echo.stdout == '- pendulum_joint\n- wheel_joint\n---\n', echo.stderr
-        assert_one_line_error(iwip(children, 'topic', 'info', '/nothing', '--spin-time', 1),
+        assert_one_line_error(iwip(children, 'topic', 'info', '/nothing', '--timeout', 1),
                               'topic /nothing not found')
         assert plant.wait(120) == 0, children.log('plant')
         time.sleep(2.5)                               # two more reports after the last sample
@@ -189,6 +188,69 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     assert windows[-1] == 12000 and rates[-1] == rates[-2]          # the whole run, then quiet
     assert 'done: 12000 cycles' in children.log('plant')
     assert rates[-1] == pytest.approx(reported, rel=0.10), (rates[-3:], reported)
+
+
+def _started(children, *args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-m', 'iwip_rise_ros', *map(str, args)],
+                            env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def test_verbs_see_the_whole_graph_at_once_on_a_busy_loop(children):
+    """
+    The README's loop (realtime, 1 kHz), and every verb started within a second of it.
+
+    The verbs run all at once with their default timeouts, on the 2-core machine the loop
+    already keeps busy: each must answer on the graph that is there (all three nodes, all
+    three topics echoed), not on the part a young participant has seen, and an error
+    (a topic that never appears) exits non-zero.
+    """
+    children.start('levant_differentiator', 'levant_differentiator', '-p', 'use_sim_time:=true')
+    children.start('rise', 'rise_controller', '-p', 'use_sim_time:=true')
+    children.start('plant', 'plant', '-p', 'duration:=60.0')
+    children.wait_log('plant', 'realtime at')
+    started = time.monotonic()
+    verbs = {
+        'node list': _started(children, 'node', 'list'),
+        'topic list': _started(children, 'topic', 'list'),
+        'hz': _started(children, 'topic', 'hz', '/joint_states', '--duration', 4),
+        'echo measured': _started(children, 'topic', 'echo', '/joint_states', '--once',
+                                  '--field', 'name'),
+        'echo estimated': _started(children, 'topic', 'echo', '/estimated_joint_states',
+                                   '--once', '--field', 'name'),
+        'echo truth': _started(children, 'topic', 'echo', '/ground_truth/joint_states',
+                               '--once', '--field', 'name'),
+        'param set': _started(children, 'param', 'set', '/rise_controller', 'ks', '100'),
+        'hz missing': _started(children, 'topic', 'hz', '/nothing', '--timeout', 3),
+    }
+    assert time.monotonic() - started < 1.0
+    results = {}
+    try:
+        for label, proc in verbs.items():
+            out, err = proc.communicate(timeout=60)
+            results[label] = (proc.returncode, out, err)
+    finally:
+        for proc in verbs.values():
+            if proc.poll() is None:
+                proc.kill()
+    for label, (code, out, err) in results.items():
+        if label != 'hz missing':
+            assert code == 0, (label, code, out, err)
+    nodes = results['node list'][1].split()
+    assert nodes == ['/levant_differentiator', '/plant', '/rise_controller'], nodes
+    topics = results['topic list'][1].split()
+    assert {'/joint_states', '/estimated_joint_states', '/ground_truth/joint_states',
+            '/effort', '/clock'} <= set(topics), topics
+    for label in ('echo measured', 'echo estimated', 'echo truth'):
+        assert results[label][1] == '- pendulum_joint\n- wheel_joint\n---\n', results[label]
+    assert results['param set'][1] == 'Set parameter successful\n', results['param set']
+    rates = [float(r) for r in re.findall(r'^average rate: ([0-9.]+)$', results['hz'][1],
+                                          re.M)]
+    assert rates and 500.0 < rates[-1] < 1500.0, results['hz']
+    code, out, err = results['hz missing']
+    assert code == 2 and 'topic /nothing not found' in err, results['hz missing']
+    assert all(children.procs[n].poll() is None
+               for n in ('plant', 'rise', 'levant_differentiator'))
 
 
 def _topic_counts_by_reading(path) -> dict:
@@ -235,7 +297,7 @@ def test_bag_info_on_a_package_bag_and_a_ros2_record_sqlite3_bag(children, recor
         'RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e'
     assert all(h and h.startswith('RIHS01_') for h in hashes.values())
     assert distro == [{'ROS_DISTRO': 'jazzy'}]
-    assert bags.read_bag(bag).counts['joint_states'] == counts['/joint_states']
+    assert bag_read.read_bag(bag).counts['joint_states'] == counts['/joint_states']
 
     sqlite = ros2_style_bag(bag, tmp_path / 'rosbag2_2026_12_13-09_00_00', 'sqlite3')
     proc = iwip(children, 'bag', 'info', sqlite)
@@ -332,7 +394,7 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
     finally:
         listener.close()
     assert play.returncode == 0, err
-    data = bags.read_bag(recorded / 'bag')
+    data = bag_read.read_bag(recorded / 'bag')
     assert out.strip() == f'played {data.counts["joint_states"]} messages'
     recorded_efforts = _merged(list(data.get('effort').value))
     replayed = _merged(listener.values)
@@ -343,11 +405,44 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
          f'{len(listener.estimate_stamps)} samples answered by the differentiator')
 
 
+def test_bag_play_delivers_every_message_to_a_subscriber_already_running(children, recorded):
+    """
+    Played at full pace with no waiting flag, every recorded message reaches a subscriber.
+
+    The subscriber (deep enough to hold the whole run, so that its own queue loses
+    nothing) is in the graph before ``bag play`` starts: the player must match it before its
+    first message and keep its publishers until the last one is acknowledged.
+    """
+    data = bag_read.read_bag(recorded / 'bag')
+    stamps = []
+    listener = EffortListener()
+    try:
+        listener.node.create_subscription(
+            JointState, 'ground_truth/joint_states',
+            lambda m: stamps.append((m.header.stamp.sec, m.header.stamp.nanosec)),
+            QoSProfile(depth=10000))
+        listener.spin_while(lambda: True, 0.5)
+        play = _started(children, 'bag', 'play', recorded / 'bag', '--clock')
+        listener.spin_while(lambda: play.poll() is None, 120)
+        listener.spin_while(lambda: len(stamps) < data.counts['ground_truth/joint_states'],
+                            5.0)
+        out, err = play.communicate(timeout=10)
+    finally:
+        listener.close()
+    assert play.returncode == 0, err
+    played = sum(n for topic, n in data.counts.items() if topic != 'clock')
+    assert out.strip() == f'played {played} messages', (out, data.counts)
+    recorded_stamps = [divmod(int(round(t * 1e9)), 1_000_000_000)
+                       for t in data.get('ground_truth/joint_states').t]
+    assert len(stamps) == data.counts['ground_truth/joint_states'] > 1000
+    assert sorted(stamps) == recorded_stamps
+
+
 def test_bag_play_refuses_bad_input(children, tmp_path):
     """Unknown topics and missing bags: one line, exit 2, before anything is published."""
     assert_one_line_error(iwip(children, 'bag', 'play', tmp_path / 'missing'), 'no such bag')
-    bag = bags.write_run_bag(tmp_path / 'tiny', {k: [0.0, 0.001] if k == 't' else [0.0, 0.0]
-                                                 for k in _RUN_COLUMNS})
+    bag = bag_write.write_run_bag(tmp_path / 'tiny', {
+        k: [0.0, 0.001] if k == 't' else [0.0, 0.0] for k in _RUN_COLUMNS})
     assert_one_line_error(iwip(children, 'bag', 'play', bag, '--topics', '/nope'),
                           'no topic /nope')
     assert_one_line_error(iwip(children, 'bag', 'play', bag, '--rate', '0'), '--rate')
@@ -356,7 +451,7 @@ def test_bag_play_refuses_bad_input(children, tmp_path):
 def test_player_messages_honour_topics_and_start_offset(tmp_path):
     """What play publishes: in time order, only --topics, from start + --start-offset."""
     columns = {k: [0.001 * i for i in range(10)] for k in _RUN_COLUMNS}
-    bag = bags.write_run_bag(tmp_path / 'ten', columns)
+    bag = bag_write.write_run_bag(tmp_path / 'ten', columns)
     from iwip_rise_ros.recording.bag_summary import messages
     every = list(messages(bag))
     assert len(every) == 50 and [m[3] for m in every] == sorted(m[3] for m in every)
@@ -364,7 +459,7 @@ def test_player_messages_honour_topics_and_start_offset(tmp_path):
     assert [m[3] for m in later] == [k * 1_000_000 for k in range(4, 10)]
     assert {m[0] for m in later} == {'/joint_states'}
     assert later[0][1] == 'sensor_msgs/msg/JointState' and later[0][2][0].depth == 1000
-    with pytest.raises(bags.BagError, match='no topic /nope'):
+    with pytest.raises(bag_format.BagError, match='no topic /nope'):
         list(messages(bag, {'/nope'}))
 
 
@@ -391,7 +486,7 @@ def test_replay_reproduces_the_recording_and_changes_with_other_gains(children, 
     assert report['rms_theta1_dot_error_vs_truth'] == pytest.approx(
         report['recorded_rms_theta1_dot_error_vs_truth'], rel=1e-12)
     assert json.loads((tmp_path / 'same' / 'report.json').read_text()) == report
-    replayed = bags.read_bag(tmp_path / 'same' / 'bag')
+    replayed = bag_read.read_bag(tmp_path / 'same' / 'bag')
     assert replayed.counts == {'estimated_joint_states': report['samples'],
                                'effort': report['samples']}
     again = _replay(children, recorded / 'bag', tmp_path / 'again', *params, '--json')
@@ -416,10 +511,10 @@ def test_replay_and_bag_info_refuse_bad_input(children, recorded, tmp_path):
     (broken / 'bag.mcap').write_bytes((recorded / 'bag' / 'bag.mcap').read_bytes()[:5000])
 
     no_js = tmp_path / 'no_js'
-    writer = bags.open_writer(no_js, 'sqlite3')
+    writer = bag_write.open_writer(no_js, 'sqlite3')
     try:
-        conn = bags.add_topic(writer, '/effort', 'std_msgs/msg/Float64', [bags.qos(10)])
-        store = bags.typestore()
+        conn = bag_write.add_topic(writer, '/effort', 'std_msgs/msg/Float64', [bag_write.qos(10)])
+        store = bag_format.typestore()
         writer.write(conn, 0, store.serialize_cdr(store.types['std_msgs/msg/Float64'](data=1.0),
                                                   'std_msgs/msg/Float64'))
     finally:
@@ -427,7 +522,7 @@ def test_replay_and_bag_info_refuse_bad_input(children, recorded, tmp_path):
 
     columns = {k: [0.001 * i for i in range(5)] for k in _RUN_COLUMNS}
     columns['theta1_meas'][3] = math.nan
-    nan_bag = bags.write_run_bag(tmp_path / 'nan', columns)
+    nan_bag = bag_write.write_run_bag(tmp_path / 'nan', columns)
 
     cases = [
         ((broken,), ('corrupt',)),

@@ -9,6 +9,13 @@ last, depth at least 1000), at the recorded pace divided by ``--rate``; a player
 falls behind (descheduled) slips its schedule instead of bursting, since a burst would
 overflow the nodes' depth-10 queues. ``--clock`` publishes ``/clock`` with the bag time
 of each message before it, so nodes with ``use_sim_time`` follow the bag.
+
+Nothing is lost to discovery: before the first message, ``play`` lets discovery settle and
+waits until each of its publishers has matched every subscription of its topic already in
+the graph (at most ``--timeout`` s; a subscription still unmatched then, such as one of an
+incompatible QoS, is named in a warning); ``--wait-for-subscribers`` also waits for topics
+that have none yet. At the end it keeps its publishers until every reliable subscription
+has acknowledged every message (at most ``--timeout`` s, else exit 1).
 """
 import time
 
@@ -33,6 +40,10 @@ def add_arguments(parser):
     parser.add_argument('--wait-for-subscribers', type=float, metavar='TIMEOUT',
                         help='play: first wait (at most TIMEOUT s) until every topic has a '
                              'matched subscription, so that no first message is lost')
+    parser.add_argument('--timeout', type=float, default=10.0,
+                        help='play: wait at most this many seconds for discovery, for the '
+                             'subscriptions already there to match, and for their '
+                             'acknowledgements at the end (default 10)')
 
 
 def _size(n: int) -> str:
@@ -74,8 +85,8 @@ def run(args) -> int:
         return 0
     if not args.rate > 0.0:
         raise UsageError(f'--rate must be > 0, got {args.rate}')
-    if args.start_offset < 0.0 or args.delay < 0.0:
-        raise UsageError('--start-offset and --delay must be >= 0')
+    if args.start_offset < 0.0 or args.delay < 0.0 or not args.timeout > 0.0:
+        raise UsageError('--start-offset and --delay must be >= 0, --timeout > 0')
     topics = None if not args.topics else {t if t.startswith('/') else '/' + t
                                            for t in args.topics}
     summary = summarize(args.bag)    # a broken bag fails here, before any publisher exists
@@ -84,7 +95,8 @@ def run(args) -> int:
         raise UsageError(f'{args.bag}: no topic {missing[0]} in the bag (it has '
                          f'{", ".join(t.name for t in summary.topics)})')
     return play(args.bag, args.rate, args.clock, topics, args.loop,
-                int(round(args.start_offset * 1e9)), args.delay, args.wait_for_subscribers)
+                int(round(args.start_offset * 1e9)), args.delay, args.wait_for_subscribers,
+                args.timeout)
 
 
 def _qos(offered):
@@ -102,8 +114,10 @@ def _qos(offered):
 
 
 def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int,
-         delay: float, wait_for_subscribers: float = None) -> int:
+         delay: float, wait_for_subscribers: float = None, timeout: float = 10.0) -> int:
     """Publish the bag's messages in real time / ``rate``; return the exit code."""
+    import sys
+    from rclpy.duration import Duration
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
     from .graph import message_class
@@ -118,6 +132,7 @@ def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int
                 continue
             publishers[topic.name] = session.node.create_publisher(
                 message_class(topic.msgtype), topic.name, _qos(topic.qos))
+        every = dict(publishers, **({CLOCK.name: clock_pub} if clock_pub else {}))
         if wait_for_subscribers is not None:
             def matched():
                 return all(p.get_subscription_count() > 0 for p in publishers.values())
@@ -125,6 +140,11 @@ def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int
                 lonely = [t for t, p in publishers.items() if not p.get_subscription_count()]
                 raise UsageError(f'no subscriber matched {", ".join(lonely)} within '
                                  f'{wait_for_subscribers:g} s')
+        session.settle(timeout=timeout)
+        unmatched = _wait_for_matches(session, every, timeout)
+        if unmatched:
+            print(f'iwip bag play: warning: not every subscription of {", ".join(unmatched)} '
+                  f'matched within {timeout:g} s (incompatible QoS?)', file=sys.stderr)
         session.spin(delay)
         total = 0
         try:
@@ -134,9 +154,24 @@ def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int
                     break
         except KeyboardInterrupt:
             pass
-        session.spin(0.2)          # let reliable writers hand the last samples over
+        # Keep the publishers until the reliable subscriptions have every message.
+        end = Duration(nanoseconds=int(timeout * 1e9))
+        unacked = [t for t, p in every.items() if not p.wait_for_all_acked(end)]
         print(f'played {total} messages')
+        if unacked:
+            print(f'iwip bag play: {", ".join(unacked)}: not acknowledged by every '
+                  f'subscription within {timeout:g} s', file=sys.stderr)
+            return 1
     return 0
+
+
+def _wait_for_matches(session, publishers: dict, timeout: float) -> list:
+    """Wait until each publisher matched the subscriptions its topic has in the graph."""
+    def unmatched():
+        return [t for t, p in publishers.items()
+                if p.get_subscription_count() < len(session.endpoints(t)[1])]
+    session.spin_until(lambda: not unmatched(), timeout)
+    return unmatched()
 
 
 def _play_once(bag, rate, topics, start_offset_ns, publishers, clock_pub) -> int:

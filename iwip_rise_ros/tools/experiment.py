@@ -27,8 +27,10 @@ from ..core.differentiators import ESTIMATORS
 from ..core.presets import levant_preset
 from ..core.scenarios import scenario, scenario_parameters, SCENARIOS
 from ..core.simulation import resolve_controller, run_summary
-from ..recording.bags import bag_metrics, DEFAULT_TOPICS, ground_truth_columns, read_bag
+from ..recording.bag_format import DEFAULT_TOPICS
+from ..recording.bag_read import read_bag
 from ..recording.provenance import provenance
+from ..recording.recorded_metrics import bag_metrics, ground_truth_columns
 
 NODE_MODULES = {
     'plant': 'iwip_rise_ros.nodes.plant',
@@ -205,22 +207,18 @@ class Launch:
 
 
 class Monitor:
-    """An rclpy node of this process watching ``fallen`` and ``/clock`` of the run."""
+    """The run's watcher in this process: ``fallen``, ``/clock`` and ``/diagnostics``."""
 
     def __init__(self, domain_id: int):
-        """Join ``domain_id`` in a context of its own."""
-        import rclpy
+        """Join ``domain_id`` in a session of its own."""
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Bool
-        self.context = rclpy.Context()
+        from .ros_session import RosSession
         # Ctrl-C stays Python's KeyboardInterrupt: run_experiment's finally stops the nodes.
-        rclpy.init(context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('experiment_monitor', context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.session = RosSession('experiment_monitor', domain_id=domain_id, signals=False)
+        self.node = self.session.node
         self.fell = False
         self.sim_time = 0.0
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -229,7 +227,6 @@ class Monitor:
         self.node.create_subscription(
             Clock, '/clock', self._on_clock,
             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        from diagnostic_msgs.msg import DiagnosticArray
         self.diagnostics = {}          # node -> the last status it published
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS.name,
                                       self._on_diagnostics, DIAGNOSTICS.depth)
@@ -249,24 +246,20 @@ class Monitor:
 
     def spin(self, seconds: float):
         """Handle the messages that arrive within ``seconds``."""
-        self.executor.spin_once(timeout_sec=seconds)
+        self.session.executor.spin_once(timeout_sec=seconds)
 
     def wait_for_graph(self, topics, seconds: float, check=lambda: None) -> bool:
         """Wait until every topic shows a publisher and a bag_recorder subscription."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+        def ready():
             check()
-            self.spin(0.1)
-            if all(self.node.count_publishers(t) and any(
-                    i.node_name == 'bag_recorder'
-                    for i in self.node.get_subscriptions_info_by_topic(t)) for t in topics):
-                return True
-        return False
+            return all(self.node.count_publishers(t) and any(
+                i.node_name == 'bag_recorder'
+                for i in self.node.get_subscriptions_info_by_topic(t)) for t in topics)
+        return self.session.spin_until(ready, seconds)
 
     def close(self):
         """Leave the domain."""
-        self.node.destroy_node()
-        self.context.try_shutdown()
+        self.session.close()
 
 
 def run_experiment(out, controller=None, preset=None, estimator='levant', levant='standard',

@@ -7,6 +7,13 @@ the middleware's reception times of the last N intervals) and
 ``topic info TOPIC [-v]`` (publisher and subscription counts; ``-v``: each endpoint's
 node and QoS). They work on any ROS 2 graph of ``ROS_DOMAIN_ID``: message classes are
 imported from the type names the graph reports.
+
+Each verb first lets discovery settle (the graph unchanged for ``--spin-time`` s, at most
+``--timeout`` s, :meth:`RosSession.settle`), so that it answers on the graph that is there,
+not on the part of it a young participant has seen; a verb that names a topic then waits
+for it (at most ``--timeout`` s), as ``ros2 topic echo`` does. A topic that never appears
+exits 2; ``echo --once`` that got no message before ``--duration`` ends, and ``hz`` that
+got none, exit 1.
 """
 import importlib
 import math
@@ -15,16 +22,24 @@ import sys
 import time
 
 from .cli import UsageError
-from .ros_session import fully_qualified, NotFound, RosSession
+from .ros_session import fully_qualified, RosSession, SETTLE
 
 TOPIC_VERBS = ('list', 'echo', 'hz', 'info')
+
+
+def _add_discovery_arguments(parser):
+    parser.add_argument('--spin-time', type=float, default=SETTLE,
+                        help='discovery has settled once the graph stayed unchanged this '
+                        f'many seconds (default {SETTLE:g})')
+    parser.add_argument('--timeout', type=float, default=10.0,
+                        help='wait at most this many seconds for discovery and for the '
+                        'topic (default 10)')
 
 
 def add_node_arguments(parser):
     """Declare ``iwip node list``."""
     parser.add_argument('verb', choices=('list',))
-    parser.add_argument('--spin-time', type=float, default=1.0,
-                        help='seconds of discovery before answering (default 1)')
+    _add_discovery_arguments(parser)
 
 
 def add_topic_arguments(parser):
@@ -39,8 +54,7 @@ def add_topic_arguments(parser):
                         help='hz: number of intervals the statistics use (default 10000)')
     parser.add_argument('--duration', type=float,
                         help='echo/hz: stop after this many seconds (default: Ctrl-C)')
-    parser.add_argument('--spin-time', type=float, default=1.0,
-                        help='seconds of discovery before answering (default 1)')
+    _add_discovery_arguments(parser)
 
 
 def message_class(msgtype: str):
@@ -95,10 +109,22 @@ def hz_lines(stats) -> str:
            f'{std:.5f}s window: {n}'
 
 
+def _settled_session(args) -> RosSession:
+    """Return a session whose discovery has settled (at most ``--timeout`` s)."""
+    if not (args.spin_time >= 0.0 and args.timeout > 0.0):
+        raise UsageError('--spin-time must be >= 0 and --timeout > 0')
+    session = RosSession()
+    try:
+        session.settle(args.spin_time, args.timeout)
+    except BaseException:
+        session.close()
+        raise
+    return session
+
+
 def run_node(args) -> int:
     """Print the visible nodes, one a line."""
-    with RosSession() as session:
-        session.spin(args.spin_time)
+    with _settled_session(args) as session:
         for name in session.node_names():
             print(name)
     return 0
@@ -110,29 +136,21 @@ def run_topic(args) -> int:
         raise UsageError(f'usage: iwip topic {args.verb} TOPIC')
     if args.window < 1:
         raise UsageError(f'--window must be >= 1, got {args.window}')
-    with RosSession() as session:
+    if args.duration is not None and not args.duration > 0.0:
+        raise UsageError(f'--duration must be > 0, got {args.duration}')
+    with _settled_session(args) as session:
         if args.verb == 'list':
-            session.spin(args.spin_time)
-            for name, types in sorted(session.node.get_topic_names_and_types()):
+            for name, types in sorted(session.topic_types().items()):
                 print(f'{name} [{", ".join(types)}]' if args.show_types else name)
             return 0
         topic = fully_qualified(args.topic)
+        msgtype = session.wait_for_topic(topic, args.timeout)
         if args.verb == 'info':
-            session.spin(args.spin_time)          # let discovery report every endpoint
-        msgtype = _wait_for_type(session, topic, args.spin_time)
-        if args.verb == 'info':
+            session.settle(args.spin_time, args.timeout)   # the endpoints that came with it
             return _info(session, topic, msgtype, args.verbose)
         if args.verb == 'echo':
             return _echo(session, topic, msgtype, args)
         return _hz(session, topic, msgtype, args)
-
-
-def _wait_for_type(session, topic: str, timeout: float) -> str:
-    def types():
-        return dict(session.node.get_topic_names_and_types()).get(topic)
-    if not session.spin_until(types, max(timeout, 0.1)):
-        raise NotFound(f'topic {topic} not found')
-    return types()[0]
 
 
 def _qos_text(profile) -> str:
@@ -146,14 +164,8 @@ def _qos_text(profile) -> str:
 
 
 def _info(session, topic: str, msgtype: str, verbose: bool) -> int:
-    def named():
-        return all(not info.node_name.startswith('_NODE_NAME_UNKNOWN')
-                   for info in session.node.get_publishers_info_by_topic(topic)
-                   + session.node.get_subscriptions_info_by_topic(topic))
-    session.spin_until(named, 2.0)
-    pubs = session.node.get_publishers_info_by_topic(topic)
-    subs = [s for s in session.node.get_subscriptions_info_by_topic(topic)
-            if not s.node_name.startswith('_iwip_cli_')]
+    pubs, subs = session.endpoints(topic)
+    subs = [s for s in subs if not s.node_name.startswith('_iwip_cli_')]
     print(f'Type: {msgtype}')
     for label, endpoints in (('Publisher', pubs), ('Subscription', subs)):
         print(f'{label} count: {len(endpoints)}')
@@ -168,7 +180,7 @@ def _info(session, topic: str, msgtype: str, verbose: bool) -> int:
 def _subscription_qos(session, topic: str, depth: int = 1000):
     """Reliable unless a publisher is best effort; transient local if every one is."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    pubs = session.node.get_publishers_info_by_topic(topic)
+    pubs = session.endpoints(topic)[0]
     best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs)
     latched = pubs and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                            for p in pubs)
@@ -200,6 +212,9 @@ def _echo(session, topic: str, msgtype: str, args) -> int:
             session.executor.spin_once(timeout_sec=0.05)
     except KeyboardInterrupt:
         pass
+    if args.once and not received:
+        print(f'iwip topic echo: no message on {topic}', file=sys.stderr)
+        return 1
     return 0
 
 
@@ -232,4 +247,7 @@ def _hz(session, topic: str, msgtype: str, args) -> int:
                 print(hz_lines(stats) if stats else 'no new messages', flush=True)
     except KeyboardInterrupt:
         pass
+    if not stamps:
+        print(f'iwip topic hz: no message on {topic}', file=sys.stderr)
+        return 1
     return 0
