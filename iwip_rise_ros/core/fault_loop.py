@@ -1,0 +1,528 @@
+"""
+The loop in one process with injected faults: plant, differentiator, N managed controllers.
+
+:class:`FaultLoop` runs the plant (``Plant``, eq. 28, and its sensor), the differentiator
+(``make_estimator``, eqs. 22-26) and N controllers (``core.managed.ManagedController``:
+the law and the hand-over and estimate-source machines the nodes run) in sim time counted
+in periods, without threads or a wall clock: a schedule of faults and a seed give the
+same run, bit for bit, in well under a second. The plant's side is
+``contract.lockstep.Handshake`` (``mode`` 'realtime': it applies the latest effort at
+every period, or 'lockstep': it advances on the answer, or after ``lockstep_timeout``
+periods holding the torque); every input is admitted by ``core.admission.StampGate`` on
+the loop's sim-time clock (stale samples past ``input_timeout`` dropped), as the nodes do.
+
+Delivery. Each message goes through a channel per topic and reader; a message sent in
+period k with no delay is handled within period k, so the realtime plant applies the
+answer to sample k over period k+1 (one period of delay, as on a fast machine). Channels
+keep order (DDS reliable). A stalled reader keeps the last SUBSCRIPTION_DEPTH messages of
+each topic (keep-last) and handles them, in arrival order, when the stall ends.
+
+Faults (:class:`Fault`; periods are sample indices; ``target`` a controller's name):
+
+- ``loss``: the ``topic`` messages to ``reader`` ('' every reader) sent in [at, at+length)
+  are lost;
+- ``delay``: they arrive ``delay`` periods late plus a uniform draw in [0, ``jitter``];
+- ``stall``: ``target`` handles nothing in [at, at+length), then its queues, late;
+- ``kill``: ``target`` stops at ``at`` (a SIGKILL: its queues are lost);
+- ``restart``: ``target`` comes back at ``at`` (killed first if it runs), a fresh node
+  with autostart: it starts active;
+- ``start_active``: ``target``, a standby, is activated at ``at`` (by mistake, or as
+  ``iwip switch`` does);
+- ``lost_claim``: as ``start_active``, with the ``controller_state`` of ``target`` lost
+  to every reader for ``length`` periods: its claim is seen late.
+
+What a run shows (:class:`Outcome`): which controllers answered each sample, the unanswered
+runs (gaps), the doubly answered samples (conflicts), the plant's applied torque, the age
+of the answer it applied and theta1 at every period.
+
+Bounds, per fault (on the default loop: a RISE controller active, an SMC standby with
+``failover``, 1 kHz; asserted over seeded random schedules in ``test/test_fault_loop.py``).
+A gap counts the samples nobody answered, a conflict the samples answered twice:
+
+BOUNDS
+
+Example: kill the active controller at 1.2 s and see the standby take over::
+
+    from iwip_rise_ros.core.fault_loop import Fault, FaultLoop
+    loop = FaultLoop()
+    loop.run(1200)
+    out = loop.fork([Fault('kill', 1200, target='rise_controller')]).run(300)
+    print(out.gaps(1100, 1500), out.answered_by(1195, 1210))
+"""
+from collections import defaultdict, deque
+import copy
+from dataclasses import dataclass, field
+import heapq
+import random
+
+from .admission import StampGate
+from .differentiators import make_estimator
+from .managed import LABELS, ManagedController
+from .plant import Plant
+from .sensor import SensorModel
+from ..contract.lockstep import ADVANCE, Handshake, START, TIMEOUT
+from ..contract.parameters import CONTROLLER_TABLES, LEVANT, PLANT
+from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
+                               SUBSCRIPTION_DEPTH)
+
+JS, EST, EFF, STATE = (JOINT_STATES.name, ESTIMATED_JOINT_STATES.name, EFFORT.name,
+                       CONTROLLER_STATE.name)
+TOPICS = (JS, EST, EFF, STATE)
+PLANT_NODE, DIFFERENTIATOR = 'plant', 'levant_differentiator'
+FAULT_KINDS = ('loss', 'delay', 'stall', 'kill', 'restart', 'start_active', 'lost_claim')
+REPEAT_PERIODS = 100    # sample 0 is offered again this often until answered (0.1 s)
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault; see the module docstring for the kinds."""
+
+    kind: str
+    at: int                 # the period it starts (a sample index)
+    length: int = 1         # periods it lasts (loss, delay, stall, lost_claim)
+    target: str = ''        # the controller (stall, kill, restart, start_active, lost_claim)
+    topic: str = ''         # loss, delay
+    reader: str = ''        # loss, delay: the reader ('' every one)
+    delay: int = 0          # delay: periods
+    jitter: int = 0         # delay: up to this many more periods, drawn per message
+
+    def __post_init__(self):
+        """Reject an unknown kind, topic or a negative time."""
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f'unknown fault {self.kind!r}; choose one of {FAULT_KINDS}')
+        if self.kind in ('loss', 'delay') and self.topic not in TOPICS:
+            raise ValueError(f'fault {self.kind}: topic must be one of {TOPICS}')
+        if self.kind not in ('loss', 'delay') and not self.target:
+            raise ValueError(f'fault {self.kind}: which controller (target)?')
+        if min(self.at, self.length, self.delay, self.jitter) < 0:
+            raise ValueError(f'fault {self.kind}: negative time')
+
+    def covers(self, tick: int) -> bool:
+        """Whether period ``tick`` is within the fault."""
+        return self.at <= tick < self.at + self.length
+
+
+@dataclass(frozen=True)
+class Member:
+    """A controller of the loop: node name, law, lifecycle and parameter values."""
+
+    name: str
+    kind: str = 'rise'
+    autostart: bool = True
+    failover: bool = False
+    values: dict = field(default_factory=dict)   # other parameters of its table
+
+    def params(self):
+        """Return the frozen view of its parameter table."""
+        return CONTROLLER_TABLES[self.kind].view(
+            {**self.values, 'autostart': self.autostart, 'failover': self.failover})
+
+
+DEFAULT_MEMBERS = (Member('rise_controller', 'rise'),
+                   Member('smc_controller', 'smc', autostart=False, failover=True))
+
+
+@dataclass
+class Outcome:
+    """
+    What a run did. ``answers``: sample index -> names of the controllers that answered
+    it, in order; ``steps``: per plant period k -> (theta1, applied torque, index of the
+    sample whose answer the plant applied, None for none); ``events``: (period, node,
+    what) of the faults and of the controllers' own lifecycle changes; ``published``:
+    the largest |effort| a controller published.
+    """
+
+    answers: dict
+    steps: dict
+    events: list
+    published: float
+
+    def answered_by(self, first: int, last: int) -> list:
+        """Return the answerers of samples first..last (inclusive), one tuple each."""
+        return [tuple(self.answers.get(k, ())) for k in range(first, last + 1)]
+
+    def gaps(self, first: int, last: int) -> list:
+        """Return the (first sample, length) runs of unanswered samples in first..last."""
+        runs, start = [], None
+        for k in range(first, last + 2):
+            empty = k <= last and not self.answers.get(k)
+            if empty and start is None:
+                start = k
+            elif not empty and start is not None:
+                runs.append((start, k - start))
+                start = None
+        return runs
+
+    def doubles(self) -> list:
+        """Return the samples answered more than once, in order."""
+        return sorted(k for k, names in self.answers.items() if len(names) > 1)
+
+    def max_theta1(self) -> float:
+        """Return the largest |theta1| of the run [rad]."""
+        return max(abs(step[0]) for step in self.steps.values())
+
+    def max_torque(self) -> float:
+        """Return the largest |torque| applied by the plant [N m]."""
+        return max(abs(step[1]) for step in self.steps.values())
+
+    def max_age(self, first: int, last: int) -> int:
+        """Return the largest age of the applied answer over periods first..last (periods)."""
+        ages = [k - (step[2] if step[2] is not None else -10 ** 9)
+                for k, step in self.steps.items() if first <= k <= last]
+        return max(ages)
+
+
+class _Input:
+    """A node's admission of one joint-state topic: StampGate, repeats answered again."""
+
+    def __init__(self, period_ns: int, max_age: float = 0.0):
+        self.gate = StampGate(period_ns * 1e-9, max_age=max_age)
+        self.last = None        # the last answer, for a repeated sample
+
+    def admit(self, ns: int, now: int):
+        """Return (kind, dt) of an admitted sample (StampGate's kinds), None if rejected."""
+        kind, value = self.gate.classify(ns, now)
+        if kind == 'reject':
+            return None
+        if kind not in ('new', 'repeat'):
+            self.last = None
+        return kind, value if kind in ('new', 'resync') else None
+
+    def handled(self, ns: int, answer=None):
+        """Sample ``ns`` is handled; ``answer`` (or None) goes out again on a repeat."""
+        self.gate.accept(ns)
+        self.last = answer
+
+
+class _Node:
+    """A controller process: its machine (None when dead), inputs, stall and queues."""
+
+    def __init__(self, member: Member, period_ns: int):
+        self.member = member
+        self.machine = None
+        self.period_ns = period_ns
+        self.stalled_until = -1
+        self.queues = {topic: deque(maxlen=SUBSCRIPTION_DEPTH) for topic in TOPICS}
+        self.inputs = {}
+
+    def start(self, active: bool):
+        """Launch the node afresh: configure, and activate when ``active``."""
+        params = self.member.params()
+        self.machine = ManagedController(self.member.kind, params, self.member.name)
+        self.machine.configure()
+        if active:
+            self.machine.activate()
+        self.inputs = {EST: _Input(self.period_ns, params.input_timeout),
+                       JS: _Input(self.period_ns, params.input_timeout)}
+        for queue in self.queues.values():
+            queue.clear()
+
+    def kill(self):
+        """Stop at once; whatever was queued is lost."""
+        self.machine = None
+        for queue in self.queues.values():
+            queue.clear()
+
+
+class FaultLoop:
+    """
+    The plant, the differentiator and ``members`` run period by period with ``faults``.
+
+    ``mode`` 'realtime' or 'lockstep'; ``theta0`` the initial angle [rad]; ``noise_std``
+    and ``seed`` the sensor's noise and the seed of every draw (sensor, jitter);
+    ``lockstep_timeout`` [periods]; ``command_timeout`` [s], the plant's stale-effort
+    limit. :meth:`run` advances and returns the :class:`Outcome` so far; :meth:`fork`
+    copies the loop with more faults (a warmed-up loop shared by many schedules).
+    """
+
+    def __init__(self, members=DEFAULT_MEMBERS, faults=(), mode: str = 'realtime',
+                 theta0: float = 0.05, noise_std: float = 0.0, seed: int = 0,
+                 rate: float = 1000.0, lockstep_timeout: int = 5,
+                 command_timeout: float = PLANT['command_timeout'].default):
+        """Build the loop at period 0, nothing published yet."""
+        if mode not in ('realtime', 'lockstep'):
+            raise ValueError(f"mode must be 'realtime' or 'lockstep', got {mode!r}")
+        self.period_ns = int(round(1e9 / rate))
+        self.period = self.period_ns * 1e-9
+        self.plant = Plant(theta0, sensor=SensorModel(noise_std, 0, seed))
+        self.handshake = Handshake(0, lockstep_timeout * self.period, mode == 'lockstep')
+        self.command_timeout = command_timeout
+        self.estimator = make_estimator(LEVANT['method'].default)
+        self.diff_input = _Input(self.period_ns)
+        self.nodes = {m.name: _Node(m, self.period_ns) for m in members}
+        for node in self.nodes.values():
+            node.start(node.member.autostart)
+        self.faults = ()
+        self.add(faults)
+        self.rng = random.Random(seed)
+        self.tick = 0
+        self.advance_due = False
+        self.clock_ns = 0
+        self.seq = 0
+        self.heap = []            # (due, seq, reader, topic, message), delayed ones
+        self.now = deque()        # (seq, reader, topic, message) due in this period
+        self.last_delivery = {}
+        self.answers = defaultdict(list)
+        self.steps = {}
+        self.events = []
+        self.published = 0.0
+
+    def add(self, faults):
+        """Add ``faults`` (none may start before the current period)."""
+        faults = tuple(faults)
+        for fault in faults:
+            if fault.target and fault.target not in self.nodes:
+                raise ValueError(f'fault {fault.kind}: no controller {fault.target!r}')
+        self.faults += faults
+
+    def fork(self, faults=()) -> 'FaultLoop':
+        """Return a copy of the loop as it is now, with ``faults`` added."""
+        twin = copy.deepcopy(self)
+        twin.add(faults)
+        return twin
+
+    def forget(self):
+        """Drop the record so far (answers, steps, events): a fork copies only the state."""
+        self.answers.clear()
+        self.steps.clear()
+        self.events.clear()
+        self.published = 0.0
+
+    def outcome(self) -> Outcome:
+        """Return what the loop did so far."""
+        return Outcome(dict(self.answers), dict(self.steps), list(self.events), self.published)
+
+    def run(self, periods: int) -> Outcome:
+        """Run ``periods`` more periods; return the outcome so far."""
+        for _ in range(periods):
+            self._faults_now()
+            self._plant_tick()
+            self._deliver()
+            self.tick += 1
+        return self.outcome()
+
+    # --- faults -----------------------------------------------------------------------
+
+    def _faults_now(self):
+        """Apply the faults starting now; wake the nodes whose stall ends now."""
+        tick = self.tick
+        for fault in self.faults:
+            if fault.at != tick or fault.kind in ('loss', 'delay'):
+                continue
+            node = self.nodes[fault.target]
+            self.events.append((tick, fault.target, fault.kind))
+            if fault.kind == 'stall':
+                node.stalled_until = tick + fault.length
+            elif fault.kind == 'kill':
+                node.kill()
+            elif fault.kind == 'restart':
+                node.kill()
+                node.start(True)
+            elif node.machine is not None:      # start_active, lost_claim
+                node.machine.activate()
+        for name, node in self.nodes.items():
+            if node.stalled_until == tick:
+                queued = sorted((item for queue in node.queues.values() for item in queue),
+                                key=lambda item: item[0])
+                for queue in node.queues.values():
+                    queue.clear()
+                for _, topic, msg in queued:
+                    self._handle(name, topic, msg)
+
+    def _channel(self, topic: str, reader: str, sender: str):
+        """Return the delivery period of a message sent now, or None when it is lost."""
+        tick = self.tick
+        due = tick
+        for fault in self.faults:
+            if not fault.covers(tick):
+                continue
+            if fault.kind == 'lost_claim' and topic == STATE and sender == fault.target:
+                return None
+            if fault.topic != topic or fault.reader not in ('', reader):
+                continue
+            if fault.kind == 'loss':
+                return None
+            if fault.kind == 'delay':
+                due = max(due, tick + fault.delay + self.rng.randint(0, fault.jitter))
+        key = (topic, reader)
+        due = max(due, self.last_delivery.get(key, 0))    # channels keep order
+        self.last_delivery[key] = due
+        return due
+
+    def _send(self, topic: str, sender: str, msg, readers):
+        for reader in readers:
+            if reader == sender:
+                continue
+            due = self._channel(topic, reader, sender)
+            if due is None:
+                continue
+            self.seq += 1
+            if due == self.tick:
+                self.now.append((self.seq, reader, topic, msg))
+            else:
+                heapq.heappush(self.heap, (due, self.seq, reader, topic, msg))
+
+    def _deliver(self):
+        """
+        Hand every message due by now to its reader (a stalled one queues it), in order.
+
+        The delayed ones due now were sent before any sent now, so they go first.
+        """
+        heap, now = self.heap, self.now
+        while heap and heap[0][0] <= self.tick:
+            self._arrive(*heapq.heappop(heap)[1:])
+        while now:
+            self._arrive(*now.popleft())
+
+    def _arrive(self, seq: int, reader: str, topic: str, msg):
+        node = self.nodes.get(reader)
+        if node is not None and self.tick < node.stalled_until:
+            if node.machine is not None:
+                node.queues[topic].append((seq, topic, msg))
+            return
+        self._handle(reader, topic, msg)
+
+    # --- the plant and the differentiator ---------------------------------------------
+
+    def _plant_tick(self):
+        shake = self.handshake
+        now = self.tick * self.period
+        if not shake.offered or not shake.started:
+            if self.tick % REPEAT_PERIODS == 0:
+                shake.poll(now, 0)      # OFFER, then REPEAT: sample 0 (again)
+                self._publish(0)
+            return
+        if shake.lockstep:
+            if self.advance_due or shake.poll(now, 0) == TIMEOUT:
+                self.advance_due = False
+                self._advance()
+        else:
+            self._advance()
+
+    def _advance(self):
+        """Step the plant over one period with the handshake's command; publish the next."""
+        shake = self.handshake
+        k = shake.k
+        self.plant.step(shake.command(k, self.period, self.command_timeout), self.period)
+        self.steps[k] = (float(self.plant.x[0]), self.plant.applied_torque, shake.torque_k)
+        self._publish(k + 1)
+
+    def _publish(self, k: int):
+        ns = k * self.period_ns
+        self.clock_ns = ns
+        theta1, theta2, wheel_speed = self.plant.measure()
+        self.handshake.published(k, self.tick * self.period)
+        msg = (ns, theta1, theta2, wheel_speed, self.plant.applied_torque)
+        self._send(JS, PLANT_NODE, msg, (DIFFERENTIATOR, *self.nodes))
+
+    def _on_effort(self, msg):
+        value, _sender, _k = msg
+        action, _ = self.handshake.effort(value, self.tick * self.period, 0)
+        if action == START and not self.handshake.lockstep:
+            return                      # realtime: the periods start now
+        if action in (START, ADVANCE):
+            self.advance_due = True
+
+    def _on_differentiator(self, msg):
+        ns, theta1, theta2, wheel_speed, applied = msg
+        admitted = self.diff_input.admit(ns, self.clock_ns)
+        if admitted is None:
+            return
+        if admitted[0] == 'repeat':
+            if self.diff_input.last is not None:
+                self._send(EST, DIFFERENTIATOR, self.diff_input.last, self.nodes)
+            return
+        theta1_hat, theta1_dot_hat, _ = self.estimator.update(theta1, admitted[1] or
+                                                              self.period)
+        out = (ns, theta1_hat, theta1_dot_hat, theta2, wheel_speed, applied)
+        self.diff_input.handled(ns, out)
+        self._send(EST, DIFFERENTIATOR, out, self.nodes)
+
+    # --- the controllers --------------------------------------------------------------
+
+    def _handle(self, reader: str, topic: str, msg):
+        if reader == PLANT_NODE:
+            self._on_effort(msg)
+            return
+        if reader == DIFFERENTIATOR:
+            self._on_differentiator(msg)
+            return
+        node = self.nodes[reader]
+        machine = node.machine
+        if machine is None:
+            return
+        if topic == EFF:
+            machine.effort(msg[0])
+        elif topic == STATE:
+            name, ns, values = msg
+            machine.peer(name, ns, values)
+        else:
+            self._sample(reader, node, topic, msg)
+
+    def _sample(self, name: str, node: _Node, topic: str, msg):
+        """An estimated_joint_states or joint_states sample: admit, decide, publish."""
+        source = node.inputs[topic]
+        ns = msg[0]
+        admitted = source.admit(ns, self.clock_ns)
+        if admitted is None:
+            return
+        kind, dt = admitted
+        if kind == 'repeat':
+            if source.last is not None:
+                self._effort(name, ns, source.last)       # the same answer again
+            return
+        machine = node.machine
+        if kind == 'restart':
+            (machine.restart_primary if topic == EST else machine.restart_fallback)()
+        if topic == EST:
+            _, theta1, theta1_dot, _, wheel_speed, applied = msg
+            out = machine.estimate(ns, (theta1, theta1_dot, wheel_speed), applied)
+        else:
+            _, theta1, _, wheel_speed, applied = msg
+            out = machine.joint_states(ns, theta1, wheel_speed, dt, applied)
+        for request in out.requests:
+            self.events.append((self.tick, name, request))
+        if out.drop:
+            self.events.append((self.tick, name, f'dropped: {out.drop}'))
+            return
+        source.handled(ns, out.answer)
+        if out.state is not None:
+            values = dict(zip(LABELS[node.member.kind], out.state))
+            self._send(STATE, name, (name, ns, values), self.nodes)
+        if out.answer is not None:
+            self._effort(name, ns, out.answer)
+
+    def _effort(self, name: str, ns: int, value: float):
+        k = ns // self.period_ns
+        if name not in self.answers[k]:
+            self.answers[k].append(name)
+        self.published = max(self.published, abs(value))
+        watching = (other for other, node in self.nodes.items()
+                    if node.machine is not None and node.machine.watches_efforts)
+        self._send(EFF, name, (value, name, k), (PLANT_NODE, *watching))
+
+
+def random_fault(rng: random.Random, kind: str, start: int, span: int,
+                 members=DEFAULT_MEMBERS, longest: int = 40) -> Fault:
+    """
+    Draw one fault of ``kind`` starting in [start, start + span) on the default roles.
+
+    The first member is the active controller, the second the standby; a loss or delay
+    hits one topic and one of its readers (or all), for up to ``longest`` periods, a delay
+    up to 5 periods with up to 3 of jitter; a stall lasts up to ``longest`` periods.
+    """
+    at = start + rng.randrange(span)
+    length = rng.randint(1, longest)
+    active, standby = members[0].name, members[1].name
+    if kind in ('loss', 'delay'):
+        topic = rng.choice(TOPICS)
+        readers = {JS: (DIFFERENTIATOR, active, standby), EST: (active, standby),
+                   EFF: (PLANT_NODE, standby), STATE: (active, standby)}[topic]
+        reader = rng.choice(readers + ('',))
+        if kind == 'loss':
+            return Fault('loss', at, length, topic=topic, reader=reader)
+        return Fault('delay', at, length, topic=topic, reader=reader,
+                     delay=rng.randint(1, 5), jitter=rng.randint(0, 3))
+    if kind in ('start_active', 'lost_claim'):
+        return Fault(kind, at, length, target=standby)
+    return Fault(kind, at, length, target=rng.choice((active, standby)))
