@@ -39,7 +39,37 @@ Bounds, per fault (on the default loop: a RISE controller active, an SMC standby
 ``failover``, 1 kHz; asserted over seeded random schedules in ``test/test_fault_loop.py``).
 A gap counts the samples nobody answered, a conflict the samples answered twice:
 
-BOUNDS
+======================  ============================  ==================  ==============
+fault                   longest gap                   answered twice      window after
+======================  ============================  ==================  ==============
+loss of joint_states    L (nothing to answer)         2                   E + 2
+  to every reader
+loss of the estimates   min(L, E) (the fallback)      2                   E + 2
+  (or of joint_states
+  to the differentiator)
+loss of the estimates   min(L, F) (a failover)        2                   E + 2
+  to the active only
+other losses            0                             2                   E + 2
+delay d, jitter j       0 (answered late)             d + j + 2           d + j + 2
+stall of the active     F (a failover)                DEPTH + 2           DEPTH + 2
+stall of the standby    0                             DEPTH + 2           DEPTH + 2
+kill of the active      F (a failover)                0                   -
+kill of the standby     0                             0                   -
+restart                 0                             2                   2
+start_active            0 (a planned hand-over)       0                   -
+lost_claim              0                             max(0, L - LEAD)    2
+                                                      + 2
+======================  ============================  ==================  ==============
+
+L is the fault's length, E = estimate_timeout and F = failover_timeout in periods (30 and
+3), DEPTH = SUBSCRIPTION_DEPTH (10), LEAD = HANDOVER_LEAD (100); the window counts from
+the fault's end. :func:`expected` gives them, :func:`violations` checks a run against
+them, torque within the limit and |theta1| within a bound. Conflicts come from rule 4
+acting on a loop that is not dead (a failover after a loss, a delay or a stall of the
+standby: it wakes with its queued samples dated before the efforts keep-last dropped,
+so it fails over and answers up to DEPTH old samples again) and from rule 3's cases (a
+restarted controller, a claim seen late); rule 3 ends each of them within 1-2 samples
+of the older controller seeing the newer claim answered.
 
 Example: kill the active controller at 1.2 s and see the standby take over::
 
@@ -62,8 +92,8 @@ from .plant import Plant
 from .sensor import SensorModel
 from ..contract.lockstep import ADVANCE, Handshake, START, TIMEOUT
 from ..contract.parameters import CONTROLLER_TABLES, LEVANT, PLANT
-from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
-                               SUBSCRIPTION_DEPTH)
+from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES,
+                               HANDOVER_LEAD, JOINT_STATES, SUBSCRIPTION_DEPTH)
 
 JS, EST, EFF, STATE = (JOINT_STATES.name, ESTIMATED_JOINT_STATES.name, EFFORT.name,
                        CONTROLLER_STATE.name)
@@ -523,6 +553,82 @@ def random_fault(rng: random.Random, kind: str, start: int, span: int,
             return Fault('loss', at, length, topic=topic, reader=reader)
         return Fault('delay', at, length, topic=topic, reader=reader,
                      delay=rng.randint(1, 5), jitter=rng.randint(0, 3))
-    if kind in ('start_active', 'lost_claim'):
-        return Fault(kind, at, length, target=standby)
+    if kind == 'lost_claim':
+        return Fault(kind, at, rng.randint(1, HANDOVER_LEAD + longest // 2), target=standby)
+    if kind == 'start_active':
+        return Fault(kind, at, target=standby)
     return Fault(kind, at, length, target=rng.choice((active, standby)))
+
+
+@dataclass(frozen=True)
+class Expected:
+    """
+    The documented bounds of one fault (module docstring), in samples.
+
+    ``gap``: the longest run of samples nobody answers; ``conflict``: the most samples
+    answered twice; ``window``: every sample answered twice lies in [at, at + length +
+    window].
+    """
+
+    gap: int
+    conflict: int
+    window: int
+
+
+def expected(fault: Fault, members=DEFAULT_MEMBERS, rate: float = 1000.0) -> Expected:
+    """Return the documented bounds of ``fault`` on the loop of ``members`` (roles as drawn)."""
+    # The fallback takes over (the failover acts) at the first sample more than the
+    # timeout after the last estimate (effort): so many samples at most go unanswered.
+    timeout = int(members[0].params().estimate_timeout * rate + 1e-9)
+    failover = int(members[1].params().failover_timeout * rate + 1e-9)
+    depth, length = SUBSCRIPTION_DEPTH, fault.length
+    if fault.kind == 'loss':
+        if fault.topic == JS and fault.reader == '':
+            gap = length                    # lost to every reader: nothing to answer
+        elif fault.topic == EST and fault.reader == members[0].name:
+            gap = min(length, failover)     # the standby fails over
+        elif fault.topic == EST and fault.reader == '' or \
+                fault.topic == JS and fault.reader == DIFFERENTIATOR:
+            gap = min(length, timeout)      # the fallback estimators take over
+        else:
+            gap = 0
+        return Expected(gap, 2, timeout + 2)
+    if fault.kind == 'delay':
+        late = fault.delay + fault.jitter
+        return Expected(0, late + 2, late + 2)
+    if fault.kind in ('stall', 'kill'):
+        active = fault.target == members[0].name
+        gap = failover if active else 0
+        return Expected(gap, depth + 2 if fault.kind == 'stall' else 0, depth + 2)
+    if fault.kind == 'restart':
+        return Expected(0, 2, 2)
+    if fault.kind == 'start_active':
+        return Expected(0, 0, 0)
+    return Expected(0, max(0, length - HANDOVER_LEAD) + 2, 2)     # lost_claim
+
+
+def violations(fault: Fault, outcome: Outcome, first: int, last: int,
+               members=DEFAULT_MEMBERS, torque_limit: float = PLANT['torque_limit'].default,
+               theta1_bound: float = None) -> list:
+    """
+    Return how ``outcome`` over samples first..last breaks the bounds of ``fault``.
+
+    Also checked: |torque| (published and applied) within ``torque_limit``; |theta1|
+    within ``theta1_bound`` (None: not checked).
+    """
+    bound = expected(fault, members)
+    found = []
+    gap = max((run for _, run in outcome.gaps(first, last)), default=0)
+    if gap > bound.gap:
+        found.append(f'gap of {gap} samples > {bound.gap}')
+    doubles = [k for k in outcome.doubles() if first <= k <= last]
+    if len(doubles) > bound.conflict:
+        found.append(f'{len(doubles)} samples answered twice > {bound.conflict}')
+    outside = [k for k in doubles if not fault.at <= k <= fault.at + fault.length + bound.window]
+    if outside:
+        found.append(f'samples answered twice outside the window: {outside[:5]}')
+    if max(outcome.published, outcome.max_torque()) > torque_limit:
+        found.append(f'torque beyond {torque_limit:g} N m')
+    if theta1_bound is not None and outcome.max_theta1() > theta1_bound:
+        found.append(f'|theta1| = {outcome.max_theta1():.3g} rad > {theta1_bound:g}')
+    return found
