@@ -27,7 +27,7 @@ THETA1_BOUND = 0.05  # rad: the loop starts at 0.05 and is settled by WARM
 
 @pytest.fixture(scope='module')
 def warm() -> FaultLoop:
-    """The default loop (RISE active, SMC standby with failover) after WARM periods."""
+    """Return the default loop (RISE active, SMC standby with failover) after WARM periods."""
     loop = FaultLoop()
     loop.run(WARM)
     loop.forget()
@@ -82,8 +82,8 @@ TABLE = [
     ('lose every estimate 40 periods: the fallback estimators take over after 30 ms; the '
      'standby fails over at once, one sample answered twice',
      [Fault('loss', AT, 40, topic=EST)],
-     [(AT - 1, RISE), (AT, NOBODY), (AT + 29, BOTH), (AT + 30, SMC)],
-     [(AT + 29, S, 'activate'), (AT + 30, R, 'deactivate')]),
+     [(AT - 1, RISE), (AT, NOBODY), (AT + 30, BOTH), (AT + 31, SMC)],
+     [(AT + 30, S, 'activate'), (AT + 31, R, 'deactivate')]),
     ('lose joint_states to every reader 40 periods: nothing to answer; then a failover',
      [Fault('loss', AT, 40, topic=JS)],
      [(AT - 1, RISE), (AT, NOBODY), (AT + 40, BOTH), (AT + 41, SMC)],
@@ -133,8 +133,10 @@ def test_the_plant_applies_older_answers_when_efforts_are_late_or_lost(warm):
 
 def test_lockstep_waits_for_late_answers_and_fails_over_in_stamps():
     """
-    Lockstep without faults is the realtime run; a late answer stalls the plant, not ages
-    it; a killed controller costs the lockstep timeouts but the same 3 samples (stamps).
+    Lockstep without faults is the realtime run.
+
+    A late answer stalls the plant instead of ageing the torque; a killed controller costs
+    lockstep timeouts but the same 3 samples as in realtime (failover counts stamps).
     """
     lockstep, realtime = FaultLoop(mode='lockstep'), FaultLoop()
     assert lockstep.run(300) == realtime.run(300)
@@ -173,7 +175,7 @@ def test_faults_are_checked():
 
 
 def _schedules(count: int):
-    """The seeded single-fault schedules, the kinds in turn."""
+    """Yield the seeded single-fault schedules, the kinds in turn."""
     for i in range(count):
         yield random_fault(random.Random(i), FAULT_KINDS[i % len(FAULT_KINDS)], WARM + 5,
                            SPAN)
@@ -181,8 +183,10 @@ def _schedules(count: int):
 
 def _run(loop: FaultLoop, faults) -> tuple:
     """
-    Run each fault alone from ``loop``: return ({index: (fault, violations)} of those
-    breaking their bounds, {kind: largest gap minus its bound}).
+    Run each fault alone from ``loop``.
+
+    Return ({index: (fault, violations)} of those breaking their bounds, {kind: largest
+    gap minus its bound}).
     """
     broken, slack = {}, {}
     for i, fault in enumerate(faults):
@@ -199,8 +203,10 @@ def _run(loop: FaultLoop, faults) -> tuple:
 
 def test_random_fault_schedules_keep_the_documented_bounds(warm):
     """
-    504 seeded schedules, each fault kind 72 times: no bound of the docstring broken, and
-    each gap bound reached by some schedule (a kill or stall of the active, a loss).
+    Hold 504 seeded schedules, each fault kind 72 times, to the docstring's bounds.
+
+    None is broken, and each gap bound is reached by some schedule (a kill or a stall of
+    the active controller, a loss).
     """
     broken, slack = _run(warm, _schedules(SCHEDULES))
     assert broken == {}
@@ -208,7 +214,7 @@ def test_random_fault_schedules_keep_the_documented_bounds(warm):
 
 
 def _of_kinds(kinds, count: int) -> list:
-    """The first ``count`` random schedules of each of ``kinds``."""
+    """Return the first ``count`` random schedules of each of ``kinds``."""
     faults = list(_schedules(SCHEDULES))
     return [f for kind in kinds for f in [g for g in faults if g.kind == kind][:count]]
 

@@ -155,11 +155,13 @@ DEFAULT_MEMBERS = (Member('rise_controller', 'rise'),
 @dataclass
 class Outcome:
     """
-    What a run did. ``answers``: sample index -> names of the controllers that answered
-    it, in order; ``steps``: per plant period k -> (theta1, applied torque, index of the
-    sample whose answer the plant applied, None for none); ``events``: (period, node,
-    what) of the faults and of the controllers' own lifecycle changes; ``published``:
-    the largest |effort| a controller published.
+    What a run did.
+
+    ``answers``: sample index -> names of the controllers that answered it, in order;
+    ``steps``: plant period k -> (theta1, applied torque, index of the sample whose
+    answer the plant applied, None for none); ``events``: (period, node, what) of the
+    faults and of the controllers' own lifecycle changes; ``published``: the largest
+    |effort| a controller published.
     """
 
     answers: dict
@@ -490,7 +492,7 @@ class FaultLoop:
             self._sample(reader, node, topic, msg)
 
     def _sample(self, name: str, node: _Node, topic: str, msg):
-        """An estimated_joint_states or joint_states sample: admit, decide, publish."""
+        """Admit an estimated_joint_states or joint_states sample, decide, publish."""
         source = node.inputs[topic]
         ns = msg[0]
         admitted = source.admit(ns, self.clock_ns)
