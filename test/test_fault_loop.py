@@ -6,12 +6,14 @@ single-fault schedules held to the bounds of the module docstring (gap, samples 
 twice and where, torque limit, |theta1|); and broken variants of the hand-over machine
 (the yield rule, the failover rule disabled) that those schedules catch.
 """
+import doctest
 import random
 
 from iwip_rise_ros.contract.handover import Handover
 from iwip_rise_ros.contract.topics import HANDOVER_LEAD, SUBSCRIPTION_DEPTH
+from iwip_rise_ros.core import fault_loop
 from iwip_rise_ros.core.fault_loop import (DIFFERENTIATOR, EFF, EST, expected, Fault,
-                                           FAULT_KINDS, FaultLoop, JS, PLANT_NODE,
+                                           FAULT_KINDS, FaultLoop, JS, Member, PLANT_NODE,
                                            random_fault, STATE, violations)
 import pytest
 
@@ -21,7 +23,7 @@ R, S = 'rise_controller', 'smc_controller'
 NOBODY, RISE, SMC, BOTH, BOTH_RS = (), (R,), (S,), (R, S), (S, R)
 SCHEDULES = 504     # 72 per fault kind
 SPAN = 30           # a random fault starts within SPAN periods of the fork
-PERIODS = 170       # periods run per random schedule
+TAIL = 40           # periods run past a random fault's conflict window
 THETA1_BOUND = 0.05  # rad: the loop starts at 0.05 and is settled by WARM
 
 
@@ -154,10 +156,15 @@ def test_a_run_is_deterministic(warm):
     """The same schedule twice, from the same fork, gives the same outcome bit for bit."""
     rng = random.Random(7)
     faults = [random_fault(rng, kind, WARM, SPAN) for kind in FAULT_KINDS[:3]]
-    assert warm.fork(faults).run(PERIODS) == warm.fork(faults).run(PERIODS)
+    assert warm.fork(faults).run(150) == warm.fork(faults).run(150)
     noisy = FaultLoop(noise_std=1e-4, seed=3)
     assert noisy.run(200) == FaultLoop(noise_std=1e-4, seed=3).run(200)
     assert noisy.outcome() != FaultLoop(noise_std=1e-4, seed=4).run(200)
+
+
+def test_the_docstring_example():
+    """The module docstring's fault study gives what it shows."""
+    assert doctest.testmod(fault_loop).failed == 0
 
 
 def test_faults_are_checked():
@@ -190,8 +197,10 @@ def _run(loop: FaultLoop, faults) -> tuple:
     """
     broken, slack = {}, {}
     for i, fault in enumerate(faults):
-        out = loop.fork([fault]).run(PERIODS)
-        last = WARM + PERIODS - 3
+        last = fault.at + fault.length + expected(fault).window + TAIL
+        if fault.kind in ('start_active', 'lost_claim'):
+            last = max(last, fault.at + HANDOVER_LEAD + TAIL)   # past the hand-over
+        out = loop.fork([fault]).run(last + 3 - WARM)
         problems = violations(fault, out, WARM, last, theta1_bound=THETA1_BOUND)
         if problems:
             broken[i] = (fault, problems)
@@ -211,6 +220,42 @@ def test_random_fault_schedules_keep_the_documented_bounds(warm):
     broken, slack = _run(warm, _schedules(SCHEDULES))
     assert broken == {}
     assert slack == {'loss': 0, 'stall': 0, 'kill': 0}
+
+
+def test_two_faults_at_once_leave_a_loop_answered_once():
+    """
+    Hold 100 seeded pairs of faults (no kill of both) to the safety rules.
+
+    Both controllers have failover here: a fault that swaps the roles (a restart, a
+    failover) leaves the old active controller the standby, and a kill of the new one
+    then needs it. Torque within its limit, |theta1| within its bound, every sample
+    answered twice within a window of one of the faults, and, once both windows are over,
+    every sample answered exactly once.
+    """
+    warm = FaultLoop(members=(Member(R, 'rise', failover=True),
+                              Member(S, 'smc', autostart=False, failover=True)))
+    warm.run(WARM)
+    warm.forget()
+    problems = {}
+    for i in range(100):
+        rng = random.Random(10_000 + i)
+        first = random_fault(rng, rng.choice(FAULT_KINDS), WARM + 5, SPAN)
+        second = random_fault(rng, rng.choice(FAULT_KINDS[:3] + FAULT_KINDS[4:]),
+                              WARM + 5, SPAN)
+        faults = (first, second)
+        ends = [f.at + f.length + expected(f).window for f in faults]
+        settled = max(ends + [f.at + HANDOVER_LEAD for f in faults]) + 10
+        out = warm.fork(faults).run(settled + TAIL - WARM)
+        found = violations(first, out, WARM, settled + TAIL - 2, theta1_bound=THETA1_BOUND)
+        found = [p for p in found if p.startswith(('torque', '|theta1|'))]
+        found += [f'answered twice at {k}' for k in out.doubles()
+                  if not any(f.at <= k <= end for f, end in zip(faults, ends))]
+        tail = out.answered_by(settled, settled + TAIL - 2)
+        found += [f'not answered once at the end: {set(tail)}'] if len(set(tail)) > 1 or \
+            len(tail[0]) != 1 else []
+        if found:
+            problems[i] = (faults, found)
+    assert problems == {}
 
 
 def _of_kinds(kinds, count: int) -> list:

@@ -71,13 +71,16 @@ so it fails over and answers up to DEPTH old samples again) and from rule 3's ca
 restarted controller, a claim seen late); rule 3 ends each of them within 1-2 samples
 of the older controller seeing the newer claim answered.
 
-Example: kill the active controller at 1.2 s and see the standby take over::
+Example: kill the active controller at 1.2 s; the standby fails over 3 samples later::
 
-    from iwip_rise_ros.core.fault_loop import Fault, FaultLoop
-    loop = FaultLoop()
-    loop.run(1200)
-    out = loop.fork([Fault('kill', 1200, target='rise_controller')]).run(300)
-    print(out.gaps(1100, 1500), out.answered_by(1195, 1210))
+    >>> from iwip_rise_ros.core.fault_loop import Fault, FaultLoop
+    >>> loop = FaultLoop()
+    >>> out = loop.run(1200)
+    >>> out = loop.fork([Fault('kill', 1200, target='rise_controller')]).run(100)
+    >>> out.gaps(1100, 1290), out.answered_by(1202, 1203)
+    ([(1200, 3)], [(), ('smc_controller',)])
+    >>> [e for e in out.events if e[0] >= 1200]
+    [(1200, 'rise_controller', 'kill'), (1203, 'smc_controller', 'activate')]
 """
 from collections import defaultdict, deque
 import copy
@@ -382,9 +385,8 @@ class FaultLoop:
         return due
 
     def _send(self, topic: str, sender: str, msg, readers):
+        """Send ``msg`` to each reader (a node reads its own messages too, as in ROS)."""
         for reader in readers:
-            if reader == sender:
-                continue
             due = self._channel(topic, reader, sender)
             if due is None:
                 continue
@@ -529,7 +531,7 @@ class FaultLoop:
         if name not in self.answers[k]:
             self.answers[k].append(name)
         self.published = max(self.published, abs(value))
-        watching = (other for other, node in self.nodes.items()
+        watching = (reader for reader, node in self.nodes.items()
                     if node.machine is not None and node.machine.watches_efforts)
         self._send(EFF, name, (value, name, k), (PLANT_NODE, *watching))
 
