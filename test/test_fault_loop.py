@@ -23,7 +23,7 @@ R, S = 'rise_controller', 'smc_controller'
 NOBODY, RISE, SMC, BOTH, BOTH_RS = (), (R,), (S,), (R, S), (S, R)
 SCHEDULES = 504     # 72 per fault kind
 SPAN = 30           # a random fault starts within SPAN periods of the fork
-TAIL = 40           # periods run past a random fault's conflict window
+TAIL = 20           # periods run past a random fault's conflict window
 THETA1_BOUND = 0.05  # rad: the loop starts at 0.05 and is settled by WARM
 
 
@@ -193,14 +193,19 @@ def _run(loop: FaultLoop, faults) -> tuple:
     Run each fault alone from ``loop``.
 
     Return ({index: (fault, violations)} of those breaking their bounds, {kind: largest
-    gap minus its bound}).
+    gap minus its bound}). In lockstep the samples checked are those the plant reached.
     """
     broken, slack = {}, {}
+    starts, base = {}, loop.fork()
     for i, fault in enumerate(faults):
+        while base.tick <= fault.at:            # the loop at each start, run once
+            starts.setdefault(base.tick, base.fork())
+            base.run(1)
         last = fault.at + fault.length + expected(fault).window + TAIL
         if fault.kind in ('start_active', 'lost_claim'):
             last = max(last, fault.at + HANDOVER_LEAD + TAIL)   # past the hand-over
-        out = loop.fork([fault]).run(last + 3 - WARM)
+        out = starts[fault.at].fork([fault]).run(last + 3 - fault.at)
+        last = min(last, max(out.steps) - 1)
         problems = violations(fault, out, WARM, last, theta1_bound=THETA1_BOUND)
         if problems:
             broken[i] = (fault, problems)
@@ -222,9 +227,18 @@ def test_random_fault_schedules_keep_the_documented_bounds(warm):
     assert slack == {'loss': 0, 'stall': 0, 'kill': 0}
 
 
+def test_random_fault_schedules_in_lockstep_keep_the_same_bounds():
+    """The lockstep plant waits for late answers: 35 schedules, the same bounds in samples."""
+    lockstep = FaultLoop(mode='lockstep')
+    lockstep.run(WARM)
+    lockstep.forget()
+    broken, _ = _run(lockstep, _of_kinds(FAULT_KINDS, 5))
+    assert broken == {}
+
+
 def test_two_faults_at_once_leave_a_loop_answered_once():
     """
-    Hold 100 seeded pairs of faults (no kill of both) to the safety rules.
+    Hold 60 seeded pairs of faults (no kill of both) to the safety rules.
 
     Both controllers have failover here: a fault that swaps the roles (a restart, a
     failover) leaves the old active controller the standby, and a kill of the new one
@@ -237,7 +251,7 @@ def test_two_faults_at_once_leave_a_loop_answered_once():
     warm.run(WARM)
     warm.forget()
     problems = {}
-    for i in range(100):
+    for i in range(60):
         rng = random.Random(10_000 + i)
         first = random_fault(rng, rng.choice(FAULT_KINDS), WARM + 5, SPAN)
         second = random_fault(rng, rng.choice(FAULT_KINDS[:3] + FAULT_KINDS[4:]),

@@ -5,19 +5,24 @@ The loop in one process with injected faults: plant, differentiator, N managed c
 (``make_estimator``, eqs. 22-26) and N controllers (``core.managed.ManagedController``:
 the law and the hand-over and estimate-source machines the nodes run) in sim time counted
 in periods, without threads or a wall clock: a schedule of faults and a seed give the
-same run, bit for bit, in well under a second. The plant's side is
+same run, bit for bit (1000 periods take about 0.3 s). The plant's side is
 ``contract.lockstep.Handshake`` (``mode`` 'realtime': it applies the latest effort at
 every period, or 'lockstep': it advances on the answer, or after ``lockstep_timeout``
 periods holding the torque); every input is admitted by ``core.admission.StampGate`` on
-the loop's sim-time clock (stale samples past ``input_timeout`` dropped), as the nodes do.
+the loop's sim time (the last sample's stamp: stale samples past ``input_timeout``
+dropped), as the nodes do.
 
 Delivery. Each message goes through a channel per topic and reader; a message sent in
 period k with no delay is handled within period k, so the realtime plant applies the
 answer to sample k over period k+1 (one period of delay, as on a fast machine). Channels
-keep order (DDS reliable). A stalled reader keeps the last SUBSCRIPTION_DEPTH messages of
-each topic (keep-last) and handles them, in arrival order, when the stall ends.
+keep order (DDS reliable); a node reads its own messages too (its ``effort`` arms its
+failover watch, as a ROS subscription does). A stalled reader keeps the last
+SUBSCRIPTION_DEPTH messages of each topic (keep-last) and handles them, in arrival order,
+when the stall ends.
 
-Faults (:class:`Fault`; periods are sample indices; ``target`` a controller's name):
+Faults (:class:`Fault`; ``at`` and ``length`` in periods of the loop, which are sample
+indices in realtime and until the plant first waits in lockstep; ``target`` a
+controller's name):
 
 - ``loss``: the ``topic`` messages to ``reader`` ('' every reader) sent in [at, at+length)
   are lost;
@@ -35,31 +40,24 @@ What a run shows (:class:`Outcome`): which controllers answered each sample, the
 runs (gaps), the doubly answered samples (conflicts), the plant's applied torque, the age
 of the answer it applied and theta1 at every period.
 
-Bounds, per fault (on the default loop: a RISE controller active, an SMC standby with
-``failover``, 1 kHz; asserted over seeded random schedules in ``test/test_fault_loop.py``).
-A gap counts the samples nobody answered, a conflict the samples answered twice:
+Bounds, per fault (the default loop: a RISE controller active, an SMC standby with
+``failover``, 1 kHz, the default timeouts; asserted over seeded random schedules in
+``test/test_fault_loop.py``): the longest gap (run of samples nobody answers), the most
+samples answered twice, and the window after the fault's end within which those lie.
 
-======================  ============================  ==================  ==============
-fault                   longest gap                   answered twice      window after
-======================  ============================  ==================  ==============
-loss of joint_states    L (nothing to answer)         2                   E + 2
-  to every reader
-loss of the estimates   min(L, E) (the fallback)      2                   E + 2
-  (or of joint_states
-  to the differentiator)
-loss of the estimates   min(L, F) (a failover)        2                   E + 2
-  to the active only
-other losses            0                             2                   E + 2
-delay d, jitter j       0 (answered late)             d + j + 2           d + j + 2
-stall of the active     F (a failover)                DEPTH + 2           DEPTH + 2
-stall of the standby    0                             DEPTH + 2           DEPTH + 2
-kill of the active      F (a failover)                0                   -
-kill of the standby     0                             0                   -
-restart                 0                             2                   2
-start_active            0 (a planned hand-over)       0                   -
-lost_claim              0                             max(0, L - LEAD)    2
-                                                      + 2
-======================  ============================  ==================  ==============
+- loss of ``joint_states`` to every reader: gap L (nothing to answer); twice 2; window E + 2;
+- loss of the estimates to every reader, or of ``joint_states`` to the differentiator:
+  gap min(L, E) (the fallback estimators take over); twice 2; window E + 2;
+- loss of the estimates to the active controller only: gap min(L, F) (the standby fails
+  over); twice 2; window E + 2;
+- any other loss: no gap; twice 2 (a standby that misses efforts fails over); window E + 2;
+- delay d with jitter j: no gap (answered late); twice d + j + 2; window d + j + 2;
+- stall of the active controller: gap F (a failover); twice DEPTH + 2; window DEPTH + 2;
+- stall of the standby: no gap; twice DEPTH + 2; window DEPTH + 2;
+- kill of the active controller: gap F (a failover); none twice; of the standby: nothing;
+- restart: no gap; twice 2; window 2;
+- start_active: no gap, none twice (a planned hand-over HANDOVER_LEAD ahead);
+- lost_claim: no gap; twice max(0, L - LEAD) + 2; window 2.
 
 L is the fault's length, E = estimate_timeout and F = failover_timeout in periods (30 and
 3), DEPTH = SUBSCRIPTION_DEPTH (10), LEAD = HANDOVER_LEAD (100); the window counts from
