@@ -179,6 +179,10 @@ def test_faults_are_checked():
         FaultLoop(faults=[Fault('kill', 0, target='pid_controller')])
     with pytest.raises(ValueError, match='mode'):
         FaultLoop(mode='fast')
+    loop = FaultLoop()
+    loop.run(10)
+    with pytest.raises(ValueError, match='at period 10 already'):
+        loop.fork([Fault('kill', 9, target=R)])
 
 
 def _schedules(count: int):

@@ -109,7 +109,7 @@ class Fault:
     """One injected fault; see the module docstring for the kinds."""
 
     kind: str
-    at: int                 # the period it starts (a sample index)
+    at: int                 # the period of the loop it starts at
     length: int = 1         # periods it lasts (loss, delay, stall, lost_claim)
     target: str = ''        # the controller (stall, kill, restart, start_active, lost_claim)
     topic: str = ''         # loss, delay
@@ -199,10 +199,9 @@ class Outcome:
         return max(abs(step[1]) for step in self.steps.values())
 
     def max_age(self, first: int, last: int) -> int:
-        """Return the largest age of the applied answer over periods first..last (periods)."""
-        ages = [k - (step[2] if step[2] is not None else -10 ** 9)
-                for k, step in self.steps.items() if first <= k <= last]
-        return max(ages)
+        """Return the largest age [periods] of the applied answer over first..last (0: k's)."""
+        return max(k - step[2] if step[2] is not None else k + 1
+                   for k, step in self.steps.items() if first <= k <= last)
 
 
 class _Input:
@@ -301,11 +300,14 @@ class FaultLoop:
         self.published = 0.0
 
     def add(self, faults):
-        """Add ``faults`` (none may start before the current period)."""
+        """Add ``faults``; none may start before the current period."""
         faults = tuple(faults)
         for fault in faults:
             if fault.target and fault.target not in self.nodes:
                 raise ValueError(f'fault {fault.kind}: no controller {fault.target!r}')
+            if fault.at < self.tick:
+                raise ValueError(f'fault {fault.kind} at {fault.at}: the loop is at period '
+                                 f'{self.tick} already')
         self.faults += faults
 
     def fork(self, faults=()) -> 'FaultLoop':
@@ -323,7 +325,8 @@ class FaultLoop:
 
     def outcome(self) -> Outcome:
         """Return what the loop did so far."""
-        return Outcome(dict(self.answers), dict(self.steps), list(self.events), self.published)
+        return Outcome({k: tuple(names) for k, names in self.answers.items()}, dict(self.steps),
+                       list(self.events), self.published)
 
     def run(self, periods: int) -> Outcome:
         """Run ``periods`` more periods; return the outcome so far."""
