@@ -183,6 +183,10 @@ def test_faults_are_checked():
     loop.run(10)
     with pytest.raises(ValueError, match='at period 10 already'):
         loop.fork([Fault('kill', 9, target=R)])
+    # Activating the active controller is refused by its lifecycle, and recorded.
+    out = loop.fork([Fault('start_active', 10, target=R)]).run(5)
+    assert out.events == [(10, R, 'start_active'), (10, R, "refused 'activate': not "
+                           "available from 'active' (available: deactivate, shutdown)")]
 
 
 def _schedules(count: int):

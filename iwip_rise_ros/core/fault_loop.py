@@ -355,7 +355,9 @@ class FaultLoop:
                 node.kill()
                 node.start(True)
             elif node.machine is not None:      # start_active, lost_claim
-                node.machine.activate()
+                reason = node.machine.activate()
+                if reason:
+                    self.events.append((tick, fault.target, reason))
         for name, node in self.nodes.items():
             if node.stalled_until == tick:
                 queued = sorted((item for queue in node.queues.values() for item in queue),
