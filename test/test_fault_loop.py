@@ -185,8 +185,8 @@ def test_faults_are_checked():
         loop.fork([Fault('kill', 9, target=R)])
     # Activating the active controller is refused by its lifecycle, and recorded.
     out = loop.fork([Fault('start_active', 10, target=R)]).run(5)
-    assert out.events == [(10, R, 'start_active'), (10, R, "refused 'activate': not "
-                           "available from 'active' (available: deactivate, shutdown)")]
+    refused = "refused 'activate': not available from 'active' (available: deactivate, shutdown)"
+    assert out.events == [(10, R, 'start_active'), (10, R, refused)]
 
 
 def _schedules(count: int):
