@@ -14,7 +14,7 @@ import re
 from iwip_rise_ros.contract.stamps import header_stamp_ns
 from iwip_rise_ros.contract.topics import (CONTROLLER_STATE, DISTURBANCE, EFFORT,
                                            ESTIMATED_JOINT_STATES, GROUND_TRUTH, JOINT_STATES)
-from iwip_rise_ros.recording.bags import open_reader, read_bag
+from iwip_rise_ros.recording.bag_read import open_reader, read_bag
 import pytest
 import test_nodes
 from test_nodes import LOCKSTEP, SIM
