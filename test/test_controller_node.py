@@ -1,0 +1,115 @@
+"""
+The controller node's wiring, in-process: messages handed to its callbacks, no DDS round trip.
+
+The rules are tested on the pure machines (test_handover, test_estimate_source,
+test_managed); here the node must carry the core's decisions into rcl: a refused
+transition over ``~/change_state`` (not a crash), a failover and a yield followed by the
+lifecycle state, answers published on ``effort``, the state on ``controller_state``.
+"""
+from iwip_rise_ros.contract.handover import FAILOVER_ARMING
+from iwip_rise_ros.contract.topics import JOINTS
+from iwip_rise_ros.core.managed import LABELS
+from iwip_rise_ros.nodes.controller import ControllerNode
+from iwip_rise_ros.nodes.messages import to_stamp
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+MS = 1_000_000
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def _service(node, srv_type):
+    return next(s for s in node.services if s.srv_type is srv_type)
+
+
+def _state(node) -> str:
+    return _service(node, GetState).callback(GetState.Request(),
+                                             GetState.Response()).current_state.label
+
+
+def _change(node, transition_id=0, label='') -> bool:
+    request = ChangeState.Request(transition=Transition(id=transition_id, label=label))
+    return _service(node, ChangeState).callback(request, ChangeState.Response()).success
+
+
+def _sample(k: int, applied=0.2) -> JointState:
+    msg = JointState(name=list(JOINTS), position=[0.05, 0.0], velocity=[0.0, 0.0],
+                     effort=[0.0, applied])
+    msg.header.stamp = to_stamp(k * MS)
+    return msg
+
+
+def _capture(node) -> tuple:
+    """Record what the node publishes on effort and controller_state."""
+    efforts, states = [], []
+    node.input.publisher.publish = efforts.append
+    node.state_pub.publish = states.append
+    return efforts, states
+
+
+def _node(context, **parameters):
+    return ControllerNode('rise', context=context, parameter_overrides=[
+        Parameter(name, value=value) for name, value in parameters.items()])
+
+
+def test_an_unavailable_transition_is_refused_not_a_crash(context):
+    node = _node(context, autostart=False)
+    try:
+        assert _state(node) == 'inactive'
+        assert _change(node, Transition.TRANSITION_CLEANUP) and _state(node) == 'unconfigured'
+        assert not _change(node, Transition.TRANSITION_ACTIVATE)
+        assert not _change(node, label='deactivate')
+        assert _state(node) == 'unconfigured' == node.core.lifecycle
+        assert _change(node, label='configure') and _change(node, Transition.TRANSITION_ACTIVATE)
+        assert _state(node) == 'active' == node.core.lifecycle
+    finally:
+        node.destroy_node()
+
+
+def test_a_failover_is_followed_by_the_lifecycle_state(context):
+    node = _node(context, autostart=False, failover=True)
+    try:
+        efforts, states = _capture(node)
+        node._on_sample(_sample(0))
+        for _ in range(FAILOVER_ARMING):
+            node._effort_sub.callback(Float64(data=0.1))
+        for k in (1, 2, 3):
+            node._on_sample(_sample(k))
+        assert efforts == [] and _state(node) == 'inactive'
+        node._on_sample(_sample(4))           # 4 ms after the last effort: > 3 ms
+        assert _state(node) == 'active' and len(efforts) == 1
+        assert efforts[0].data == 0.2           # bumpless: the applied torque
+        last = dict(zip(states[-1].name, states[-1].position))
+        assert list(states[-1].name) == list(LABELS['rise'])
+        assert last['active'] == 1.0 and last['since'] == 0.004
+        assert states[-1].header.frame_id == '/rise_controller'
+    finally:
+        node.destroy_node()
+
+
+def test_a_yield_is_followed_by_the_lifecycle_state(context):
+    node = _node(context)
+    try:
+        efforts, _ = _capture(node)
+        node._on_sample(_sample(0))
+        peer = JointState(name=['active', 'since'], position=[1.0, 0.005])
+        peer.header.stamp = to_stamp(5 * MS)
+        peer.header.frame_id = '/smc_controller'
+        node._on_peer(peer)
+        node._on_sample(_sample(6))
+        assert len(efforts) == 1 and _state(node) == 'inactive'
+        assert _change(node, Transition.TRANSITION_ACTIVATE)    # activatable again
+    finally:
+        node.destroy_node()
