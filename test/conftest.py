@@ -8,9 +8,9 @@ session talks only to the others of this session. Shared-memory segments of Fast
 
 Tests that start rclpy or DDS (in this process or as node processes) are marked
 ``ros`` (pytest.ini): the modules of ``ROS_MODULES``, the tests using a fixture of
-``ROS_FIXTURES``, and those marked in their module. ``-m "not ros"`` runs the ROS-free
-tier; a test outside the mark that initialises an rclpy context fails, naming the mark.
-No test is retried: a test that needs a retry is a defect.
+``ROS_FIXTURES``, those of ``ROS_TESTS`` and those marked in their module. ``-m "not
+ros"`` runs the ROS-free tier; a test outside the mark that initialises an rclpy context
+fails, naming the mark. No test is retried: a test that needs a retry is a defect.
 """
 import os
 from pathlib import Path
@@ -29,15 +29,16 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 
 ROS_MODULES = {'test_nodes', 'test_reliability', 'test_switch', 'test_ros_cli',
                'test_two_hosts', 'test_recorder', 'test_experiment', 'test_errors',
-               'test_bag_completeness', 'test_colcon_build', 'test_launch'}
+               'test_bag_completeness', 'test_colcon_build', 'test_launch', 'test_reproduce'}
 ROS_FIXTURES = {'context', 'monitor', 'children'}
+ROS_TESTS = {'test_tune_prints_a_params_file_the_controller_node_loads'}   # test_cli
 SHM = Path('/dev/shm')
 _running = []          # the test item being set up, run or torn down
 
 
 def _is_ros(item) -> bool:
     return (item.module.__name__ in ROS_MODULES or bool(ROS_FIXTURES & set(item.fixturenames))
-            or item.get_closest_marker('ros') is not None)
+            or item.originalname in ROS_TESTS or item.get_closest_marker('ros') is not None)
 
 
 def pytest_collection_modifyitems(items):
@@ -51,7 +52,7 @@ def _shm_segments() -> set:
     return set(SHM.glob('fastrtps_*'))
 
 
-def _shm_mapped() -> set:
+def shm_mapped() -> set:
     """Shared-memory files mapped by any live process."""
     mapped = set()
     for maps in Path('/proc').glob('[0-9]*/maps'):
@@ -90,7 +91,7 @@ def pytest_runtest_protocol(item, nextitem):
 
 def pytest_sessionfinish(session):
     """Remove the shm segments this session created that no live process maps."""
-    mapped = _shm_mapped()
+    mapped = shm_mapped()
     for path in _shm_segments() - getattr(session.config, 'shm_before', set()):
         if str(path) not in mapped:
             path.unlink(missing_ok=True)

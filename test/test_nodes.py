@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 
+from conftest import shm_mapped
 from iwip_rise_ros.contract.stamps import stamp_ns, to_seconds
 from iwip_rise_ros.core.controllers import RiseController, RiseGains
 from iwip_rise_ros.core.presets import controller_preset
@@ -48,18 +49,6 @@ JOINTS = ['pendulum_joint', 'wheel_joint']
 UPRIGHT = 1e-3      # rad: |theta1| bound of the closed-loop tests
 SETTLE = 6.0        # s of sim time from 0.2 rad
 PAUSE = 0.02        # s between the callbacks of a Monitor(samples=False)
-
-
-def _shm_mapped() -> set:
-    """Shared-memory files mapped by any live process."""
-    mapped = set()
-    for maps in Path('/proc').glob('[0-9]*/maps'):
-        try:
-            mapped.update(line.split()[-1] for line in maps.read_text().splitlines()
-                          if '/dev/shm/fastrtps_' in line)
-        except OSError:
-            continue
-    return mapped
 
 
 class Children:
@@ -125,7 +114,7 @@ class Children:
                 proc.wait()
                 killed = True
         if killed:
-            mapped = _shm_mapped()
+            mapped = shm_mapped()
             for path in set(Path('/dev/shm').glob('fastrtps_*')) - self.shm_before:
                 if str(path) not in mapped:
                     path.unlink(missing_ok=True)

@@ -15,10 +15,11 @@ from pathlib import Path
 import signal
 import time
 
+from conftest import shm_mapped
 import pytest
 import rclpy
 from sensor_msgs.msg import JointState
-from test_nodes import _shm_mapped, Children, JOINTS, Monitor, SIM
+from test_nodes import Children, JOINTS, Monitor, SIM
 
 RECOVERED = 1e-2     # rad, within RECOVERY s of the injection
 RECOVERY = 1.0       # s
@@ -81,7 +82,7 @@ def loop(tmp_path, monitor):
                        'the test inputs to be matched')
     yield kids
     kids.stop_all()
-    mapped = _shm_mapped()      # segments left by a SIGKILLed node of this test
+    mapped = shm_mapped()       # segments left by a SIGKILLed node of this test
     for path in set(Path('/dev/shm').glob('fastrtps_*')) - kids.shm_before:
         if str(path) not in mapped:
             path.unlink(missing_ok=True)

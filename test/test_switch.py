@@ -276,7 +276,7 @@ def test_realtime_failover_after_sigkill_of_the_active_controller(children, moni
     its writers (the plant) for seconds here (test_reliability, docs/reliability.md). On
     UDP too, in one of four runs here the live readers of joint_states got nothing for
     about 1 s after the SIGKILL while the plant kept publishing (a DDS matter: no node
-    can answer samples it never gets); conftest's retries cover that run.
+    can answer samples it never gets): an open defect (issue 17), not retried.
     """
     children.env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
     monitor.reset()
