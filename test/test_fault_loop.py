@@ -12,9 +12,13 @@ import random
 from iwip_rise_ros.contract.handover import Handover
 from iwip_rise_ros.contract.topics import HANDOVER_LEAD, SUBSCRIPTION_DEPTH
 from iwip_rise_ros.core import fault_loop
+from iwip_rise_ros.core.controllers import RiseController
+from iwip_rise_ros.core.differentiators import make_estimator
 from iwip_rise_ros.core.fault_loop import (DIFFERENTIATOR, EFF, EST, expected, Fault,
                                            FAULT_KINDS, FaultLoop, JS, Member, PLANT_NODE,
                                            random_fault, STATE, violations)
+from iwip_rise_ros.core.plant import Plant
+from iwip_rise_ros.core.simulation import run_closed_loop
 import pytest
 
 WARM = 1100         # periods of a fault-free start: the standby's failover is armed by then
@@ -54,6 +58,15 @@ def test_without_faults_every_sample_is_answered_once_one_period_late(warm):
     assert changes == [(WARM, RISE)]
     assert out.doubles() == [] and out.gaps(WARM, WARM + 190) == []
     assert out.max_age(WARM, WARM + 190) == 0      # the answer to k applied over (k, k+1)
+
+
+def test_without_faults_the_loop_is_the_offline_closed_loop():
+    """Plant, differentiator and the managed RISE give core.simulation's run bit for bit."""
+    out = FaultLoop().run(301)
+    offline = run_closed_loop(Plant(0.05), make_estimator('levant'), RiseController(), 0.3,
+                              1e-3).columns
+    assert [out.steps[k][1] for k in range(300)] == list(offline['torque'])
+    assert [out.steps[k][0] for k in range(299)] == list(offline['theta1'][1:])
 
 
 # (name, faults, answerers from sample AT - 1 on, lifecycle events of the controllers)

@@ -13,8 +13,10 @@ the loop's sim time (the last sample's stamp: stale samples past ``input_timeout
 dropped), as the nodes do.
 
 Delivery. Each message goes through a channel per topic and reader; a message sent in
-period k with no delay is handled within period k, so the realtime plant applies the
-answer to sample k over period k+1 (one period of delay, as on a fast machine). Channels
+period k with no delay is handled within period k, so the plant holds the answer to sample
+k over [t_k, t_k+1], as the offline loop does (without faults the run is
+``core.simulation.run_closed_loop``'s, bit for bit) and the plant node does in realtime
+with its one period of wall-time delay. Channels
 keep order (DDS reliable); a node reads its own messages too (its ``effort`` arms its
 failover watch, as a ROS subscription does). A stalled reader keeps the last
 SUBSCRIPTION_DEPTH messages of each topic (keep-last) and handles them, in arrival order,
