@@ -29,8 +29,8 @@ from rclpy.executors import SingleThreadedExecutor
 from .cli import UsageError
 
 RESEND = 1.0        # s (wall) without an answer before a request is sent again
-SETTLE = 0.5        # s (wall) the graph must stay unchanged to count as discovered
-EMPTY_SETTLE = 2.0  # s (wall) an empty graph must stay empty (discovery may not have begun)
+SETTLE = 1.0        # s (wall) the graph must stay unchanged to count as discovered
+SETTLE_LOOKS = 20   # ... and over this many looks at it (a starved process looks less often)
 TICK = 0.02         # s (wall) of one spin while waiting
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'   # rmw's node name of an endpoint not yet attributed
 
@@ -52,22 +52,25 @@ class Settling:
     """
     When discovery counts as settled.
 
-    The graph unchanged for ``settle`` s with every endpoint's node known; an empty graph
-    must stay empty ``EMPTY_SETTLE`` s at least (a young participant may not have heard
-    anyone yet). Bounded by ``timeout`` s.
+    The graph unchanged for ``settle`` s and over ``looks`` looks at it, with every
+    endpoint's node known. Wall time alone is not enough on a loaded machine: a process
+    starved of CPU sees no change because its discovery threads do not run either, so the
+    looks count too. An empty graph never counts as settled (a young participant may not
+    have heard anyone yet): it is given the whole ``timeout``.
     """
 
-    def __init__(self, settle: float, timeout: float, start: float):
+    def __init__(self, settle: float, timeout: float, start: float, looks: int = SETTLE_LOOKS):
         """Start watching at time ``start`` [s]."""
-        self.settle, self.start, self.end = settle, start, start + timeout
-        self.last, self.since = None, start
+        self.settle, self.looks, self.end = settle, looks, start + timeout
+        self.last, self.since, self.seen = None, start, 0
 
     def update(self, now: float, graph, known: bool):
         """Return True (settled), False (timed out) or None (keep spinning) at ``now``."""
         if graph != self.last:
-            self.last, self.since = graph, now
-        needed = self.settle if any(graph) else max(self.settle, EMPTY_SETTLE)
-        if known and now - self.since >= needed:
+            self.last, self.since, self.seen = graph, now, 0
+        self.seen += 1
+        if any(graph) and known and now - self.since >= self.settle and \
+                self.seen > self.looks:
             return True
         return False if now >= self.end else None
 
@@ -180,7 +183,7 @@ class RosSession:
             verdict = rule.update(time.monotonic(), *self.snapshot())
             if verdict is not None:
                 return verdict
-            self.spin(min(0.05, settle / 4 or 0.05))
+            self.spin(TICK)
 
     def wait_for_node(self, name: str, timeout: float) -> str:
         """Return the fully qualified ``name`` once discovered; NotFound after ``timeout``."""
