@@ -5,6 +5,7 @@ import pytest
 EMPTY = ((), (), ())
 ONE = (('/plant',), (), ())
 TWO = (('/plant', '/rise_controller'), (), ())
+FIRST = 3.0     # s: the announcement period of the case named so (0 in the others)
 
 # (settle [s], timeout [s], looks, [(time, graph, known, verdict), ...]) from time 0
 CASES = {
@@ -30,6 +31,9 @@ CASES = {
         (1.0, TWO, True, False)]),
     'unknown nodes until the timeout: timed out': (0.5, 2.0, 2, [
         (0.0, ONE, False, None), (2.0, ONE, False, False)]),
+    'not before one announcement period': (0.5, 10.0, 2, [
+        (0.0, ONE, True, None), (1.0, ONE, True, None), (FIRST - 0.1, ONE, True, None),
+        (FIRST, ONE, True, True)]),
 }
 
 
@@ -37,6 +41,6 @@ CASES = {
 def test_settling(name):
     """Each look's verdict: None (keep spinning), True (settled), False (timed out)."""
     settle, timeout, looks, steps = CASES[name]
-    rule = Settling(settle, timeout, 0.0, looks)
+    rule = Settling(settle, timeout, 0.0, looks, FIRST if 'announcement' in name else 0.0)
     assert [rule.update(t, graph, known) for t, graph, known, _ in steps] == \
         [verdict for *_, verdict in steps]

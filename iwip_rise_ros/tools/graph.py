@@ -115,7 +115,7 @@ def _settled_session(args) -> RosSession:
         raise UsageError('--spin-time must be >= 0 and --timeout > 0')
     session = RosSession()
     try:
-        session.settle(args.spin_time, args.timeout)
+        session.settle(args.spin_time, args.timeout)   # else: answer on what was seen
     except BaseException:
         session.close()
         raise

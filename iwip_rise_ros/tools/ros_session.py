@@ -31,6 +31,7 @@ from .cli import UsageError
 RESEND = 1.0        # s (wall) without an answer before a request is sent again
 SETTLE = 1.0        # s (wall) the graph must stay unchanged to count as discovered
 SETTLE_LOOKS = 20   # ... and over this many looks at it (a starved process looks less often)
+ANNOUNCEMENT = 3.2  # s (wall): Fast DDS's participant announcement period (3 s), and margin
 TICK = 0.02         # s (wall) of one spin while waiting
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'   # rmw's node name of an endpoint not yet attributed
 
@@ -53,15 +54,20 @@ class Settling:
     When discovery counts as settled.
 
     The graph unchanged for ``settle`` s and over ``looks`` looks at it, with every
-    endpoint's node known. Wall time alone is not enough on a loaded machine: a process
+    endpoint's node known, and not before one participant announcement period
+    (``ANNOUNCEMENT``) has passed: a participant whose first announcements were lost (to
+    a loaded machine, or sent before this one listened) is heard at its next periodic one.
+    Wall time alone is not enough on a loaded machine: a process
     starved of CPU sees no change because its discovery threads do not run either, so the
     looks count too. An empty graph never counts as settled (a young participant may not
     have heard anyone yet): it is given the whole ``timeout``.
     """
 
-    def __init__(self, settle: float, timeout: float, start: float, looks: int = SETTLE_LOOKS):
-        """Start watching at time ``start`` [s]."""
+    def __init__(self, settle: float, timeout: float, start: float, looks: int = SETTLE_LOOKS,
+                 first: float = ANNOUNCEMENT):
+        """Start watching at time ``start`` [s]; settle no earlier than ``start + first``."""
         self.settle, self.looks, self.end = settle, looks, start + timeout
+        self.earliest = start + first
         self.last, self.since, self.seen = None, start, 0
 
     def update(self, now: float, graph, known: bool):
@@ -70,7 +76,7 @@ class Settling:
             self.last, self.since, self.seen = graph, now, 0
         self.seen += 1
         if any(graph) and known and now - self.since >= self.settle and \
-                self.seen > self.looks:
+                self.seen > self.looks and now >= self.earliest:
             return True
         return False if now >= self.end else None
 
