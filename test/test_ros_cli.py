@@ -154,6 +154,9 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
         plant = children.start('plant', 'plant', '-p', 'duration:=12.0',
                                '-p', 'exit_when_done:=true')
         children.wait_log('plant', 'realtime at')
+        echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name',
+                    '--duration', 30)
+        assert echo.stdout == '- pendulum_joint\n- wheel_joint\n---\n', echo.stderr
         nodes = iwip(children, 'node', 'list').stdout.split()
         assert {'/plant', '/levant_differentiator', '/rise_controller'} <= set(nodes), nodes
         assert not [n for n in nodes if '_iwip_cli' in n]
@@ -168,8 +171,6 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
         # Subscribers of effort: the plant (a controller reads it only with failover:=true).
         assert 'Subscription count: 1' in lines and '  Node name: plant' in lines
         assert any(line.startswith('  QoS profile: Reliability: reliable') for line in lines)
-        echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name')
-        assert echo.stdout == '- pendulum_joint\n- wheel_joint\n---\n', echo.stderr
         assert_one_line_error(iwip(children, 'topic', 'info', '/nothing', '--timeout', 1),
                               'topic /nothing not found')
         assert plant.wait(120) == 0, children.log('plant')

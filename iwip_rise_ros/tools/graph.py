@@ -146,7 +146,7 @@ def run_topic(args) -> int:
         topic = fully_qualified(args.topic)
         msgtype = session.wait_for_topic(topic, args.timeout)
         if args.verb == 'info':
-            session.settle(args.spin_time, args.timeout)   # the endpoints that came with it
+            session.settle(args.spin_time, args.timeout, first=0.0)   # its endpoints
             return _info(session, topic, msgtype, args.verbose)
         if args.verb == 'echo':
             return _echo(session, topic, msgtype, args)

@@ -182,9 +182,10 @@ class RosSession:
         nodes = tuple(n for n in self.node_names() if n.rsplit('/', 1)[-1] != own)
         return (nodes, tuple(topics), tuple(sorted(ends))), known
 
-    def settle(self, settle: float = SETTLE, timeout: float = 10.0) -> bool:
+    def settle(self, settle: float = SETTLE, timeout: float = 10.0,
+               first: float = ANNOUNCEMENT) -> bool:
         """Spin until discovery has settled (:class:`Settling`); False after ``timeout`` s."""
-        rule = Settling(settle, timeout, time.monotonic())
+        rule = Settling(settle, timeout, time.monotonic(), first=first)
         while True:
             verdict = rule.update(time.monotonic(), *self.snapshot())
             if verdict is not None:
