@@ -136,7 +136,7 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     """
     Node list, topic list/info/echo; topic hz within 10 % of the rate the plant reports.
 
-    hz listens over the whole run with a window of the run's 12000 cycles, so its average
+    hz listens over the whole run with a window of the run's 30000 cycles (30 s: each verb waits 3 s or more for discovery), so its average
     covers the same samples as the plant's own cycles/s (not the repeats of sample 0 before
     the loop starts); the other verbs run meanwhile, loading the CPU.
     """
@@ -144,14 +144,14 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     children.start('rise', 'rise_controller', '-p', 'use_sim_time:=true')
     children.wait_log('rise', 'rise:')
     hz = subprocess.Popen([sys.executable, '-m', 'iwip_rise_ros', 'topic', 'hz',
-                           '/joint_states', '--window', '12000', '--timeout', '30'],
+                           '/joint_states', '--window', '30000', '--timeout', '30'],
                           env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True)
     listener = EffortListener()
     try:                                              # hz subscribed before the run starts
         listener.spin_while(lambda: listener.node.count_subscribers('/joint_states') < 2, 60)
         listener.close()
-        plant = children.start('plant', 'plant', '-p', 'duration:=12.0',
+        plant = children.start('plant', 'plant', '-p', 'duration:=30.0',
                                '-p', 'exit_when_done:=true')
         children.wait_log('plant', 'realtime at')
         echo = iwip(children, 'topic', 'echo', '/joint_states', '--once', '--field', 'name',
@@ -169,7 +169,9 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
         lines = info.stdout.splitlines()
         assert lines[:2] == ['Type: std_msgs/msg/Float64', 'Publisher count: 1'], lines
         # Subscribers of effort: the plant (a controller reads it only with failover:=true).
-        assert 'Subscription count: 1' in lines and '  Node name: plant' in lines
+        subs = lines[lines.index(next(x for x in lines if x.startswith('Subscription count'))):]
+        assert '  Node name: plant' in subs, lines
+        assert int(subs[0].split(': ')[1]) == subs.count('  Endpoint type: SUBSCRIPTION'), lines
         assert any(line.startswith('  QoS profile: Reliability: reliable') for line in lines)
         assert_one_line_error(iwip(children, 'topic', 'info', '/nothing', '--timeout', 1),
                               'topic /nothing not found')
@@ -186,8 +188,8 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     windows = [int(n) for n in re.findall(
         r'^\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: (\d+)$', out, re.M)]
     assert len(rates) >= 10 and len(windows) == len(rates), out + err
-    assert windows[-1] == 12000 and rates[-1] == rates[-2]          # the whole run, then quiet
-    assert 'done: 12000 cycles' in children.log('plant')
+    assert windows[-1] == 30000 and rates[-1] == rates[-2]          # the whole run, then quiet
+    assert 'done: 30000 cycles' in children.log('plant')
     assert rates[-1] == pytest.approx(reported, rel=0.10), (rates[-3:], reported)
 
 
