@@ -136,7 +136,8 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     """
     Node list, topic list/info/echo; topic hz within 10 % of the rate the plant reports.
 
-    hz listens over the whole run with a window of the run's 30000 cycles (30 s: each verb waits 3 s or more for discovery), so its average
+    hz listens over the whole run with a window of the run's 30000 cycles (30 s: each verb
+    waits 3 s or more for discovery), so its average
     covers the same samples as the plant's own cycles/s (not the repeats of sample 0 before
     the loop starts); the other verbs run meanwhile, loading the CPU.
     """
