@@ -22,7 +22,7 @@ setup(
     # mcap writer (test_bags checks it). Tested versions: constraints.txt.
     install_requires=['cma', 'matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12',
                       'numba', 'scipy', 'tqdm'],
-    extras_require={'test': ['pytest', 'pytest-rerunfailures', 'flake8', 'pydocstyle',
+    extras_require={'test': ['pytest', 'flake8', 'pydocstyle',
                              'import-linter'],
                     'sweep': ['dask', 'distributed', 'pyarrow']},
     zip_safe=True,

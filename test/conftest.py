@@ -10,10 +10,7 @@ Tests that start rclpy or DDS (in this process or as node processes) are marked
 ``ros`` (pytest.ini): the modules of ``ROS_MODULES``, the tests using a fixture of
 ``ROS_FIXTURES``, those of ``ROS_TESTS`` and those marked in their module. ``-m "not
 ros"`` runs the ROS-free tier; a test outside the mark that initialises an rclpy context
-fails, naming the mark. A test that needs a retry is a defect: only the realtime loop
-tests of ``TIMING_DEFECTS`` (open defects: they miss their margins when the 2-core machine
-stalls, issue 17) are retried, up to twice; every retry is reported in the summary. The
-two tests of ``OPEN_DEFECTS`` failed on a clean clone and are expected to fail until fixed.
+fails, naming the mark. No test is retried: a test that needs a retry is a defect.
 """
 import os
 from pathlib import Path
@@ -35,19 +32,6 @@ ROS_MODULES = {'test_nodes', 'test_reliability', 'test_switch', 'test_ros_cli',
                'test_bag_completeness', 'test_colcon_build', 'test_launch', 'test_reproduce'}
 ROS_FIXTURES = {'context', 'monitor', 'children'}
 ROS_TESTS = {'test_tune_prints_a_params_file_the_controller_node_loads'}   # test_cli
-# Realtime loop tests that still miss their margin when the machine stalls (open defects).
-TIMING_DEFECTS = {'test_realtime_swap_five_times_without_a_gap_or_a_double_answer',
-                  'test_realtime_failover_after_sigkill_of_the_active_controller',
-                  'test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up'}
-# Open defects, failing on a clean clone at the last commit (expected to fail, not strict:
-# they still run, and a pass shows as XPASS). To be fixed, not kept (issue 17).
-OPEN_DEFECTS = {
-    'test_a_killed_differentiator_is_replaced_by_the_fallback_and_rejoins_smoothly':
-        'after the SIGKILL of the differentiator the controller never logs the fallback '
-        'take-over (also seen with the previous controller node); cause not found yet',
-    'test_two_active_controllers_are_resolved_within_a_few_periods':
-        'a second controller started active by mistake: the two alternated (several '
-        'switches) in 3 of 3 tries on one clean-clone run, 1 switch on another'}
 SHM = Path('/dev/shm')
 _running = []          # the test item being set up, run or torn down
 
@@ -58,15 +42,10 @@ def _is_ros(item) -> bool:
 
 
 def pytest_collection_modifyitems(items):
-    """Mark ``ros`` every test that starts rclpy or DDS; retry the TIMING_DEFECTS."""
+    """Mark ``ros`` every test that starts rclpy or DDS."""
     for item in items:
         if _is_ros(item):
             item.add_marker(pytest.mark.ros)
-        if item.originalname in TIMING_DEFECTS:
-            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=2))
-        if item.originalname in OPEN_DEFECTS:
-            item.add_marker(pytest.mark.xfail(reason=OPEN_DEFECTS[item.originalname],
-                                              strict=False))
 
 
 def _shm_segments() -> set:

@@ -113,3 +113,26 @@ def test_a_yield_is_followed_by_the_lifecycle_state(context):
         assert _change(node, Transition.TRANSITION_ACTIVATE)    # activatable again
     finally:
         node.destroy_node()
+
+
+def test_a_fallback_take_over_and_hand_back_are_logged_not_a_crash(context):
+    """
+    The estimates stop, the fallback takes over (a warning), they resume and agree (an info).
+
+    The two logs come out of one place in the node; rclpy refused a second severity there
+    (ValueError in the subscription callback), which killed the controller after a
+    differentiator restart (test_reliability).
+    """
+    node = _node(context)
+    try:
+        efforts, _ = _capture(node)
+        node._on_sample(_sample(0))
+        for k in range(1, 400):
+            node._on_joint_states(_sample(k))
+            if k > 100:         # the differentiator is back, with the fallback's estimate
+                node._on_sample(_sample(k))
+        assert node.core.source.takeovers == 1 and not node.core.source.fallback
+        # samples 1-30 unanswered (a lag up to estimate_timeout 30 ms), then every one
+        assert len(efforts) == 400 - 30 and _state(node) == 'active'
+    finally:
+        node.destroy_node()

@@ -134,32 +134,43 @@ class Monitor:
         not have.
         """
         self.pause = 0.0 if samples else PAUSE
+        self.samples = samples
         self.node = rclpy.create_node('test_monitor', context=context)
         self.clients = {}      # (type, name) -> client (call)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        deep = QoSProfile(depth=1000)
+        self.readers = []
         self.reset()
-        if samples:
-            self.node.create_subscription(JointState, 'ground_truth/joint_states',
-                                          self._on_truth, deep)
-            self.node.create_subscription(JointState, 'joint_states', self._on_measured, deep)
-            self.node.create_subscription(Float64, 'effort', self._on_effort, deep)
-        else:
-            self.node.create_subscription(ClockMsg, '/clock', self._on_clock, 1)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(Bool, 'fallen', self._on_fallen, latched)
         self.js_pub = self.node.create_publisher(JointState, 'joint_states', 10)
         self.est_pub = self.node.create_publisher(JointState, 'estimated_joint_states', 10)
         self.effort_pub = self.node.create_publisher(Float64, 'effort', 10)
 
     def reset(self):
-        """Forget what was recorded."""
+        """
+        Forget what was recorded, and read through new subscriptions.
+
+        The old readers may still hold up to a queue of an earlier run's samples (the tail
+        published after the last spin); new, volatile readers get none of them. Call it
+        with no plant running.
+        """
         self.truth = []        # (t, theta1)
         self.applied = []      # wheel torque the plant reports as applied
         self.efforts = []
         self.fallen = None
         self.sim_time = -1.0   # s: the last /clock (samples=False)
+        for reader in self.readers:
+            self.node.destroy_subscription(reader)
+        deep = QoSProfile(depth=1000)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        subscribe = self.node.create_subscription
+        if self.samples:
+            self.readers = [
+                subscribe(JointState, 'ground_truth/joint_states', self._on_truth, deep),
+                subscribe(JointState, 'joint_states', self._on_measured, deep),
+                subscribe(Float64, 'effort', self._on_effort, deep)]
+        else:
+            self.readers = [subscribe(ClockMsg, '/clock', self._on_clock, 1)]
+        self.readers.append(subscribe(Bool, 'fallen', self._on_fallen, latched))
 
     def _on_truth(self, msg):
         t = to_seconds(stamp_ns(msg.header.stamp))
@@ -323,12 +334,7 @@ def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monito
     monitor.spin(1.0)         # the plant stays (its writers too) until the recorder caught up
     assert children.stop('plant') == 0 and children.stop('recorder') == 0
     children.stop_all()
-    # Drain the monitor's queues (up to 1000 samples a topic), so the next test starts clean.
-    seen = None
-    while seen != (len(monitor.truth), len(monitor.applied), len(monitor.efforts)):
-        seen = (len(monitor.truth), len(monitor.applied), len(monitor.efforts))
-        monitor.spin(0.5)
-    monitor.reset()
+    monitor.reset()           # new readers: this run's backlog never reaches the next test
     log = children.log('plant')
     assert 'done: 7000 cycles' in log and 'fallen False' in log
     truth = read_bag(bag).get('ground_truth/joint_states')

@@ -341,7 +341,10 @@ def test_two_active_controllers_are_resolved_within_a_few_periods(children, moni
         assert result.doubled[-1] - result.doubled[0] <= CONFLICT_PERIODS * 1e-3
     assert result.gaps == [], result.gaps[:10]
     assert len(result.lost) <= LOST * result.samples, (len(result.lost), result.samples)
+    assert len(result.unattributed) <= LOST * result.samples, result.unattributed[:10]
     assert _theta1(data, started).max() < UP
+    print(f'two active: {len(result.switches)} switch, {len(result.doubled)} doubled, '
+          f'{len(result.unattributed)} unattributed of {result.samples} samples')
 
 
 @pytest.mark.parametrize('mode', ['realtime', 'lockstep'])

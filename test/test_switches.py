@@ -59,3 +59,23 @@ def test_a_sample_answered_twice_is_doubled():
     smc = {k: (int(k >= 4), 0.0) for k in range(6)}
     result = answers(_data(6, rise, smc))
     assert result.doubled == pytest.approx([4e-3, 5e-3]) and result.switches == []
+
+
+def test_a_sample_whose_answerer_left_no_state_is_unattributed_not_a_switch():
+    """RISE answers throughout, its states of 3 and 6 missing; smc answers 2-7 (a conflict)."""
+    rise = {k: (1, 0.0) for k in range(10) if k not in (3, 6)}
+    smc = {k: (int(2 <= k <= 7), 0.0) for k in range(10)}
+    result = answers(_data(10, rise, smc))
+    assert result.switches == [] and result.unanswered == []
+    assert result.unattributed == pytest.approx([3e-3, 6e-3])
+    assert result.doubled == pytest.approx([2e-3, 4e-3, 5e-3, 7e-3])
+
+
+def test_a_killed_controller_leaves_a_switch_after_its_last_state():
+    """RISE answers 0-4 and is gone; SMC handles everything and answers from 6."""
+    rise = {k: (1, 0.0) for k in range(5)}
+    smc = {k: (int(k >= 6), 0.0) for k in range(10)}
+    result = answers(_data(10, rise, smc))
+    (switch,) = result.switches
+    assert switch.t == pytest.approx(6e-3) and switch.gap == 1
+    assert result.lost == pytest.approx([5e-3]) and result.unattributed == []

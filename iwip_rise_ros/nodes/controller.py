@@ -22,7 +22,7 @@ from std_msgs.msg import Float64
 from .diagnostics import Diagnostics
 from .messages import SampleInput, stamp_ns
 from .parameters import ParameterTable
-from .runtime import run_nodes
+from .runtime import log, run_nodes
 from ..contract.parameters import CONTROLLER_TABLES
 from ..contract.stamps import from_seconds
 from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
@@ -211,7 +211,7 @@ class ControllerNode(LifecycleNode):
     def _follow(self, ns: int, source: SampleInput, msg: JointState, out):
         """Carry out the core's output for sample ``ns`` of ``source``."""
         for level, text in out.logs:
-            getattr(self.get_logger(), level)(text)
+            log(self.get_logger(), level, text)
         if out.counted:
             self.diagnostics.sample()
         if out.state is not None:

@@ -31,6 +31,22 @@ def make_executor():
     return EventsExecutor()
 
 
+def log(logger, level: str, text: str):
+    """
+    Log ``text`` at ``level`` ('info', 'warning' or 'error'), the core's (level, text) pairs.
+
+    One call site a severity: rclpy raises ValueError ("Logger severity cannot be changed
+    between calls") when one line logs at two severities, which crashed the controller
+    when its fallback logs went from a warning to an info.
+    """
+    if level == 'error':
+        logger.error(text)
+    elif level == 'warning':
+        logger.warning(text)
+    else:
+        logger.info(text)
+
+
 def _threads() -> list:
     """Return the thread ids of this process (DDS threads included)."""
     try:
@@ -66,7 +82,7 @@ def apply_scheduling(nodes) -> list:
         except (OSError, AttributeError) as exc:
             lines.append(('warning', f'CPU affinity {cpus[0]} refused ({exc})'))
     for level, text in lines:
-        getattr(wanted[0].get_logger(), level)(text)
+        log(wanted[0].get_logger(), level, text)
     return lines
 
 

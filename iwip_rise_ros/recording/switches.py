@@ -39,6 +39,7 @@ class Answers:
     switches: list = field(default_factory=list)
     segments: list = field(default_factory=list)        # (t0, t1, controller)
     lost: list = field(default_factory=list)            # stamps [s], within unanswered
+    unattributed: list = field(default_factory=list)    # stamps [s]
 
     @property
     def gaps(self) -> list:
@@ -55,18 +56,19 @@ def answers(data, start: float = None, end: float = None) -> Answers:
     """
     states = data.get('controller_state') or {}
     by_stamp = {}
-    handled = []              # per controller: the stamps it handled [ns]
+    handled = {}              # controller -> the stamps it handled [ns]
     last_seen = -np.inf
     for node, series in states.items():
         active = series.signal('active') > 0.5
         torque = series.signal('torque')
         ns = np.round(series.t * 1e9).astype(np.int64)
-        handled.append(set(ns.tolist()))
+        handled[node] = set(ns.tolist())
         last_seen = max(last_seen, float(series.t[-1])) if len(series.t) else last_seen
         for k in np.flatnonzero(active):
             by_stamp.setdefault(int(ns[k]), []).append((node, float(torque[k])))
     if not by_stamp:
         return Answers(0)
+    last = {node: max(stamps, default=-1) for node, stamps in handled.items()}
     samples = np.unique(np.round(data.get('joint_states').t * 1e9).astype(np.int64))
     lo = min(by_stamp) if start is None else int(round(start * 1e9))
     hi = int(round(last_seen * 1e9)) if end is None else int(round(end * 1e9))
@@ -77,7 +79,7 @@ def answers(data, start: float = None, end: float = None) -> Answers:
         got = by_stamp.get(int(ns), [])
         if not got:
             out.unanswered.append(ns * 1e-9)
-            if not all(int(ns) in stamps for stamps in handled):
+            if not all(int(ns) in stamps for stamps in handled.values()):
                 out.lost.append(ns * 1e-9)
             gap += 1
             continue
@@ -86,6 +88,11 @@ def answers(data, start: float = None, end: float = None) -> Answers:
         node, torque = next(((n, tq) for n, tq in got if n == current), got[0])
         if current is None:
             seg_start = ns
+        elif node != current and int(ns) not in handled[current] and \
+                ns < last[current]:
+            out.unattributed.append(ns * 1e-9)
+            gap = 0
+            continue
         elif node != current:
             natural = float(np.max(np.abs(np.diff(recent)))) if len(recent) > 1 else 0.0
             out.switches.append(Switch(ns * 1e-9, current, node, gap,
