@@ -108,6 +108,16 @@ def _assert_same_metrics(got: dict, want: dict):
     assert got['samples'] == want['samples']
 
 
+@pytest.fixture
+def context():
+    """Yield an initialised rclpy context of its own, shut down after the test (no DDS)."""
+    import rclpy        # here, not at the top: the ROS-free tier imports no rclpy
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
 @pytest.fixture(scope='session')
 def same_metrics():
     """Return the check that two metrics dicts (bag and in-process) agree."""

@@ -24,7 +24,6 @@ from iwip_rise_ros.nodes.plant import PlantNode
 from iwip_rise_ros.tools.config_files import PARAMETERS_DOC, parameters_doc
 import pytest
 from rcl_interfaces.msg import ParameterType
-import rclpy
 from rclpy.parameter import Parameter
 
 REPO = Path(__file__).resolve().parent.parent
@@ -86,14 +85,6 @@ def test_plant_from_parameters_builds_the_node_defaults():
 def test_parameters_doc_is_fresh():
     assert PARAMETERS_DOC.read_text() == parameters_doc(), \
         'docs/parameters.md is stale: python -m iwip_rise_ros.tools.config_files'
-
-
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.parametrize('node', sorted(NODES))

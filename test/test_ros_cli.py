@@ -375,9 +375,9 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
 
     Tolerance: 1e-12 N m (the nodes compute the same float64 operations on the same
     samples, so in practice the values are equal); consecutive repeats are merged on both
-    sides (the plant repeats sample 0 until it is answered). Played at 1/50 of the
+    sides (the plant repeats sample 0 until it is answered). Played at 1/20 of the
     recorded pace: the nodes' subscriptions keep the last 10 samples, so a node stalled for
-    more than 10 periods by a loaded machine would silently lose samples at full pace.
+    more than 10 periods (200 ms at this pace) would silently lose samples.
     """
     params = recorded / 'params.yaml'
     children.start('levant_differentiator', 'levant_differentiator', '--params-file',
@@ -389,7 +389,7 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
         listener.spin_while(lambda: listener.node.count_publishers('effort') < 1, 30)
         play = subprocess.Popen(
             [sys.executable, '-m', 'iwip_rise_ros', 'bag', 'play', str(recorded / 'bag'),
-             '--clock', '--topics', '/joint_states', '--rate', '0.02',
+             '--clock', '--topics', '/joint_states', '--rate', '0.05',
              '--wait-for-subscribers', '30', '--delay', '0.5'],
             env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         listener.spin_while(lambda: play.poll() is None, 180)

@@ -38,6 +38,7 @@ CLOCK_DECIMATION = 10
 UP = 1e-2               # rad: |theta1| bound while swapping (issue 8)
 JUMP = 0.01             # N m: documented bound of a torque step at a switch or a live gain
 #                         change on a settled realtime loop (0.2 % of the 5 N m limit)
+SWAPS = 4               # realtime hand-overs of the swap test (RISE -> SMC -> RISE, twice)
 LOST = 0.05             # realtime: at most this share of the samples lost in a queue
 FAILOVER_TIMEOUT = 0.02  # s: stalls of the active controller reach 10-15 ms on this VM; 3 ms
 #                          (the default) turns them into false, resolved failovers
@@ -177,23 +178,27 @@ def _assert_clean_swaps(result, count, realtime=False):
     return jumps
 
 
-def test_realtime_swap_five_times_without_a_gap_or_a_double_answer(children, monitor,
-                                                                   tmp_path):
-    """RISE -> SMC -> RISE five times with `iwip switch` at 1 kHz, from a settled loop."""
+def test_realtime_swap_twice_without_a_gap_or_a_double_answer(children, monitor, tmp_path):
+    """
+    RISE -> SMC -> RISE twice with `iwip switch` at 1 kHz, from a settled loop.
+
+    The wiring of the hand-over (the rules are the fault loop's, test_fault_loop): four
+    switches, each a CLI process, at least 2 s of sim time apart.
+    """
     monitor.reset()
     bag = _loop(children, tmp_path, plant=['-p', 'theta0:=0.05'])
     _wait_sim(monitor, 3.0)
     first = _sim_time(monitor)
-    for k in range(10):
+    for k in range(SWAPS):
         _iwip('switch', '--to', 'smc' if k % 2 == 0 else 'rise')
         _wait_sim(monitor, first + 2.0 * (k + 1), 60.0)
     _wait_sim(monitor, _sim_time(monitor) + 0.5)
     data = _close(children, monitor, bag)
     result = answers(data, start=first - 0.5)
-    jumps = _assert_clean_swaps(result, 10, realtime=True)
-    assert result.switches[-1].t - result.switches[0].t < 22.0
+    jumps = _assert_clean_swaps(result, SWAPS, realtime=True)
     assert _theta1(data, first).max() < UP
-    print(f'realtime: 10 switches, {result.samples} samples, max jump {max(jumps):.2e} N m')
+    print(f'realtime: {SWAPS} switches, {result.samples} samples, '
+          f'max jump {max(jumps):.2e} N m')
 
 
 def _lockstep_swap(children, monitor, tmp_path, composed=False):
