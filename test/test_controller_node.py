@@ -13,7 +13,6 @@ from iwip_rise_ros.nodes.controller import ControllerNode
 from iwip_rise_ros.nodes.messages import to_stamp
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
-import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
