@@ -29,7 +29,7 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 
 ROS_MODULES = {'test_nodes', 'test_reliability', 'test_switch', 'test_ros_cli',
                'test_two_hosts', 'test_recorder', 'test_experiment', 'test_errors',
-               'test_bag_completeness', 'test_colcon_build', 'test_launch', 'test_reproduce'}
+               'test_bag_completeness', 'test_colcon_build', 'test_launch'}
 ROS_FIXTURES = {'context', 'monitor', 'children'}
 ROS_TESTS = {'test_tune_prints_a_params_file_the_controller_node_loads'}   # test_cli
 SHM = Path('/dev/shm')

@@ -11,6 +11,11 @@ from rosbags.rosbag2 import Reader
 INF = {'sec': 9223372036, 'nsec': 854775807}
 
 
+def read_back(run):
+    """Return the run as its bag reads back: the last row (no torque sample after it) drops."""
+    return type(run)({name: column[:-1] for name, column in run.columns.items()}, run.fell)
+
+
 @pytest.fixture(scope='module')
 def source(tmp_path_factory, run):
     """Write the run as an mcap bag with write_run_bag."""
@@ -24,16 +29,21 @@ def test_round_trip(tmp_path, run, storage, same_metrics):
     n = len(run.columns['t'])
     assert data.storage == storage
     assert data.counts == {topic: n for topic in bag_format.RUN_TOPICS}
-    cols = recorded_metrics.ground_truth_columns(data)
+    cols, back = recorded_metrics.ground_truth_columns(data), read_back(run)
+    assert len(cols['t']) == n - 1
     for name in ('theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'torque'):
-        np.testing.assert_array_equal(cols[name], run.columns[name])
-    np.testing.assert_allclose(cols['t'], run.columns['t'], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(cols[name], back.columns[name])
+    np.testing.assert_allclose(cols['t'], back.columns['t'], rtol=0, atol=1e-12)
+    # As the plant's: sample k carries the torque applied up to t_k, none at sample 0.
+    effort = data.get('ground_truth/joint_states').joint('effort', 'wheel_joint')
+    assert effort[0] == 0.0
+    np.testing.assert_array_equal(effort[1:], run.columns['torque'][:-1])
     est = data.get('estimated_joint_states')
     np.testing.assert_array_equal(est.joint('velocity', 'pendulum_joint'),
                                   run.columns['theta1_dot_est'])
     assert np.isnan(data.get('joint_states').joint('velocity', 'pendulum_joint')).all()
     np.testing.assert_array_equal(data.get('disturbance').value, run.columns['disturbance'])
-    same_metrics(recorded_metrics.bag_metrics(data), run.metrics())
+    same_metrics(recorded_metrics.bag_metrics(data), back.metrics())
     same_metrics(recorded_metrics.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
 
 
@@ -175,7 +185,7 @@ def test_reads_ros2_bag_record_layout(tmp_path, source, run, storage, same_metri
     data = bag_read.read_bag(bag)
     assert data.storage == storage
     assert data.counts == {topic: len(run.columns['t']) for topic in bag_format.RUN_TOPICS}
-    same_metrics(recorded_metrics.bag_metrics(data), run.metrics())
+    same_metrics(recorded_metrics.bag_metrics(data), read_back(run).metrics())
     reader = Reader(bag)
     reader.open()
     qos = reader.connections[0].ext.offered_qos_profiles

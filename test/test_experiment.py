@@ -47,6 +47,36 @@ def test_recorded_run_is_upright_and_complete(tmp_path, mode):
     assert json.loads(report.stdout)['runs'][0]['metrics'] == summary['metrics']
 
 
+def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
+    """
+    One run over the nodes (composed, lockstep) and offline (``iwip sim``): the same metrics.
+
+    The same core classes on the same samples (row k: the state at t_k, the torque applied
+    from t_k), so only rounding differs: the nodes' stamps are whole nanoseconds and their
+    dt comes from them, the simulator's time is a sum of periods (about 1e-12 relative);
+    1e-9 relative leaves room for that and no room for a sample more or less (the first
+    torque of ``table2-tau-u`` is 442 N m, 50 to 100 % of E_tau and the torque variation).
+    The settling time is a stamp: equal to a fraction of a period. --duration 4.5 is
+    honoured with sim2 (15 s of its own, its sawtooth from 4 s): 22500 periods of 0.2 ms.
+    """
+    args = ['--duration', '4.5', '--scenario', 'sim2', '--preset', 'table2-tau-u',
+            '--estimator', 'true', '--json']
+    proc, _ = experiment(tmp_path, '--composed', *args)
+    assert proc.returncode == 0, proc.stderr
+    nodes = json.loads(proc.stdout.strip().splitlines()[-1])['metrics']
+    sim = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'sim', *args],
+                         capture_output=True, text=True, timeout=300)
+    assert sim.returncode == 0, sim.stderr
+    offline = json.loads(sim.stdout)['metrics']
+    assert nodes['samples'] == offline['samples'] == 22500
+    for group in ('tracking', 'theta1'):
+        for key in ('ise', 'iae', 'rmse'):
+            assert nodes[group][key] == pytest.approx(offline[group][key], rel=1e-9), (group, key)
+    for key in ('e_tau', 'peak_torque', 'torque_tv'):
+        assert nodes[key] == pytest.approx(offline[key], rel=1e-9), key
+    assert nodes['settling_time'] == pytest.approx(offline['settling_time'], abs=1e-6)
+
+
 def test_a_fall_exits_nonzero_with_a_message(tmp_path):
     proc, _ = experiment(tmp_path, '--preset', 'table5-theta0', '--estimator', 'true',
                          '--duration', '3')

@@ -129,16 +129,17 @@ def publish_rows(publisher, run, rows, rate=1000.0, stop=None):
         if stop is not None and stop(k):
             break
         stamp = rclpy.time.Time(nanoseconds=from_seconds(c['t'][k])).to_msg()
+        applied = c['torque'][k - 1] if k else 0.0   # as the plant: the torque up to t_k
         pubs['/clock'].publish(Clock(clock=stamp))
         pubs['ground_truth/joint_states'].publish(joint_state(
             stamp, (c['theta1'][k], c['theta2'][k]), (c['theta1_dot'][k], c['theta2_dot'][k]),
-            (c['disturbance'][k], c['torque'][k])))
+            (c['disturbance'][k], applied)))
         pubs['joint_states'].publish(joint_state(
             stamp, (c['theta1_meas'][k], c['theta2'][k]), (np.nan, c['theta2_dot'][k]),
-            (np.nan, c['torque'][k])))
+            (np.nan, applied)))
         pubs['estimated_joint_states'].publish(joint_state(
             stamp, (c['theta1_est'][k], c['theta2'][k]),
-            (c['theta1_dot_est'][k], c['theta2_dot'][k]), (np.nan, c['torque'][k])))
+            (c['theta1_dot_est'][k], c['theta2_dot'][k]), (np.nan, applied)))
         pubs['effort'].publish(Float64(data=float(c['torque'][k])))
         pubs['disturbance'].publish(Float64(data=float(c['disturbance'][k])))
         sent += 1
@@ -179,9 +180,10 @@ def test_records_everything_and_metrics_match(tmp_path, publisher, run, storage,
     data = bag_read.read_bag(tmp_path / 'bag')
     assert data.storage == storage
     assert recorded(data) == expected(sent)
-    sim = type(run)({k: v[:rows] for k, v in run.columns.items()}, run.fell).metrics()
+    # The last row read back has no torque sample after it: rows - 1 rows.
+    sim = type(run)({k: v[:rows - 1] for k, v in run.columns.items()}, run.fell).metrics()
     same_metrics(recorded_metrics.bag_metrics(data), sim)
-    assert sim['samples'] == rows
+    assert sim['samples'] == rows - 1
     # Float64 has no header: stamped with the recorder's clock, which is /clock's sim time.
     dist = data.get('disturbance')
     assert dist.t.min() >= 0.0 and dist.t.max() <= rows * 1e-3 + 0.1

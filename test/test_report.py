@@ -25,12 +25,17 @@ def simulate(controller):
 
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
-    """RISE in an mcap bag and SMC in a sqlite3 bag, with their in-process results."""
+    """
+    RISE in an mcap bag and SMC in a sqlite3 bag, with their in-process results.
+
+    The results as the bags read back: the last row, with no torque sample after it, drops.
+    """
     root = tmp_path_factory.mktemp('runs')
     out = {}
     for kind, storage in (('rise', 'mcap'), ('smc', 'sqlite3')):
         result = simulate(kind)
-        out[kind] = (bag_write.write_run_bag(root / kind, result.columns, storage), result)
+        back = type(result)({k: v[:-1] for k, v in result.columns.items()}, result.fell)
+        out[kind] = (bag_write.write_run_bag(root / kind, result.columns, storage), back)
     return out
 
 

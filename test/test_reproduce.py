@@ -1,4 +1,9 @@
-"""``iwip reproduce --quick`` over the ROS nodes: the paper's qualitative findings."""
+"""
+``iwip reproduce --quick --offline``: the paper's qualitative findings, without ROS.
+
+The offline simulator gives the numbers of the ROS nodes (test_experiment checks one run both
+ways), so the findings are checked here in seconds rather than minutes over DDS.
+"""
 import json
 import os
 import re
@@ -6,7 +11,7 @@ import subprocess
 import sys
 
 from iwip_rise_ros.recording.provenance import describe, provenance
-from iwip_rise_ros.tools.reproduce import cases, finding
+from iwip_rise_ros.tools.reproduce import cases, finding, PATHS
 import pytest
 
 
@@ -15,12 +20,13 @@ def reproduction(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('reproduce')
     doc, results = tmp / 'reproduction.md', tmp / 'results.json'
     proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'reproduce', '--quick',
-                           '--runs', str(tmp / 'runs'), '--doc', str(doc), '--json-out',
-                           str(results), '--json'], capture_output=True, text=True,
-                          timeout=1500, env=dict(os.environ, IWIP_PROGRESS='1'))
+                           '--offline', '--runs', str(tmp / 'runs'), '--doc', str(doc),
+                           '--json-out', str(results), '--json'], capture_output=True,
+                          text=True, timeout=300, env=dict(os.environ, IWIP_PROGRESS='1'))
     assert proc.returncode == 0, proc.stderr[-2000:]
     saved = json.loads(results.read_text())
     assert json.loads(proc.stdout) == saved  # --json prints what --json-out wrote
+    assert saved['path'] == PATHS[True] == 'offline simulator'
     return doc.read_text(), saved['runs'], cases(quick=True), proc.stderr
 
 
@@ -49,6 +55,7 @@ def test_report_sets_every_table_beside_the_paper(reproduction):
         assert title in doc
     assert doc.count('| IAE |') >= 4 and '![' in doc
     assert 'holds vs well-tuned SMC' in doc
+    assert 'numbers from the\noffline simulator;' in doc and 'ROS nodes' not in doc.split('##')[0]
     assert set(results) == {c.name for c in selected}
     assert all('metrics' in s for s in results.values() if not s.get('fell'))
 

@@ -103,11 +103,16 @@ def build_run(controller=None, preset=None, estimator='levant', levant='standard
 
 def simulate(**kwargs) -> dict:
     """Run one offline closed loop (``build_run`` arguments); return its summary."""
+    return simulate_run(**kwargs)[1]
+
+
+def simulate_run(**kwargs) -> tuple:
+    """Run one offline closed loop (``build_run`` arguments); return (RunResult, summary)."""
     plant, est, ctrl, scen, period, _ = build_run(**kwargs)
     result = run_closed_loop(plant, est, ctrl, scen.duration, period)
     kind = 'rise' if isinstance(ctrl, RiseController) else 'smc'
-    return run_summary(result.columns, result.metrics(), result.fell, kind,
-                       kwargs.get('estimator', 'levant'), scen.duration, period)
+    return result, run_summary(result.columns, result.metrics(), result.fell, kind,
+                               kwargs.get('estimator', 'levant'), scen.duration, period)
 
 
 def run_summary(columns, metrics, fell, kind, estimator, duration, period) -> dict:

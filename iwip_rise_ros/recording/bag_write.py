@@ -3,7 +3,8 @@ Write rosbag2 bags with ``rosbags`` (metadata version 9), no ROS needed.
 
 ``open_writer`` opens one with this process's provenance in its custom data, ``add_topic``
 registers a topic with its offered QoS (``qos``), ``flush_mcap`` writes the pending chunk
-of an open mcap bag, and ``write_run_bag`` writes the columns of an offline run.
+of an open mcap bag; ``run_data`` is the bag of an offline run's columns, in memory, and
+``write_run_bag`` writes it.
 """
 import math
 from pathlib import Path
@@ -14,6 +15,7 @@ import numpy as np
 from . import provenance as provenance_
 from .bag_format import _one_line, BagError, FLOAT64, JOINT_STATE, RUN_TOPICS, STORAGES, typestore
 from .bag_metadata import finish_bag
+from .bag_read import BagData, JointStates, Scalars
 from ..contract.stamps import from_seconds, split_ns
 from ..contract.topics import JOINTS
 
@@ -98,13 +100,46 @@ def add_topic(writer, topic: str, msgtype: str, offered_qos_profiles=(), store=N
                                  offered_qos_profiles=list(offered_qos_profiles))
 
 
+def run_data(columns: dict, path=None) -> BagData:
+    """
+    Return the bag of the columns of a ``simulation.RunResult`` in memory, as ``read_bag``.
+
+    One sample a row on each topic of ``RUN_TOPICS``, at ``t``. The joint states carry, as
+    the plant's, the torque applied up to their stamp (row k - 1's, 0 at row 0); the ground
+    truth has effort [disturbance, that torque], ``joint_states`` velocity [NaN, wheel speed]
+    and ``effort`` the row's torque. Its ``recorded_metrics`` rows are the run's but the last.
+    """
+    c = {name: np.asarray(values, dtype=float) for name, values in columns.items()}
+    t = c['t']
+    applied = np.concatenate(([0.0], c['torque'][:-1]))[:len(t)]
+    nan = np.full(t.shape, math.nan)
+
+    def joints(position, velocity, effort):
+        return JointStates(t, JOINTS, np.column_stack(position), np.column_stack(velocity),
+                           np.column_stack(effort))
+
+    series = {
+        'joint_states': joints((c['theta1_meas'], c['theta2']), (nan, c['theta2_dot']),
+                               (nan, applied)),
+        'estimated_joint_states': joints((c['theta1_est'], c['theta2']),
+                                         (c['theta1_dot_est'], c['theta2_dot']),
+                                         (nan, applied)),
+        'effort': Scalars(t, c['torque']),
+        'ground_truth/joint_states': joints((c['theta1'], c['theta2']),
+                                            (c['theta1_dot'], c['theta2_dot']),
+                                            (c['disturbance'], applied)),
+        'disturbance': Scalars(t, c['disturbance']),
+    }
+    return BagData(Path(path) if path else None, 'memory', {k: len(t) for k in series}, series,
+                   provenance_.provenance())
+
+
 def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000) -> Path:
     """
-    Write the columns of a ``simulation.RunResult`` as a bag of the default topics.
+    Write ``run_data(columns)`` as a bag of its topics; return its path.
 
-    One message a row on each topic, stamped with ``t``; topic names fully qualified
-    ('/joint_states') as ``ros2 bag record`` writes them. The ground truth carries
-    effort [disturbance, applied torque]; ``joint_states`` velocity is [NaN, wheel speed].
+    Stamped with ``t``; topic names fully qualified ('/joint_states') as ``ros2 bag record``
+    writes them.
     """
     store = typestore()
     types = store.types
@@ -112,38 +147,24 @@ def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000)
                                   types['builtin_interfaces/msg/Time'])
     float64 = types[FLOAT64]
 
-    def js(stamp, position, velocity, effort):
+    def message(series, stamp, k):
+        if isinstance(series, Scalars):
+            return store.serialize_cdr(float64(data=float(series.value[k])), FLOAT64)
         return store.serialize_cdr(joint_state(
-            header=stamp, name=list(JOINTS), position=np.array(position, float),
-            velocity=np.array(velocity, float), effort=np.array(effort, float)), JOINT_STATE)
+            header=stamp, name=list(JOINTS), position=series.position[k],
+            velocity=series.velocity[k], effort=series.effort[k]), JOINT_STATE)
 
-    def scalar(value):
-        return store.serialize_cdr(float64(data=float(value)), FLOAT64)
-
-    c = columns
+    data = run_data(columns)
     writer = open_writer(path, storage)
     try:
         conns = {topic: add_topic(writer, '/' + topic, msgtype, [qos(depth)], store)
                  for topic, msgtype in RUN_TOPICS.items()}
-        for k, t in enumerate(c['t']):
+        for k, t in enumerate(np.asarray(columns['t'], dtype=float).tolist()):
             ns = from_seconds(t)
             sec, nanosec = split_ns(ns)
             stamp = header(stamp=time_(sec=sec, nanosec=nanosec), frame_id='')
-            theta2, wheel, torque = c['theta2'][k], c['theta2_dot'][k], c['torque'][k]
-            rows = {
-                'joint_states': js(stamp, [c['theta1_meas'][k], theta2], [math.nan, wheel],
-                                   [math.nan, torque]),
-                'estimated_joint_states': js(stamp, [c['theta1_est'][k], theta2],
-                                             [c['theta1_dot_est'][k], wheel],
-                                             [math.nan, torque]),
-                'effort': scalar(torque),
-                'ground_truth/joint_states': js(stamp, [c['theta1'][k], theta2],
-                                                [c['theta1_dot'][k], wheel],
-                                                [c['disturbance'][k], torque]),
-                'disturbance': scalar(c['disturbance'][k]),
-            }
-            for topic, raw in rows.items():
-                writer.write(conns[topic], ns, raw)
+            for topic in RUN_TOPICS:
+                writer.write(conns[topic], ns, message(data.series[topic], stamp, k))
     finally:
         writer.close()
     finish_bag(path, time.time_ns())

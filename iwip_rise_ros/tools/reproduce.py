@@ -3,10 +3,11 @@
 
 Every case runs as ``iwip experiment --composed`` (plant, differentiator and controller as
 nodes on one executor, lockstep, recorded by ``bag_recorder``); metrics are read back from
-the bags. The sensitivity sweeps use the offline simulator (same core, no ROS) to stay
-within the time budget. Writes ``docs/reproduction.md`` and its figures, with the
-provenance of the code that made them. Earlier runs and figures are replaced only with
-``--force``.
+the bags. With ``--offline`` every case runs in the offline simulator instead (the same core
+classes, no ROS; its rows are kept in ``run.npz`` for the figures). The sensitivity sweeps always
+use the offline simulator to stay within the time budget. Writes ``docs/reproduction.md``
+and its figures, with the provenance of the code that made them and the path that made the
+numbers. Earlier runs and figures are replaced only with ``--force``.
 """
 from dataclasses import dataclass, replace
 import json
@@ -15,13 +16,15 @@ from pathlib import Path
 import shutil
 import time
 
+import numpy as np
+
 from . import progress
 from .summary import json_ready
 from ..core.disturbances import Sum
 from ..core.metrics import improvement
 from ..core.presets import CONTROLLER_PRESETS
 from ..core.scenarios import scenario
-from ..core.simulation import simulate
+from ..core.simulation import simulate, simulate_run
 from ..recording.provenance import describe, provenance
 
 # Table 3, 4, 6, 7 of the paper, as printed.
@@ -43,6 +46,9 @@ SIM_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table2-tau-u', 'table2-
 EXP_READINGS = ('table2-theta0', 'table2-theta0-no-e2', 'table5-tau-u')
 SMC_PRESETS = ('smc-paper-like', 'smc-well-tuned')
 QUICK_DURATION = {'sim1-20': 6.0, 'sim2': 14.0, 'exp1': 6.0, 'exp2': 18.0}
+# The path that made the numbers, by --offline; the report and the JSON name it.
+PATHS = {False: 'ROS nodes, composed lockstep', True: 'offline simulator'}
+OFFLINE_ROWS = 'run.npz'  # an offline run's rows (simulation.CSV_COLUMNS), for the figures
 
 
 @dataclass(frozen=True)
@@ -85,9 +91,31 @@ def existing_outputs(selected, runs_dir: Path, doc: Path) -> list:
     return [path for path in paths if path.exists()]
 
 
-def run_cases(selected, runs_dir: Path, quick: bool) -> dict:
-    """Run each case through the ROS nodes (replacing earlier runs); {case name: summary}."""
+def run_case(case: Case, out: Path, duration, offline: bool) -> dict:
+    """
+    Run one case into ``out``: over the ROS nodes, or offline; return its summary.
+
+    Offline, the rows of the run go to ``out/run.npz`` for the figures and the summary carries
+    the keys the report reads (metrics, preset, scenario, provenance).
+    """
+    if offline:
+        result, summary = simulate_run(preset=case.preset, estimator=case.estimator,
+                                       scenario_name=case.scenario, duration=duration)
+        out.mkdir(parents=True)
+        np.savez(out / OFFLINE_ROWS, **result.columns)
+        summary.update(preset=case.preset, scenario=case.scenario, provenance=provenance())
+        return summary
     from .experiment import ExperimentError, run_experiment
+    try:
+        return run_experiment(out, preset=case.preset, estimator=case.estimator,
+                              scenario_name=case.scenario, duration=duration, composed=True,
+                              show_progress=False)
+    except ExperimentError as exc:
+        return {'error': str(exc), 'fell': True}
+
+
+def run_cases(selected, runs_dir: Path, quick: bool, offline: bool) -> dict:
+    """Run each case (``run_case``), replacing earlier runs; {case name: summary}."""
     results = {}
     with progress.bar(len(selected), 'reproduce', unit='run') as bar:
         for case in selected:
@@ -96,12 +124,7 @@ def run_cases(selected, runs_dir: Path, quick: bool) -> dict:
                 shutil.rmtree(out)  # run() refused unless --force
             duration = QUICK_DURATION.get(case.scenario) if quick else None
             start = time.monotonic()
-            try:
-                summary = run_experiment(out, preset=case.preset, estimator=case.estimator,
-                                         scenario_name=case.scenario, duration=duration,
-                                         composed=True, show_progress=False)
-            except ExperimentError as exc:
-                summary = {'error': str(exc), 'fell': True}
+            summary = run_case(case, out, duration, offline)
             results[case.name] = summary
             progress.note(f'{case.name}: {"fell" if summary.get("fell") else "up"} '
                           f'({time.monotonic() - start:.0f} s)')
@@ -257,37 +280,48 @@ FIGURE_OF = {'table3': 'Figure 3', 'table4': 'Figure 4', 'table6': 'Figures 6 an
 ZOOM = {'table3': None, 'table4': (9.0, 14.0), 'table6': (6.0, 7.0), 'table7': (10.0, 17.0)}
 
 
+def recorded_run(run_dir: Path):
+    """Return the run in ``run_dir``: its bag, or offline its rows as a bag; None if none."""
+    from ..recording.bag_read import read_bag
+    from ..recording.bag_write import run_data
+    if (run_dir / 'bag').is_dir():
+        return read_bag(run_dir / 'bag')
+    if (run_dir / OFFLINE_ROWS).is_file():
+        with np.load(run_dir / OFFLINE_ROWS) as rows:
+            return run_data(dict(rows), run_dir)
+    return None
+
+
 def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading) -> str:
     """Overlay the SMC runs and the first reading's RISE runs of ``table``; markdown links."""
-    from ..recording.bag_read import read_bag
     from ..recording.figures import write_figures
     chosen = [c for c in selected if c.table == table and (c.role == 'smc' or
                                                            c.preset == reading)]
-    chosen = [c for c in chosen if (runs_dir / c.name / 'bag').is_dir()
-              and not results.get(c.name, {}).get('error')]
-    if not chosen:
+    runs = [(c, recorded_run(runs_dir / c.name)) for c in chosen
+            if not results.get(c.name, {}).get('error')]
+    runs = [(c, data) for c, data in runs if data is not None]
+    if not runs:
         return ''
     labels = [f'{c.role} {c.preset}' + (f' ({c.estimator})' if c.estimator != 'true' else '')
-              for c in chosen]
+              for c, _ in runs]
     out = fig_dir / table
     if out.exists():
         shutil.rmtree(out)  # run() refused unless --force
-    paths = write_figures([read_bag(runs_dir / c.name / 'bag') for c in chosen], out,
-                          labels=labels, zoom=ZOOM[table])
+    paths = write_figures([data for _, data in runs], out, labels=labels, zoom=ZOOM[table])
     lines = [f"Analogues of the paper's {FIGURE_OF[table]} (`{reading}` and the SMC):", '']
     lines += [f'![{table} {p.stem}](figures/{table}/{p.name})' for p in paths]
     return '\n'.join(lines)
 
 
 def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool,
-                 seconds: float):
+                 seconds: float, path: str):
     """Write docs/reproduction.md: tables, figures, findings, sweeps and errata."""
-    from .reproduction_text import ERRATA, DISCUSSION, INTRO
+    from .reproduction_text import ERRATA, DISCUSSION, INTRO, RUNS
     doc.parent.mkdir(parents=True, exist_ok=True)
     fig_dir = doc.parent / 'figures'
     fig_dir.mkdir(exist_ok=True)
     parts = [INTRO.format(mode='quick (short runs, fewer readings)' if quick else 'full',
-                          minutes=seconds / 60.0),
+                          path=path, minutes=seconds / 60.0, runs=RUNS[path]),
              f'**Code.** {describe()}.', '']
     titles = {'table3': 'Table 3: scenario 1, +20 % on I0 and m0 (simulation, true state)',
               'table4': 'Table 4: scenario 2, sawtooth and sinusoid (simulation, true state)',
@@ -337,6 +371,8 @@ def _verdict(result: dict) -> str:
 def add_arguments(parser):
     """Declare the flags of ``iwip reproduce``."""
     parser.add_argument('--quick', action='store_true', help='short runs, fewer readings')
+    parser.add_argument('--offline', action='store_true',
+                        help='run every case in the offline simulator (same core, no ROS)')
     parser.add_argument('--runs', default='runs/reproduce', help='where the bags go')
     parser.add_argument('--doc', default='docs/reproduction.md', help='report to write')
     parser.add_argument('--json-out', metavar='FILE',
@@ -344,7 +380,8 @@ def add_arguments(parser):
     parser.add_argument('--reuse', action='store_true',
                         help='rewrite the report from the --json-out FILE of an earlier run')
     parser.add_argument('--json', action='store_true',
-                        help='print one JSON object: report path, seconds, provenance, runs')
+                        help='print one JSON object: report path, path of the numbers, '
+                             'seconds, provenance, runs')
     parser.add_argument('--force', action='store_true',
                         help='replace the runs and figures of an earlier reproduction')
 
@@ -362,16 +399,21 @@ def run(args) -> int:
     if existing and not args.force:
         raise ValueError(f'{existing[0]} exists (and {len(existing) - 1} more outputs of an '
                          'earlier reproduction); give --force to replace them')
+    path = PATHS[args.offline]
     if args.reuse:
         saved = json.loads(Path(args.json_out).read_text())
         results, seconds = saved['runs'], saved['seconds']
+        path = saved.get('path', PATHS[False])  # files older than --offline: ROS runs
+        if args.offline and path != PATHS[True]:
+            raise ValueError(f'--offline: the runs of {args.json_out} came from the {path}')
     else:
-        results = run_cases(selected, runs_dir, args.quick)
+        results = run_cases(selected, runs_dir, args.quick, args.offline)
         seconds = time.monotonic() - start
-    out = {'doc': str(doc), 'seconds': seconds, 'provenance': provenance(), 'runs': results}
+    out = {'doc': str(doc), 'path': path, 'seconds': seconds, 'provenance': provenance(),
+           'runs': results}
     if args.json_out and not args.reuse:
         Path(args.json_out).write_text(json.dumps(json_ready(out), indent=1))
-    write_report(doc, selected, results, runs_dir, args.quick, seconds)
+    write_report(doc, selected, results, runs_dir, args.quick, seconds, path)
     if args.json:
         print(json.dumps(json_ready(out)))
     else:
