@@ -52,12 +52,13 @@ def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
     One run over the nodes (composed, lockstep) and offline (``iwip sim``): the same metrics.
 
     The same core classes on the same samples (row k: the state at t_k, the torque applied
-    from t_k), so only rounding differs: the nodes' stamps are whole nanoseconds and their
-    dt comes from them, the simulator's time is a sum of periods (about 1e-12 relative);
-    1e-9 relative leaves room for that and no room for a sample more or less (the first
-    torque of ``table2-tau-u`` is 442 N m, 50 to 100 % of E_tau and the torque variation).
-    The settling time is a stamp: equal to a fraction of a period. --duration 4.5 is
-    honoured with sim2 (15 s of its own, its sawtooth from 4 s): 22500 periods of 0.2 ms.
+    from t_k): states and torques are equal, only the integrals' dt differ by rounding (the
+    nodes' stamps are whole nanoseconds, the simulator's time a sum of periods; 3e-13
+    relative measured). 1e-9 leaves room for that and none for a shifted or extra sample
+    (one period is 4e-5 of the integrals; a step from 0 to the first torque of 442 N m
+    would add 84 % to the torque variation). The settling time (a stamp; NaN here, the
+    sawtooth leaves the band) alike. --duration 4.5 is honoured with sim2 (15 s of its
+    own; its sawtooth from 4 s): 22500 periods of 0.2 ms on both paths.
     """
     args = ['--duration', '4.5', '--scenario', 'sim2', '--preset', 'table2-tau-u',
             '--estimator', 'true', '--json']
@@ -74,7 +75,7 @@ def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
             assert nodes[group][key] == pytest.approx(offline[group][key], rel=1e-9), (group, key)
     for key in ('e_tau', 'peak_torque', 'torque_tv'):
         assert nodes[key] == pytest.approx(offline[key], rel=1e-9), key
-    assert nodes['settling_time'] == pytest.approx(offline['settling_time'], abs=1e-6)
+    assert nodes['settling_time'] == pytest.approx(offline['settling_time'], abs=1e-9)
 
 
 def test_a_fall_exits_nonzero_with_a_message(tmp_path):
