@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 from iwip_rise_ros.recording.provenance import describe, provenance
+from iwip_rise_ros.tools import cli
 from iwip_rise_ros.tools.reproduce import cases, finding, PATHS
 import pytest
 
@@ -67,3 +68,16 @@ def test_report_and_results_record_the_code_and_the_bar_ends_its_line(reproducti
     last = re.split('[\r\n]', stderr.rstrip('\n'))[-1]
     n = len(selected)
     assert re.match(rf'reproduce: 100%\|.*\| {n}/{n} \[[\d:]+<', last), last
+
+
+def test_reuse_keeps_the_path_that_made_the_numbers(tmp_path, capsys):
+    """--reuse --offline refuses summaries made over the ROS nodes (files before --offline)."""
+    saved = tmp_path / 'results.json'
+    saved.write_text(json.dumps({'runs': {}, 'seconds': 1.0}))
+    code = cli.main(['reproduce', '--reuse', '--offline', '--json-out', str(saved), '--runs',
+                     str(tmp_path / 'runs'), '--doc', str(tmp_path / 'reproduction.md')])
+    assert code == 2
+    assert capsys.readouterr().err.strip() == (
+        f'iwip reproduce: --offline: the runs of {saved} came from the ROS nodes, composed '
+        'lockstep')
+    assert not (tmp_path / 'reproduction.md').exists()
