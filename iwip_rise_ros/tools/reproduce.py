@@ -373,7 +373,8 @@ def add_arguments(parser):
     parser.add_argument('--quick', action='store_true', help='short runs, fewer readings')
     parser.add_argument('--offline', action='store_true',
                         help='run every case in the offline simulator (same core, no ROS)')
-    parser.add_argument('--runs', default='runs/reproduce', help='where the bags go')
+    parser.add_argument('--runs', default='runs/reproduce',
+                        help='where the runs go (bags; offline, run.npz)')
     parser.add_argument('--doc', default='docs/reproduction.md', help='report to write')
     parser.add_argument('--json-out', metavar='FILE',
                         help='also write all summaries to FILE (what --reuse reads)')
