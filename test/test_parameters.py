@@ -16,7 +16,7 @@ from iwip_rise_ros.core.controllers import RiseGains, SmcGains
 from iwip_rise_ros.core.differentiators import LevantDifferentiator
 from iwip_rise_ros.core.model import IwipParams, NOMINAL
 from iwip_rise_ros.core.plant import Plant, plant_from_parameters
-from iwip_rise_ros.core.presets import controller_preset, DEFAULT_PRESET, levant_preset
+from iwip_rise_ros.core.presets import controller_preset, KINDS, levant_preset
 from iwip_rise_ros.nodes.bag_recorder import BagRecorder
 from iwip_rise_ros.nodes.controller import ControllerNode
 from iwip_rise_ros.nodes.differentiator import DifferentiatorNode
@@ -59,8 +59,8 @@ def test_core_dataclasses_take_defaults_and_bounds_from_the_tables():
     for cls, table in ((RiseGains, RISE_GAINS), (SmcGains, SMC_GAINS)):
         assert [f.name for f in fields(cls)] == list(table.specs)
         assert asdict(cls()) == table.defaults()
-    assert RiseGains() == controller_preset(DEFAULT_PRESET['rise']).gains
-    assert SmcGains() == controller_preset(DEFAULT_PRESET['smc']).gains
+    assert RiseGains() == controller_preset(KINDS['rise'].default_preset).gains
+    assert SmcGains() == controller_preset(KINDS['smc'].default_preset).gains
     assert asdict(IwipParams()) == {n: PLANT[n].default for n in asdict(IwipParams())}
     for name, value in NOMINAL_LUMPED.items():
         assert value == pytest.approx(getattr(NOMINAL, name), rel=1e-15)

@@ -4,7 +4,8 @@ import json
 import shutil
 import struct
 
-from iwip_rise_ros.core.simulation import build_run, run_closed_loop
+from iwip_rise_ros.core.run_description import describe_run
+from iwip_rise_ros.core.simulation import simulate_run
 from iwip_rise_ros.recording import bag_format, bag_read, bag_write
 from iwip_rise_ros.recording.figures import write_figures
 from iwip_rise_ros.tools import cli
@@ -18,9 +19,7 @@ FIGURES = ('states.png', 'theta1.png', 'wheel_speed.png', 'torque.png')
 
 def simulate(controller):
     """Run 2 s of scenario exp1 (noise, Levant, theta1_hat(0) = 0.16)."""
-    plant, est, ctrl, _, period, _ = build_run(controller=controller, scenario_name='exp1',
-                                               duration=2.0)
-    return run_closed_loop(plant, est, ctrl, 2.0, period)
+    return simulate_run(describe_run(controller=controller, scenario_name='exp1', duration=2.0))
 
 
 @pytest.fixture(scope='module')

@@ -10,10 +10,10 @@ import sys
 import time
 
 from iwip_rise_ros.core import sweep as core_sweep
-from iwip_rise_ros.core.batch import COLUMNS, UNITS
+from iwip_rise_ros.core.batch import base_config, COLUMNS, UNITS
 from iwip_rise_ros.core.simulation import simulate
 from iwip_rise_ros.tools import sweep
-from iwip_rise_ros.tools.cli import main
+from iwip_rise_ros.tools.cli import describe_from_args, main
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -147,7 +147,7 @@ def small_sweep():
                               '--samples', '24', '--seed', '3', '--dist',
                               'plant.uncertainty_I0=uniform(-0.5,1.0)', '--dist',
                               'plant.seed=choice(1,2,3,4)'])
-    config = sweep.config_from_args(args)
+    config = base_config(describe_from_args(args))
     runs = core_sweep.plan(config, [], [core_sweep.parse_dist(d) for d in args.dist],
                            args.samples, args.seed)
     return config, runs

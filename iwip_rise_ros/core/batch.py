@@ -14,7 +14,7 @@ accumulated online as metrics.compute_metrics computes them over the whole run.
 test/test_batch.py proves both engines agree.
 """
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 import functools
 import hashlib
 import math
@@ -27,27 +27,12 @@ from numba.extending import register_jitable
 import numpy as np
 
 from . import equations
-from .controllers import gains_from_dict, RiseController, RiseGains, SmcController, SmcGains
-from .differentiators import FiniteDifference, LevantDifferentiator, make_estimator
-from .model import LumpedParams, NOMINAL
-from .plant import plant_from_parameters
-from .presets import levant_preset
-from .scenarios import scenario, scenario_parameters
-from .simulation import CONTROLLERS, resolve_controller, run_closed_loop
-from ..contract.parameters import PLANT as PLANT_TABLE
-
-PLANT = 'plant'
-LEVANT = 'levant_differentiator'
-GAINS = {'rise': RiseGains, 'smc': SmcGains}
-
-PLANT_DEFAULTS = {name: PLANT_TABLE[name].default for name in (
-    'i1', 'i2', 'l', 'L', 'm', 'M', 'g', 'theta0', 'theta1_dot0', 'uncertainty',
-    'uncertainty_I0', 'uncertainty_m0', 'actuation_delay', 'noise_std', 'encoder_cpr', 'seed',
-    'sawtooth_amplitude', 'sawtooth_start', 'sawtooth_duration', 'sawtooth_period',
-    'sine_offset', 'sine_amplitude', 'sine_omega', 'sine_start', 'sine_end', 'added_mass',
-    'added_mass_arm', 'added_mass_intervals', 'torque_limit', 'fall_limit', 'substeps', 'rate',
-    'duration')}
-"""Plant node parameters the loop uses, with the node's defaults (checked by a test)."""
+from .controllers import RiseController, SmcController
+from .differentiators import FiniteDifference, LevantDifferentiator
+from .model import NOMINAL
+from .run_description import build_loop, describe_run, LEVANT_NODE as LEVANT, PLANT_NODE as PLANT
+from .run_description import PLANT_DEFAULTS  # noqa: F401 (the plant names a batch sweeps)
+from .simulation import run_closed_loop
 
 SHARED = ('plant.added_mass_intervals', 'plant.substeps')
 """Settings common to all runs of a batch: they cannot be swept."""
@@ -110,37 +95,16 @@ class BatchConfig:
         return values
 
 
-def base_config(controller=None, preset=None, estimator='levant', levant='standard',
-                scenario_name='nominal', seed=0, period=None, **overrides) -> BatchConfig:
+def base_config(run=None, **flags) -> BatchConfig:
     """
-    Return the settings of ``iwip sim`` with the same flags as per-run parameter values.
+    Return the runs of ``iwip sim`` with the same settings as per-run parameter values.
 
-    Arguments mean what they mean for ``simulation.build_run``.
+    ``run`` is a ``run_description.RunDescription``, else ``describe_run(**flags)``.
     """
-    kind, _, preset_ = resolve_controller(controller, preset)
-    scen = scenario(scenario_name).with_overrides(**overrides)
-    period = preset_.period if period is None else float(period)
-    if not (math.isfinite(period) and 0.0 < period <= scen.duration):
-        raise ValueError(f'--period must be in (0, duration], got {period!r}')
-    if estimator != 'true':
-        make_estimator(estimator)
-    plant = dict(PLANT_DEFAULTS)
-    plant.update(scenario_parameters(scen))
-    plant.update(seed=int(seed), torque_limit=float(preset_.gains.torque_limit),
-                 rate=1.0 / period)
-    lev = levant_preset(levant)
-    levant_values = {'lipschitz': float(lev.lipschitz),
-                     'use_initial_estimate': scen.theta1_hat0 is not None,
-                     'initial_estimate': 0.16 if scen.theta1_hat0 is None
-                     else float(scen.theta1_hat0)}
-    levant_values.update({f'lambda{i}': float(v) for i, v in enumerate(lev.lambdas)})
-    ctrl = asdict(preset_.gains)
-    ctrl.update({f'model_{n}': float(getattr(NOMINAL, n)) for n in ('I0', 'm0', 'i2', 'g')})
-    values = {f'{PLANT}.{k}': v for k, v in plant.items()}
-    if estimator != 'true':
-        values.update({f'{LEVANT}.{k}': v for k, v in levant_values.items()})
-    values.update({f'{kind}_controller.{k}': v for k, v in ctrl.items()})
-    return BatchConfig(kind, estimator, float(scen.duration), period, values)
+    run = run or describe_run(**flags)
+    values = {f'{node}.{k}': v for node, node_values in run.values().items()
+              for k, v in node_values.items()}
+    return BatchConfig(run.kind, run.estimator, float(run.duration), run.period, values)
 
 
 def _node(values: dict, node: str) -> dict:
@@ -169,16 +133,8 @@ def run_duration(values: dict) -> float:
 
 def build_scalar(config: BatchConfig, values: dict) -> tuple:
     """Build one run as the scalar core objects: (plant, estimator or None, controller, period)."""
-    plant = plant_from_parameters(_node(values, PLANT))
-    est = None
-    if config.estimator != 'true':
-        lev = _node(values, LEVANT)
-        est = make_estimator(config.estimator, lev['lipschitz'],
-                             (lev['lambda0'], lev['lambda1'], lev['lambda2']))
-        est.reset(lev['initial_estimate'] if lev['use_initial_estimate'] else None)
-    ctrl = _node(values, config.controller_node)
-    model = LumpedParams(**{n: ctrl.pop(f'model_{n}') for n in ('I0', 'm0', 'i2', 'g')})
-    controller = CONTROLLERS[config.kind](gains_from_dict(GAINS[config.kind], ctrl), model)
+    plant, est, controller = build_loop(config.kind, config.estimator, {
+        node: _node(values, node) for node in (PLANT, LEVANT, config.controller_node)})
     return plant, est, controller, run_period(config, values)
 
 

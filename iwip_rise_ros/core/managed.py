@@ -32,20 +32,18 @@ import math
 
 from .admission import Bounds
 from .checks import finite_output
-from .controllers import (rise_survival_problem, RiseController, RiseGains, SmcController,
-                          SmcGains)
+from .controllers import rise_survival_problem
 from .differentiators import make_estimator
 from .model import LumpedParams
+from .presets import KINDS
 from ..contract.estimate_source import EstimateSource, FALLBACK, PRIMARY
 from ..contract.handover import Handover
 from ..contract.parameters import GAINS, LEVANT
 from ..contract.topics import ESTIMATED_JOINT_STATES, JOINT_STATES
 
-KINDS = {'rise': (RiseGains, RiseController), 'smc': (SmcGains, SmcController)}
-SIGNALS = {'rise': ('e2', 'vf'), 'smc': ('s', 'blend')}
-LABELS = {kind: ('theta1d', 'e1', *(('v_f' if s == 'vf' else s) for s in signals),
+LABELS = {name: ('theta1d', 'e1', *(('v_f' if s == 'vf' else s) for s in kind.signals),
                  'raw_torque', 'torque', 'saturated', 'applied', 'active', 'since')
-          for kind, signals in SIGNALS.items()}
+          for name, kind in KINDS.items()}
 # The lifecycle transitions available from each primary state: (id, label, goal), the
 # ids of lifecycle_msgs/msg/Transition (the ROS 2 managed-node design).
 TRANSITIONS = {
@@ -65,7 +63,7 @@ def model_of(params) -> LumpedParams:
 
 def gains_for(kind: str, params):
     """Return the gain set of ``params`` (ValueError when a gain is invalid)."""
-    return KINDS[kind][0](**{name: getattr(params, name) for name in GAINS[kind].specs})
+    return KINDS[kind].gains(**{name: getattr(params, name) for name in GAINS[kind].specs})
 
 
 def survival_problem(kind: str, params, gains=None):
@@ -102,7 +100,8 @@ class ManagedController:
         """Unconfigured, with the gains of ``params`` (or ``gains``, already built)."""
         self.kind = kind
         self.name = name
-        self.controller = KINDS[kind][1](gains or gains_for(kind, params), model_of(params))
+        self.controller = KINDS[kind].controller(gains or gains_for(kind, params),
+                                                 model_of(params))
         self.fallback = make_estimator('levant', LEVANT['lipschitz'].default,
                                        tuple(LEVANT[f'lambda{i}'].default for i in range(3)))
         self.handover = Handover(name)
@@ -329,7 +328,7 @@ class ManagedController:
         last = self.controller.last
         since = self.handover.since
         return tuple(float(x) for x in (
-            last['theta1d'], last['e1'], *(last[s] for s in SIGNALS[self.kind]),
+            last['theta1d'], last['e1'], *(last[s] for s in KINDS[self.kind].signals),
             last['raw_torque'], last['torque'], float(last['saturated']), applied,
             float(answered), since * 1e-9 if since is not None else math.nan))
 

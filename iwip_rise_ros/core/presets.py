@@ -1,13 +1,36 @@
 """
-Named readings of the paper's gain tables (paper-notes.md); no ROS.
+Named readings of the paper's gain tables (paper-notes.md), and the controller kinds; no ROS.
 
-Each preset says what it assumes. Controller presets give a ``kind`` ('rise' or 'smc'),
-a gain set and the control period they are meant for; Levant presets give L and
-(lambda0, lambda1, lambda2).
+``KINDS`` is the one registry of controller kinds ('rise', 'smc'): gains class, controller
+class, the signals of its ``controller_state`` and its default preset; every path (sim,
+batch, experiment, replay, the managed controller) looks a kind up there.
+Each preset says what it assumes. Controller presets give a ``kind``, a gain set and the
+control period they are meant for; Levant presets give L and (lambda0, lambda1, lambda2).
 """
 from dataclasses import dataclass
 
-from .controllers import RiseGains, SmcGains
+from .controllers import RiseController, RiseGains, SmcController, SmcGains
+
+
+@dataclass(frozen=True)
+class ControllerKind:
+    """A controller kind: its gains and law classes, state signals and default preset."""
+
+    name: str
+    gains: type
+    controller: type
+    signals: tuple
+    default_preset: str
+
+    @property
+    def node(self) -> str:
+        """Return the node name of this kind: ``rise_controller``, ``smc_controller``."""
+        return f'{self.name}_controller'
+
+
+KINDS = {kind.name: kind for kind in (
+    ControllerKind('rise', RiseGains, RiseController, ('e2', 'vf'), 'table2-theta0'),
+    ControllerKind('smc', SmcGains, SmcController, ('s', 'blend'), 'smc-paper-like'))}
 
 
 @dataclass(frozen=True)
@@ -92,8 +115,6 @@ CONTROLLER_PRESETS = {
         'decile of the tracking IAE 0.106 on 24 fresh plants (smc-well-tuned falls on 4 of '
         'them); the wide boundary layer makes it a saturated PD with equivalent control.'),
 }
-
-DEFAULT_PRESET = {'rise': 'table2-theta0', 'smc': 'smc-paper-like'}
 
 LEVANT_PRESETS = {
     'standard': LevantPreset(

@@ -5,19 +5,12 @@ import math
 import numpy as np
 
 from .checks import positive, require
-from .controllers import RiseController, SmcController
-from .differentiators import make_estimator
 from .metrics import compute_metrics, tracking_reference
 from .model import NOMINAL
-from .plant import Plant
-from .presets import controller_preset, DEFAULT_PRESET, levant_preset
-from .scenarios import scenario
-from .sensor import SensorModel
+from .run_description import describe_run
 
 CSV_COLUMNS = ('t', 'theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'theta1_meas',
                'theta1_est', 'theta1_dot_est', 'torque', 'disturbance')
-
-CONTROLLERS = {'rise': RiseController, 'smc': SmcController}
 
 
 @dataclass
@@ -63,51 +56,18 @@ def run_closed_loop(plant, estimator, controller, duration: float, period: float
     return RunResult({name: rows[:, i] for i, name in enumerate(CSV_COLUMNS)}, plant.fallen)
 
 
-def resolve_controller(kind, preset_name):
-    """Return (kind, preset name, preset) from the --controller and --preset flags."""
-    if preset_name is None:
-        kind = kind or 'rise'
-        preset_name = DEFAULT_PRESET[kind]
-    preset = controller_preset(preset_name)
-    if kind is not None and kind != preset.kind:
-        raise ValueError(f'preset {preset_name!r} is for the {preset.kind} controller, '
-                         f'not {kind}')
-    return preset.kind, preset_name, preset
-
-
-def build_run(controller=None, preset=None, estimator='levant', levant='standard',
-              scenario_name='nominal', seed=0, period=None, **overrides):
-    """
-    Build (plant, estimator, controller, scenario, period, preset name) for one run.
-
-    ``overrides`` replace Scenario fields (theta0, uncertainty, uncertainty_I0,
-    uncertainty_m0, actuation_delay, noise_std, encoder_cpr, duration); None values keep
-    the scenario's.
-    """
-    kind, preset_name, preset_ = resolve_controller(controller, preset)
-    scen = scenario(scenario_name).with_overrides(**overrides)
-    period = preset_.period if period is None else period
-    period = positive('--period', period)
-    sensor = SensorModel(scen.noise_std, scen.encoder_cpr, seed)
-    plant = Plant(scen.theta0, uncertainty=scen.plant_uncertainty,
-                  disturbance=scen.disturbance, added_mass=scen.added_mass, sensor=sensor,
-                  torque_limit=preset_.gains.torque_limit,
-                  actuation_delay=scen.actuation_delay)
-    est = None
-    if estimator != 'true':
-        lev = levant_preset(levant)
-        est = make_estimator(estimator, lev.lipschitz, lev.lambdas)
-        est.reset(scen.theta1_hat0)
-    return plant, est, CONTROLLERS[kind](preset_.gains), scen, period, preset_name
+def simulate_run(run) -> RunResult:
+    """Run the offline closed loop of a ``run_description.RunDescription``."""
+    plant, est, ctrl = run.build()
+    return run_closed_loop(plant, est, ctrl, run.duration, run.period)
 
 
 def simulate(**kwargs) -> dict:
-    """Run one offline closed loop (``build_run`` arguments); return its summary."""
-    plant, est, ctrl, scen, period, _ = build_run(**kwargs)
-    result = run_closed_loop(plant, est, ctrl, scen.duration, period)
-    kind = 'rise' if isinstance(ctrl, RiseController) else 'smc'
-    return run_summary(result.columns, result.metrics(), result.fell, kind,
-                       kwargs.get('estimator', 'levant'), scen.duration, period)
+    """Run one offline closed loop (``describe_run`` arguments); return its summary."""
+    run = describe_run(**kwargs)
+    result = simulate_run(run)
+    return run_summary(result.columns, result.metrics(), result.fell, run.kind, run.estimator,
+                       run.duration, run.period)
 
 
 def run_summary(columns, metrics, fell, kind, estimator, duration, period) -> dict:

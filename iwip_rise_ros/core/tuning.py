@@ -19,8 +19,8 @@ from .checks import require
 from .controllers import gains_from_dict
 from .differentiators import ESTIMATORS
 from .presets import levant_preset
+from .run_description import describe_run, resolve_controller
 from .scenarios import scenario
-from .simulation import build_run, resolve_controller
 from .simulation import run_closed_loop
 
 METRICS = {
@@ -123,13 +123,13 @@ def simulate(preset: str, gains, name: str, estimator: str = 'true',
              levant: str = 'standard', duration: float = None, period: float = None,
              seed: int = 0):
     """Run ``preset``'s loop with ``gains`` on scenario ``name`` as ``iwip sim``; a RunResult."""
-    plant, est, ctrl, scen, period, _ = build_run(
-        preset=preset, estimator=estimator, levant=levant, scenario_name=name, seed=seed,
-        period=period, duration=duration)
+    run = describe_run(preset=preset, estimator=estimator, levant=levant, scenario_name=name,
+                       seed=seed, period=period, duration=duration)
+    plant, est, ctrl = run.build()
     require(gains.torque_limit == plant.torque_limit,
             f'gains must keep the torque limit of {preset!r}, {plant.torque_limit} N m')
     ctrl.set_gains(gains)
-    return run_closed_loop(plant, est, ctrl, scen.duration, period)
+    return run_closed_loop(plant, est, ctrl, run.duration, run.period)
 
 
 def score(result, metric: str, duration: float, tv_weight: float = 0.0) -> dict:

@@ -6,6 +6,10 @@ Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int
 Bad names and impossible values print one line and return exit code 2; Ctrl-C ends with
 one line and 130 (after the ``finally`` blocks stopped any child node); a closed stdout
 pipe (``iwip report --json BAG | head``) ends quietly with 141, as SIGPIPE would.
+
+The flags that describe a run (``sim``, ``sweep``, ``experiment``, ``replay``) are declared
+once by :func:`add_run_arguments` and turned into one checked
+``core.run_description.RunDescription`` by :func:`describe_from_args`.
 """
 import argparse
 import importlib
@@ -33,6 +37,66 @@ COMMANDS = {
 
 class UsageError(Exception):
     """A bad name or value given on the command line (exit code 2)."""
+
+
+def add_run_arguments(parser, scenario: str = 'nominal', plant: bool = True):
+    """
+    Declare the flags that describe a run; ``scenario`` is the default scenario.
+
+    Without ``plant`` (``iwip replay``: the bag is the plant) only the controller,
+    estimator and ``-p`` flags, and ``--estimator`` has no default (the params file's).
+    """
+    from ..core.presets import KINDS, LEVANT_PRESETS
+    from ..core.run_description import ESTIMATOR_CHOICES
+    from ..core.scenarios import SCENARIOS
+    parser.add_argument('--controller', choices=sorted(KINDS),
+                        help="default: the preset's kind, else rise")
+    parser.add_argument('--preset', help='controller preset (default: '
+                        + ', '.join(f'{k.default_preset} for {n}' for n, k in KINDS.items())
+                        + '; presets.py)')
+    if plant:
+        parser.add_argument('--estimator', default='levant', choices=ESTIMATOR_CHOICES,
+                            help='velocity estimator; "true" feeds the true state (an ideal '
+                                 'rate sensor; default levant)')
+    else:
+        parser.add_argument('--estimator', choices=ESTIMATOR_CHOICES[:-1],
+                            help="default: the params file's, else levant")
+    parser.add_argument('--levant-preset', default='standard', choices=sorted(LEVANT_PRESETS),
+                        help='Levant L/lambda preset (default standard)')
+    parser.add_argument('-p', dest='overrides', action='append', default=[],
+                        metavar='[NODE.]NAME:=VALUE',
+                        help='set one node parameter (repeatable; NODE may be left out when '
+                             'one node of the run has NAME), e.g. -p rise_controller.ks:=100.0')
+    if not plant:
+        return
+    parser.add_argument('--scenario', default=scenario,
+                        help=f'one of {", ".join(SCENARIOS)} (default {scenario})')
+    parser.add_argument('--duration', type=float, help='run length [s] (default: scenario)')
+    parser.add_argument('--period', type=float, help='control period [s] (default: preset)')
+    parser.add_argument('--noise-std', type=float, help='angle noise std [rad]')
+    parser.add_argument('--encoder-cpr', type=int, help='encoder counts per revolution')
+    parser.add_argument('--uncertainty', type=float, help='plant I0 and m0 error, fraction')
+    parser.add_argument('--uncertainty-I0', type=float, dest='uncertainty_I0',
+                        help='plant I0 error added to --uncertainty, fraction')
+    parser.add_argument('--uncertainty-m0', type=float, dest='uncertainty_m0',
+                        help='plant m0 error added to --uncertainty, fraction')
+    parser.add_argument('--actuation-delay', type=int,
+                        help='whole control periods between command and torque (default 0)')
+    parser.add_argument('--theta0', type=float, help='initial pendulum angle [rad]')
+    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
+
+
+def describe_from_args(args, **changes):
+    """Return the RunDescription of the flags of :func:`add_run_arguments` (``changes`` win)."""
+    from ..core.run_description import describe_run, SCENARIO_FIELDS
+    flags = {'controller': args.controller, 'preset': args.preset,
+             'estimator': args.estimator, 'levant': args.levant_preset,
+             'overrides': tuple(args.overrides)}
+    if hasattr(args, 'scenario'):
+        flags.update(scenario_name=args.scenario, seed=args.seed, period=args.period,
+                     **{name: getattr(args, name) for name in SCENARIO_FIELDS})
+    flags.update(changes)
+    return describe_run(**flags)
 
 
 def _usage() -> str:

@@ -15,7 +15,7 @@ import textwrap
 import yaml
 
 from ..contract.parameters import NODE_TABLES, plausibility_for
-from ..core.presets import CONTROLLER_PRESETS, DEFAULT_PRESET, LEVANT_PRESETS
+from ..core.presets import CONTROLLER_PRESETS, KINDS, LEVANT_PRESETS
 from ..core.scenarios import scenario_parameters, SCENARIOS
 
 REPO = Path(__file__).resolve().parent.parent.parent
@@ -53,9 +53,9 @@ NODE_FILES = {
     'levant_differentiator': ('Defaults of the levant_differentiator node: Levant preset '
                               "'standard', implicit scheme, sim time from the plant.", True),
     'rise_controller': (f'Defaults of the rise_controller node (preset '
-                        f"{DEFAULT_PRESET['rise']}), sim time from the plant.", True),
+                        f"{KINDS['rise'].default_preset}), sim time from the plant.", True),
     'smc_controller': (f'Defaults of the smc_controller node (preset '
-                       f"{DEFAULT_PRESET['smc']}), sim time from the plant.", True),
+                       f"{KINDS['smc'].default_preset}), sim time from the plant.", True),
 }
 
 

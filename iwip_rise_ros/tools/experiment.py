@@ -9,7 +9,6 @@ bag and writes ``DIR/bag/``, ``DIR/metrics.json`` (the keys of ``iwip sim --json
 """
 import datetime
 import json
-import math
 import os
 from pathlib import Path
 import signal
@@ -18,15 +17,14 @@ import sys
 import time
 
 from . import progress
-from .config_files import gain_parameters, levant_parameters, ros_parameters
+from .cli import add_run_arguments, describe_from_args
+from .config_files import ros_parameters
 from .summary import format_table, json_ready
 from ..contract.parameters import plausibility_for
 from ..contract.stamps import stamp_ns, to_seconds
 from ..contract.topics import DIAGNOSTICS
-from ..core.differentiators import ESTIMATORS
-from ..core.presets import levant_preset
-from ..core.scenarios import scenario, scenario_parameters, SCENARIOS
-from ..core.simulation import resolve_controller, run_summary
+from ..core.run_description import describe_run, LEVANT_NODE, PLANT_NODE
+from ..core.simulation import run_summary
 from ..recording.bag_format import DEFAULT_TOPICS
 from ..recording.bag_read import read_bag
 from ..recording.provenance import provenance
@@ -50,56 +48,32 @@ class ExperimentError(RuntimeError):
 
 
 def add_arguments(parser):
-    """Declare the flags of ``iwip experiment``."""
-    parser.add_argument('--controller', choices=('rise', 'smc'),
-                        help="default: the preset's kind, else rise")
-    parser.add_argument('--preset', help='controller preset (presets.py)')
-    parser.add_argument('--estimator', default='levant', choices=ESTIMATORS + ('true',),
-                        help='"true": an ideal pendulum rate sensor, no differentiator')
-    parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
-    parser.add_argument('--scenario', default='noisy',
-                        help=f'one of {", ".join(sorted(SCENARIOS))} (default noisy)')
+    """Declare the flags of ``iwip experiment`` (the run's are those of ``iwip sim``)."""
+    add_run_arguments(parser, scenario='noisy')
     parser.add_argument('--params-file', help='a ROS params file applied after the scenario')
-    parser.add_argument('-p', dest='overrides', action='append', default=[],
-                        metavar='NODE.NAME:=VALUE', help='override one node parameter')
-    parser.add_argument('--duration', type=float, help='sim seconds (default: scenario)')
-    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
     parser.add_argument('--composed', action='store_true',
                         help='plant, differentiator and controller in one process')
     parser.add_argument('--out', help='output directory (default: a new one under runs/)')
     parser.add_argument('--json', action='store_true', help='print metrics.json')
 
 
-def parse_override(text: str) -> tuple:
-    """Split ``node.name:=value`` into (node, name, value) with YAML-typed value."""
-    import yaml
-    if ':=' not in text or '.' not in text.split(':=', 1)[0]:
-        raise ValueError(f'override {text!r} is not NODE.NAME:=VALUE')
-    key, raw = text.split(':=', 1)
-    node, name = key.split('.', 1)
-    return node, name, yaml.safe_load(raw)
-
-
-def node_parameters(kind, preset, estimator, levant, scen, period, seed, bag_path) -> dict:
-    """Parameters of every node of the run, by node name (``ros__parameters`` content)."""
-    plant = scenario_parameters(scen)
-    bounds = plausibility_for(float(preset.gains.torque_limit))
-    plant.update(mode='lockstep', rate=1.0 / period, exit_when_done=True, seed=seed,
-                 torque_limit=float(preset.gains.torque_limit),
-                 ground_truth_subscribers=1, pendulum_rate_sensor=estimator == 'true',
-                 max_torque=bounds['max_torque'])
-    differentiator = {
-        'use_sim_time': True, 'method': estimator if estimator != 'true' else 'levant',
-        **bounds,
-        'rate': 1.0 / period, **levant_parameters(levant_preset(levant)),
-        'use_initial_estimate': scen.theta1_hat0 is not None,
-        'initial_estimate': scen.theta1_hat0 if scen.theta1_hat0 is not None else 0.0}
-    controller = {'use_sim_time': True, 'rate': 1.0 / period, **gain_parameters(preset.gains),
-                  **bounds}
-    recorder = {'use_sim_time': True, 'bag_path': str(bag_path),
-                'topics': list(DEFAULT_TOPICS)}
-    return {'plant': plant, 'levant_differentiator': differentiator,
-            f'{kind}_controller': controller, 'bag_recorder': recorder}
+def node_parameters(run, bag_path) -> dict:
+    """Parameters of every node of ``run`` (a RunDescription), by node name, ``-p`` applied."""
+    values = run.values(overrides=False)
+    bounds = plausibility_for(float(values[PLANT_NODE]['torque_limit']))
+    rate = 1.0 / run.period
+    params = {PLANT_NODE: {
+        **values[PLANT_NODE], 'mode': 'lockstep', 'exit_when_done': True,
+        'ground_truth_subscribers': 1, 'pendulum_rate_sensor': run.estimator == 'true',
+        'max_torque': bounds['max_torque']}}
+    if run.estimator != 'true':
+        params[LEVANT_NODE] = {'use_sim_time': True, 'method': run.estimator, **bounds,
+                               'rate': rate, **values[LEVANT_NODE]}
+    params[run.controller_node] = {'use_sim_time': True, 'rate': rate,
+                                   **values[run.controller_node], **bounds}
+    params['bag_recorder'] = {'use_sim_time': True, 'bag_path': str(bag_path),
+                              'topics': list(DEFAULT_TOPICS)}
+    return run.apply_overrides(params)
 
 
 def check_params_file(path) -> dict:
@@ -262,31 +236,24 @@ class Monitor:
         self.session.close()
 
 
-def run_experiment(out, controller=None, preset=None, estimator='levant', levant='standard',
-                   scenario_name='noisy', duration=None, seed=0, composed=False,
-                   params_file=None, overrides=(), show_progress=True) -> dict:
+def run_experiment(out, run=None, composed=False, params_file=None, show_progress=True,
+                   **flags) -> dict:
     """
     Run one recorded experiment into directory ``out``; return the summary dict.
 
+    ``run`` is a RunDescription, else ``describe_run(**flags)`` (scenario default noisy).
     A node that exits early raises ExperimentError at once, with the end of its log.
     """
-    kind, preset_name, preset_ = resolve_controller(controller, preset)
-    scen = scenario(scenario_name).with_overrides(duration=duration)
-    if not (math.isfinite(scen.duration) and scen.duration > 0.0):
-        raise ValueError(f'--duration must be > 0, got {scen.duration!r}')
+    if run is None:
+        run = describe_run(**{'scenario_name': 'noisy', **flags})
     if params_file:
         check_params_file(params_file)
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'{out} exists and is not empty; choose a new --out')
     (out / 'logs').mkdir(parents=True, exist_ok=True)
-    params = node_parameters(kind, preset_, estimator, levant, scen, preset_.period, seed,
-                             out / 'bag')
-    for text in overrides:
-        node, name, value = parse_override(text)
-        if node not in params:
-            raise ValueError(f'override {text!r}: no node {node!r} in this run')
-        params[node][name] = value
+    params = node_parameters(run, out / 'bag')
+    kind, estimator, scen = run.kind, run.estimator, run.scene
     params_path = out / 'params.yaml'
     write_params(params_path, params)
     ros_args = ['--ros-args', '--params-file', str(params_path)]
@@ -345,12 +312,12 @@ def run_experiment(out, controller=None, preset=None, estimator='levant', levant
         monitor.close()
     data = read_bag(out / 'bag')
     summary = run_summary(ground_truth_columns(data), bag_metrics(data), monitor.fell, kind,
-                          estimator, scen.duration, preset_.period)
-    summary.update(preset=preset_name, scenario=scenario_name, messages=data.counts,
+                          estimator, scen.duration, run.period)
+    summary.update(preset=run.preset, scenario=run.scenario, messages=data.counts,
                    provenance=provenance(), diagnostics=monitor.diagnostics)
     (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
     from ..recording.figures import write_figures
-    write_figures(data, out / 'figures', labels=[f'{preset_name}, {estimator}'])
+    write_figures(data, out / 'figures', labels=[f'{run.preset}, {estimator}'])
     return summary
 
 
@@ -374,9 +341,8 @@ def run(args) -> int:
     signal.signal(signal.SIGTERM, _terminate)
     out = args.out or Path('runs') / datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     try:
-        summary = run_experiment(out, args.controller, args.preset, args.estimator,
-                                 args.levant_preset, args.scenario, args.duration, args.seed,
-                                 args.composed, args.params_file, args.overrides)
+        summary = run_experiment(out, describe_from_args(args), args.composed,
+                                 args.params_file)
     except ExperimentError as exc:
         print(f'iwip experiment: {exc}', file=sys.stderr)
         return 1

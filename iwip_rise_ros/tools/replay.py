@@ -16,22 +16,15 @@ from pathlib import Path
 import shutil
 import tempfile
 
-from .cli import UsageError
-from .config_files import gain_parameters, levant_parameters
+from .cli import add_run_arguments, describe_from_args, UsageError
 from ..contract.parameters import NODE_TABLES
 from ..contract.topics import JOINTS
-from ..core.controllers import gains_from_dict, RiseController, RiseGains, SmcController
-from ..core.controllers import SmcGains
-from ..core.differentiators import ESTIMATORS, make_estimator
-from ..core.model import LumpedParams, NOMINAL
-from ..core.presets import levant_preset
-from ..core.simulation import resolve_controller
+from ..core.presets import KINDS
+from ..core.run_description import build_controller, build_estimator, LEVANT_NODE
 from ..recording.bag_format import STORAGES
 from ..recording.replay import compare, load_measurements, replay, REPRODUCTION_TOLERANCE
 from ..recording.replay import write_replay_bag
 
-DIFFERENTIATOR = 'levant_differentiator'
-MODEL = ('I0', 'm0', 'i2', 'g')
 # Parameters every node has besides its table; with the table's rows that do not change the
 # algorithm offline (stamps, plausibility, scheduling, lifecycle), they are skipped.
 IGNORED = {'use_sim_time', 'start_type_description_service'}
@@ -41,13 +34,8 @@ def add_arguments(parser):
     """Declare the flags of ``iwip replay``."""
     parser.add_argument('bag', help='rosbag2 directory with joint_states')
     parser.add_argument('--out', required=True, help='new output directory')
-    parser.add_argument('--controller', choices=('rise', 'smc'))
-    parser.add_argument('--preset', help='controller preset (presets.py)')
-    parser.add_argument('--estimator', choices=ESTIMATORS, help='default: levant')
-    parser.add_argument('--levant-preset', default='standard')
+    add_run_arguments(parser, plant=False)
     parser.add_argument('--params-file', help='ROS params file (differentiator, controller)')
-    parser.add_argument('-p', dest='overrides', action='append', default=[],
-                        metavar='[NODE.]NAME:=VALUE')
     parser.add_argument('--pendulum-joint', default=JOINTS[0],
                         help="the bag's name of the pendulum joint")
     parser.add_argument('--wheel-joint', default=JOINTS[1], help="the bag's name of the wheel")
@@ -70,52 +58,35 @@ def _params_file(path: str) -> dict:
 
 def resolve_parameters(args) -> tuple:
     """Return (kind, differentiator values, controller values) after file and -p layers."""
-    import yaml
     sections = _params_file(args.params_file) if args.params_file else {}
     kind = args.controller
     if kind is None and args.preset is None:
-        kinds = [k for k in ('rise', 'smc') if f'{k}_controller' in sections]
+        kinds = [k for k in KINDS if KINDS[k].node in sections]
         kind = kinds[0] if len(kinds) == 1 else None
-    kind, _, preset = resolve_controller(kind, args.preset)
-    diff = {'method': 'levant', **levant_parameters(levant_preset(args.levant_preset)),
-            'use_initial_estimate': False, 'initial_estimate': 0.16}
-    ctrl = {**gain_parameters(preset.gains), 'rate': 1.0 / preset.period,
-            **{f'model_{n}': float(getattr(NOMINAL, n)) for n in MODEL}}
-    layers = {DIFFERENTIATOR: diff, f'{kind}_controller': ctrl}
-    for node, values in layers.items():
+    run = describe_from_args(args, controller=kind, estimator=args.estimator or 'levant')
+    values = run.values(overrides=False)
+    layers = {LEVANT_NODE: {'method': run.estimator, **values[LEVANT_NODE]},
+              run.controller_node: {**values[run.controller_node], 'rate': 1.0 / run.period}}
+    for node, layer in layers.items():
         for name, value in sections.get(node, {}).items():
-            if name in values:
-                values[name] = value
+            if name in layer:
+                layer[name] = value
             elif name not in IGNORED and name not in NODE_TABLES[node]:
                 raise UsageError(f'{args.params_file}: {node} has no parameter {name!r}')
     if args.estimator:
-        diff['method'] = args.estimator
-    for text in args.overrides:
-        if ':=' not in text:
-            raise UsageError(f'override {text!r} is not [NODE.]NAME:=VALUE')
-        key, raw = text.split(':=', 1)
-        node, _, name = key.rpartition('.')
-        targets = [v for n, v in layers.items() if name in v and node in ('', n)]
-        if not targets:
-            raise UsageError(f'unknown parameter {key!r}; the differentiator has '
-                             f'{", ".join(diff)}; the {kind} controller has {", ".join(ctrl)}')
-        targets[0][name] = yaml.safe_load(raw)
-    return kind, diff, ctrl
+        layers[LEVANT_NODE]['method'] = args.estimator
+    layers = run.apply_overrides(layers, only_known=True)
+    return run.kind, layers[LEVANT_NODE], layers[run.controller_node]
 
 
 def build(kind: str, diff: dict, ctrl: dict) -> tuple:
     """Return (estimator, controller, first dt, initial estimate) from parameter values."""
-    cls, controller_cls = {'rise': (RiseGains, RiseController),
-                           'smc': (SmcGains, SmcController)}[kind]
-    gains = gains_from_dict(cls, {k: v for k, v in ctrl.items()
-                                  if k not in ('rate',) and not k.startswith('model_')})
-    model = LumpedParams(**{n: float(ctrl[f'model_{n}']) for n in MODEL})
-    estimator = make_estimator(diff['method'], float(diff['lipschitz']),
-                               tuple(float(diff[f'lambda{i}']) for i in range(3)))
+    controller = build_controller(kind, {k: v for k, v in ctrl.items() if k != 'rate'})
+    estimator = build_estimator(diff['method'], diff)
     if not float(ctrl['rate']) > 0.0:
         raise UsageError(f'rate must be > 0, got {ctrl["rate"]!r}')
     initial = float(diff['initial_estimate']) if diff['use_initial_estimate'] else None
-    return estimator, controller_cls(gains, model), 1.0 / float(ctrl['rate']), initial
+    return estimator, controller, 1.0 / float(ctrl['rate']), initial
 
 
 def run(args) -> int:

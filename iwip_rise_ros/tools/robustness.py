@@ -13,8 +13,8 @@ import time
 import numpy as np
 
 from .sweep import execute
-from ..core.batch import base_config, GAINS
-from ..core.presets import CONTROLLER_PRESETS
+from ..core.batch import base_config
+from ..core.presets import CONTROLLER_PRESETS, KINDS
 from ..recording.provenance import describe, provenance
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -70,7 +70,7 @@ def plan(controllers, maps) -> list:
         config, runs, labels = groups[key]
         node = config.controller_node
         gains = {f'{node}.{f}': getattr(preset.gains, f) for f in
-                 GAINS[preset.kind].__dataclass_fields__}
+                 KINDS[preset.kind].gains.__dataclass_fields__}
         gains['plant.torque_limit'] = preset.gains.torque_limit
         for map_name, (grids, fixed, _) in maps.items():
             for point in _cross(grids):

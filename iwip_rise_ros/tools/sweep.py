@@ -16,7 +16,7 @@ import uuid
 
 import numpy as np
 
-from .sim import add_run_arguments, sim_overrides
+from .cli import add_run_arguments, describe_from_args
 from .summary import json_ready
 from ..core import sweep as core_sweep
 from ..core.batch import base_config, COLUMNS, UNITS
@@ -46,12 +46,6 @@ def add_arguments(parser):
     parser.add_argument('--no-figures', action='store_true', help='skip figures/')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     parser.add_argument('--json', action='store_true', help='print summary.json')
-
-
-def config_from_args(args):
-    """Return the base BatchConfig of the ``iwip sim`` flags."""
-    return base_config(args.controller, args.preset, args.estimator, args.levant_preset,
-                       args.scenario, args.seed, args.period, **sim_overrides(args))
 
 
 def execute(config, runs: list, chunk_size: int = None, workers: int = None,
@@ -186,7 +180,8 @@ def run(args) -> int:
     dists = [core_sweep.parse_dist(text) for text in args.dist]
     if args.samples < 0:
         raise ValueError(f'--samples must be >= 0, got {args.samples}')
-    config = config_from_args(args)
+    description = describe_from_args(args)
+    config = base_config(description)
     runs = core_sweep.plan(config, grids, dists, args.samples, args.seed)
     out = Path(args.out)
     try:
@@ -201,9 +196,11 @@ def run(args) -> int:
     table_path = write_table(out, columns, args.format)
     summary = {
         'command': 'iwip sweep', 'argv': sys.argv[1:],
-        'base': {'controller': config.kind, 'preset': args.preset, 'estimator': args.estimator,
-                 'levant_preset': args.levant_preset, 'scenario': args.scenario,
-                 'duration': config.duration, 'period': config.period, 'seed': args.seed},
+        'base': {'controller': description.kind, 'preset': description.preset,
+                 'estimator': description.estimator, 'levant_preset': description.levant,
+                 'scenario': description.scenario, 'duration': description.duration,
+                 'period': description.period, 'seed': description.seed,
+                 'overrides': [f'{n}.{k}:={v}' for n, k, v in description.overrides]},
         'swept': {**{name: {'grid': values.tolist()} for name, values in grids},
                   **{name: {'dist': f'{kind}{values}'} for name, (kind, values) in dists}},
         'samples': args.samples, 'table': table_path.name,
