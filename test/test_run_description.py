@@ -155,3 +155,51 @@ def test_replay_flags_have_no_plant_and_no_default_estimator():
     assert args.estimator is None and not hasattr(args, 'scenario')
     run = cli.describe_from_args(args, estimator='levant')
     assert run.overrides == (('levant_differentiator', 'lambda2', 3.0),)
+
+
+def test_the_experiment_writes_the_description_as_parameters_every_node_accepts(tmp_path):
+    """params.yaml: the run's values and the ROS settings, checked by each node's table."""
+    from iwip_rise_ros.contract.parameters import NODE_TABLES
+    from iwip_rise_ros.tools.experiment import check_params_file, node_parameters, write_params
+    run = flags('--preset', 'smc-well-tuned', '--period', '2e-3', '-p', 'switching_gain:=3',
+                '-p', 'bag_recorder.topics:=[joint_states]', scenario='exp2')
+    params = node_parameters(run, tmp_path / 'bag')
+    assert set(params) == {'plant', 'levant_differentiator', 'smc_controller', 'bag_recorder'}
+    for node, values in params.items():
+        NODE_TABLES[node].check({k: v for k, v in values.items() if k != 'use_sim_time'})
+    assert params['plant']['rate'] == params['smc_controller']['rate'] == 500.0
+    assert params['plant']['added_mass'] == 0.5 and params['plant']['mode'] == 'lockstep'
+    assert params['smc_controller']['switching_gain'] == 3.0
+    assert params['bag_recorder']['topics'] == ['joint_states']
+    write_params(tmp_path / 'params.yaml', params)
+    check_params_file(tmp_path / 'params.yaml')
+    true_state = node_parameters(flags('--estimator', 'true'), tmp_path / 'bag')
+    assert 'levant_differentiator' not in true_state
+    assert true_state['plant']['pendulum_rate_sensor'] is True
+
+
+def test_replay_takes_the_description_then_the_params_file_then_p(tmp_path):
+    """An experiment's params.yaml replays its run; -p changes it; unused names are refused."""
+    from iwip_rise_ros.tools.experiment import node_parameters, write_params
+    from iwip_rise_ros.tools.replay import add_arguments, resolve_parameters
+    recorded = flags('--preset', 'rise-tuned', '--levant-preset', 'low-noise',
+                     '-p', 'rise_controller.ks:=140.0', scenario='exp1')
+    write_params(tmp_path / 'params.yaml', node_parameters(recorded, tmp_path / 'bag'))
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+
+    def resolve(*argv):
+        return resolve_parameters(parser.parse_args(['bag', '--out', 'x', *argv]))
+
+    kind, diff, ctrl = resolve('--params-file', str(tmp_path / 'params.yaml'))
+    values = recorded.values()
+    assert kind == 'rise' and diff == {'method': 'levant', **values['levant_differentiator']}
+    assert ctrl == {**values['rise_controller'], 'rate': 1000.0} and ctrl['ks'] == 140.0
+    _, diff, ctrl = resolve('--params-file', str(tmp_path / 'params.yaml'), '--estimator',
+                            'levant-euler', '-p', 'lipschitz:=50.0',
+                            '-p', 'rise_controller.rate:=500')
+    assert (diff['method'], diff['lipschitz'], ctrl['rate']) == ('levant-euler', 50.0, 500)
+    with pytest.raises(ValueError, match='not used by this command'):
+        resolve('-p', 'rise_controller.failover:=true')
+    with pytest.raises(ValueError, match='no node plant in this run'):
+        resolve('-p', 'plant.theta0:=0.1')
