@@ -63,7 +63,7 @@ def test_a_node_that_fails_to_start_exits_nonzero(tmp_path):
 @pytest.mark.parametrize('args,names', [
     (['--scenario', 'nonsense'], "unknown scenario 'nonsense'"),
     (['-p', 'plant-theta0=1'], "'plant-theta0=1' is not [NODE.]NAME:=VALUE"),
-    (['-p', 'smc_controller.beta:=1.0'], 'no node smc_controller in this run'),
+    (['-p', 'smc_controller.switching_gain:=1.0'], 'no node smc_controller in this run'),
     (['--preset', 'nonsense'], "unknown preset 'nonsense'"),
     (['--duration', '0'], '--duration must be finite and > 0')])
 def test_bad_arguments_exit_two_with_one_line_naming_them(tmp_path, args, names):

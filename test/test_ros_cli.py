@@ -533,7 +533,9 @@ def test_replay_and_bag_info_refuse_bad_input(children, recorded, tmp_path):
         ((no_js,), ('no joint_states messages',)),
         ((recorded / 'bag', '--pendulum-joint', 'base_joint'), ("no joint 'base_joint'",)),
         ((nan_bag,), ('sample 3', 'non-finite pendulum position')),
-        ((recorded / 'bag', '-p', 'gain:=1'), ("unknown parameter 'gain'",)),
+        ((recorded / 'bag', '-p', 'gain:=1'), ("has 'gain'", 'give the node')),
+        ((recorded / 'bag', '-p', 'rise_controller.failover:=true'),
+         ('not used by this command',)),
     ]
     for k, (args, words) in enumerate(cases):
         out = tmp_path / f'out{k}'
