@@ -83,6 +83,23 @@ def test_bad_names_in_the_python_api_raise_naming_the_allowed_values(kwargs, err
     assert error in str(caught.value)
 
 
+def test_python_callers_override_any_scenario_field_the_plant_parameters_hold():
+    """tools/reproduce.py sets the added mass and the disturbance of a scenario."""
+    from dataclasses import replace
+    from iwip_rise_ros.core.disturbances import Sum
+    from iwip_rise_ros.core.scenarios import scenario
+    saw, sine = scenario('sim2').disturbance.parts
+    run = describe_run(scenario_name='sim2', disturbance=Sum((replace(saw, period=0.5), sine)),
+                       added_mass=replace(scenario('exp2').added_mass, mass=0.25))
+    plant = run.values()['plant']
+    assert (plant['sawtooth_period'], plant['sine_offset'], plant['added_mass']) == \
+        (0.5, sine.offset, 0.25)
+    with pytest.raises(ValueError, match='at most one Sawtooth'):
+        describe_run(disturbance=Sum((saw, saw)))
+    with pytest.raises(ValueError, match='at most one Sawtooth'):
+        describe_run(disturbance=lambda t: 0.0)
+
+
 @pytest.mark.parametrize('text,want', [
     ('plant.theta0:=0.1', ('plant', 'theta0', 0.1)),
     ('ks:=12', ('', 'ks', 12)),

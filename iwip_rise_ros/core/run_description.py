@@ -12,12 +12,13 @@ into its params file. ``-p [NODE.]NAME:=VALUE`` overrides have one grammar in ev
 command (:func:`parse_override`); NODE may be left out when one node of the run has NAME.
 No ROS.
 """
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 import re
 
 from .checks import positive, require
 from .controllers import gains_from_dict
 from .differentiators import ESTIMATORS, make_estimator
+from .disturbances import BiasedSine, NoDisturbance, Sawtooth, Sum
 from .model import LumpedParams, NOMINAL
 from .plant import plant_from_parameters
 from .presets import controller_preset, KINDS, levant_preset
@@ -31,7 +32,9 @@ ESTIMATOR_CHOICES = ESTIMATORS + ('true',)
 MODEL = ('I0', 'm0', 'i2', 'g')
 SCENARIO_FIELDS = ('theta0', 'uncertainty', 'uncertainty_I0', 'uncertainty_m0',
                    'actuation_delay', 'noise_std', 'encoder_cpr', 'duration')
-"""Scenario fields a run may override (``iwip sim --theta0``, ...)."""
+"""Scenario fields the command line overrides (``iwip sim --theta0``, ...)."""
+SCENARIO_SETTINGS = tuple(f.name for f in fields(Scenario) if f.name != 'doc')
+"""Scenario fields a run may override in Python (the disturbance and added mass too)."""
 
 PLANT_DEFAULTS = {name: PLANT[name].default for name in (
     'i1', 'i2', 'l', 'L', 'm', 'M', 'g', 'theta0', 'theta1_dot0', 'uncertainty',
@@ -188,6 +191,15 @@ def _resolve_override(text: str, nodes: tuple) -> tuple:
     return node, name, value
 
 
+def _check_disturbance(disturbance):
+    """Refuse a disturbance the plant's parameters cannot hold (one of each kind at most)."""
+    parts = disturbance.parts if isinstance(disturbance, Sum) else (disturbance,)
+    kinds = [type(part) for part in parts if not isinstance(part, NoDisturbance)]
+    if any(k not in (Sawtooth, BiasedSine) for k in kinds) or len(set(kinds)) < len(kinds):
+        raise ValueError(f'disturbance {disturbance!r}: a run holds at most one Sawtooth and '
+                         'one BiasedSine (the plant node parameters)')
+
+
 def describe_run(controller=None, preset=None, estimator='levant', levant='standard',
                  scenario_name='nominal', seed=0, period=None, overrides=(),
                  **scenario_overrides) -> RunDescription:
@@ -196,7 +208,7 @@ def describe_run(controller=None, preset=None, estimator='levant', levant='stand
 
     ``controller`` (a kind of ``presets.KINDS``) and ``preset`` (default: the kind's);
     ``estimator`` (``ESTIMATOR_CHOICES``); ``levant`` (a Levant preset); ``scenario_name``
-    with ``scenario_overrides`` (``SCENARIO_FIELDS``; None keeps the scenario's); ``seed``
+    with ``scenario_overrides`` (``SCENARIO_SETTINGS``; None keeps the scenario's); ``seed``
     of the sensor noise; ``period`` [s] (default: the preset's); ``overrides``:
     ``[NODE.]NAME:=VALUE`` texts (``-p``). ``-p plant.duration`` and ``plant.rate`` set the
     run's duration and period.
@@ -205,11 +217,12 @@ def describe_run(controller=None, preset=None, estimator='levant', levant='stand
     if estimator not in ESTIMATOR_CHOICES:
         raise ValueError(f'estimator {estimator!r} is not one of {", ".join(ESTIMATOR_CHOICES)}')
     levant_preset(levant)
-    unknown = sorted(set(scenario_overrides) - set(SCENARIO_FIELDS))
+    unknown = sorted(set(scenario_overrides) - set(SCENARIO_SETTINGS))
     if unknown:
         raise ValueError(f'unknown scenario setting {", ".join(unknown)}; choose from '
-                         f'{", ".join(SCENARIO_FIELDS)}')
+                         f'{", ".join(SCENARIO_SETTINGS)}')
     scene = scenario(scenario_name).with_overrides(**scenario_overrides)
+    _check_disturbance(scene.disturbance)
     resolved = []
     for text in overrides:
         node, name, value = _resolve_override(text, loop_nodes(kind, estimator))
