@@ -13,6 +13,8 @@ from . import progress
 from .config_files import gain_parameters
 from .summary import json_ready
 from ..core.differentiators import ESTIMATORS
+from ..core.presets import KINDS, LEVANT_PRESETS
+from ..core.run_description import ESTIMATOR_CHOICES
 from ..core.tuning import (DEFAULT_PLANT_DISTRIBUTION, make_problem, make_robust_problem,
                            METRICS, parse_bounds, parse_changes, parse_runs, split_list,
                            TUNABLE, tune, tune_robust, TuningResult)
@@ -23,8 +25,8 @@ def add_arguments(parser):
     """Declare the flags of ``iwip tune``."""
     parser.add_argument('--controller', choices=sorted(TUNABLE),
                         help="default: the preset's kind, else rise")
-    parser.add_argument('--preset', help='start preset (default: table2-theta0 for rise, '
-                                         'smc-paper-like for smc)')
+    parser.add_argument('--preset', help='start preset (default: ' + ', '.join(
+        f'{k.default_preset} for {n}' for n, k in KINDS.items()) + ')')
     parser.add_argument('--scenarios', default='sim1-20',
                         help='comma-separated scenario[:estimator] runs whose scores are '
                              'summed (estimator default: --estimator)')
@@ -38,10 +40,11 @@ def add_arguments(parser):
                         help=f'one of {", ".join(METRICS)} (default tracking-iae)')
     parser.add_argument('--budget', type=int, default=60, help='simulations in the search')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simplex rotations')
-    parser.add_argument('--estimator',
+    parser.add_argument('--estimator', choices=ESTIMATOR_CHOICES,
                         help='"true" (default; levant with --robust) or one of '
                              + ', '.join(ESTIMATORS))
-    parser.add_argument('--levant-preset', default='standard', help='Levant L/lambda preset')
+    parser.add_argument('--levant-preset', default='standard', choices=sorted(LEVANT_PRESETS),
+                        help='Levant L/lambda preset (default standard)')
     parser.add_argument('--tv-weight', type=float, default=0.0,
                         help='objective += weight * torque total variation (default 0)')
     parser.add_argument('--search-duration', type=float,
