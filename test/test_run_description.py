@@ -191,7 +191,7 @@ def test_the_experiment_writes_the_description_as_parameters_every_node_accepts(
     write_params(tmp_path / 'params.yaml', params)
     check_params_file(tmp_path / 'params.yaml')
     true_state = node_parameters(flags('--estimator', 'true'), tmp_path / 'bag')
-    assert 'levant_differentiator' not in true_state
+    assert true_state['levant_differentiator']['method'] == 'levant'   # --composed runs it
     assert true_state['plant']['pendulum_rate_sensor'] is True
 
 

@@ -7,6 +7,7 @@ ROS_DOMAIN_ID, in lockstep, for the scenario's duration; then stops them cleanly
 bag and writes ``DIR/bag/``, ``DIR/metrics.json`` (the keys of ``iwip sim --json``),
 ``DIR/params.yaml`` and ``DIR/figures/*.png``.
 """
+from dataclasses import replace
 import datetime
 import json
 import os
@@ -66,9 +67,10 @@ def node_parameters(run, bag_path) -> dict:
         **values[PLANT_NODE], 'mode': 'lockstep', 'exit_when_done': True,
         'ground_truth_subscribers': 1, 'pendulum_rate_sensor': run.estimator == 'true',
         'max_torque': bounds['max_torque']}}
-    if run.estimator != 'true':
-        params[LEVANT_NODE] = {'use_sim_time': True, 'method': run.estimator, **bounds,
-                               'rate': rate, **values[LEVANT_NODE]}
+    # With "true" the differentiator runs only in --composed, unread: the Levant defaults.
+    levant = run if run.estimator != 'true' else replace(run, estimator='levant')
+    params[LEVANT_NODE] = {'use_sim_time': True, 'method': levant.estimator, **bounds,
+                           'rate': rate, **levant.values(overrides=False)[LEVANT_NODE]}
     params[run.controller_node] = {'use_sim_time': True, 'rate': rate,
                                    **values[run.controller_node], **bounds}
     params['bag_recorder'] = {'use_sim_time': True, 'bag_path': str(bag_path),
