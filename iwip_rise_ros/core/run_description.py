@@ -109,11 +109,6 @@ class RunDescription:
         """Return the ControllerPreset of ``preset``."""
         return controller_preset(self.preset)
 
-    @property
-    def nodes(self) -> tuple:
-        """Return the nodes of the loop (:func:`loop_nodes`)."""
-        return loop_nodes(self.kind, self.estimator)
-
     def values(self, overrides: bool = True) -> dict:
         """
         Return {node: {name: value}}: what the offline loop reads, checked by the tables.
