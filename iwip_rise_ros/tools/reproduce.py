@@ -24,7 +24,7 @@ from ..core.disturbances import Sum
 from ..core.metrics import improvement
 from ..core.presets import CONTROLLER_PRESETS
 from ..core.scenarios import scenario
-from ..core.simulation import simulate, simulate_run
+from ..core.simulation import simulate, simulate_with_result
 from ..recording.provenance import describe, provenance
 
 # Table 3, 4, 6, 7 of the paper, as printed.
@@ -99,8 +99,9 @@ def run_case(case: Case, out: Path, duration, offline: bool) -> dict:
     the keys the report reads (metrics, preset, scenario, provenance).
     """
     if offline:
-        result, summary = simulate_run(preset=case.preset, estimator=case.estimator,
-                                       scenario_name=case.scenario, duration=duration)
+        result, summary = simulate_with_result(
+            preset=case.preset, estimator=case.estimator, scenario_name=case.scenario,
+            duration=duration)
         out.mkdir(parents=True)
         np.savez(out / OFFLINE_ROWS, **result.columns)
         summary.update(preset=case.preset, scenario=case.scenario, provenance=provenance())
