@@ -18,7 +18,7 @@ import sys
 import time
 
 from iwip_rise_ros.core import batch
-from iwip_rise_ros.tools.sweep import execute
+from iwip_rise_ros.tools.workflows.sweep import execute
 import numpy as np
 
 NODE_COST = r"""

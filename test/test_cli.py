@@ -144,7 +144,7 @@ def test_tune_json_is_valid_json_when_runs_fall(capsys):
 
 def test_reproduce_replaces_nothing_without_force(tmp_path):
     """An earlier run directory stays; the refusal comes before any run starts."""
-    from iwip_rise_ros.tools.reproduce import cases
+    from iwip_rise_ros.tools.workflows.reproduce import cases
     earlier = tmp_path / 'runs' / cases(quick=True)[0].name
     earlier.mkdir(parents=True)
     (earlier / 'keep').write_text('earlier result')

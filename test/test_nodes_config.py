@@ -1,11 +1,11 @@
 """config/*.yaml hold the nodes' declared defaults and the presets, in ros__parameters form."""
 from pathlib import Path
 
-from iwip_rise_ros.tools.config_files import expected_config_files
+from iwip_rise_ros.tools.helpers.config_files import expected_config_files
 import yaml
 
 REPO = Path(__file__).resolve().parent.parent
-REGENERATE = 'regenerate: python -m iwip_rise_ros.tools.config_files'
+REGENERATE = 'regenerate: python -m iwip_rise_ros.tools.helpers.config_files'
 
 
 def test_config_files_match_declared_defaults_and_presets():

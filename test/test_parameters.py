@@ -21,7 +21,7 @@ from iwip_rise_ros.nodes.bag_recorder import BagRecorder
 from iwip_rise_ros.nodes.controller import ControllerNode
 from iwip_rise_ros.nodes.differentiator import DifferentiatorNode
 from iwip_rise_ros.nodes.plant import PlantNode
-from iwip_rise_ros.tools.config_files import PARAMETERS_DOC, parameters_doc
+from iwip_rise_ros.tools.helpers.config_files import PARAMETERS_DOC, parameters_doc
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
@@ -84,7 +84,7 @@ def test_plant_from_parameters_builds_the_node_defaults():
 
 def test_parameters_doc_is_fresh():
     assert PARAMETERS_DOC.read_text() == parameters_doc(), \
-        'docs/parameters.md is stale: python -m iwip_rise_ros.tools.config_files'
+        'docs/parameters.md is stale: python -m iwip_rise_ros.tools.helpers.config_files'
 
 
 @pytest.mark.parametrize('node', sorted(NODES))

@@ -9,7 +9,7 @@ from iwip_rise_ros.core.simulation import simulate_run
 from iwip_rise_ros.recording import bag_format, bag_read, bag_write
 from iwip_rise_ros.recording.figures import write_figures
 from iwip_rise_ros.tools import cli
-from iwip_rise_ros.tools.report import flat
+from iwip_rise_ros.tools.workflows.report import flat
 import pytest
 
 

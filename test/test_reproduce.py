@@ -12,7 +12,7 @@ import sys
 
 from iwip_rise_ros.recording.provenance import describe, provenance
 from iwip_rise_ros.tools import cli
-from iwip_rise_ros.tools.reproduce import cases, finding, PATHS
+from iwip_rise_ros.tools.workflows.reproduce import cases, finding, PATHS
 import pytest
 
 

@@ -1,5 +1,5 @@
 """The rule of ``RosSession.settle``: when the discovered graph counts as settled."""
-from iwip_rise_ros.tools.ros_session import Settling
+from iwip_rise_ros.tools.helpers.ros_session import Settling
 import pytest
 
 EMPTY = ((), (), ())

@@ -84,7 +84,7 @@ def test_bad_names_in_the_python_api_raise_naming_the_allowed_values(kwargs, err
 
 
 def test_python_callers_override_any_scenario_field_the_plant_parameters_hold():
-    """tools/reproduce.py sets the added mass and the disturbance of a scenario."""
+    """tools/workflows/reproduce.py sets the added mass and the disturbance of a scenario."""
     from dataclasses import replace
     from iwip_rise_ros.core.disturbances import Sum
     from iwip_rise_ros.core.scenarios import scenario
@@ -177,7 +177,8 @@ def test_replay_flags_have_no_plant_and_no_default_estimator():
 def test_the_experiment_writes_the_description_as_parameters_every_node_accepts(tmp_path):
     """params.yaml: the run's values and the ROS settings, checked by each node's table."""
     from iwip_rise_ros.contract.parameters import NODE_TABLES
-    from iwip_rise_ros.tools.experiment import check_params_file, node_parameters, write_params
+    from iwip_rise_ros.tools.workflows.experiment import (check_params_file, node_parameters,
+                                                          write_params)
     run = flags('--preset', 'smc-well-tuned', '--period', '2e-3', '-p', 'switching_gain:=3',
                 '-p', 'bag_recorder.topics:=[joint_states]', scenario='exp2')
     params = node_parameters(run, tmp_path / 'bag')
@@ -197,8 +198,8 @@ def test_the_experiment_writes_the_description_as_parameters_every_node_accepts(
 
 def test_replay_takes_the_description_then_the_params_file_then_p(tmp_path):
     """An experiment's params.yaml replays its run; -p changes it; unused names are refused."""
-    from iwip_rise_ros.tools.experiment import node_parameters, write_params
-    from iwip_rise_ros.tools.replay import add_arguments, resolve_parameters
+    from iwip_rise_ros.tools.workflows.experiment import node_parameters, write_params
+    from iwip_rise_ros.tools.workflows.replay import add_arguments, resolve_parameters
     recorded = flags('--preset', 'rise-tuned', '--levant-preset', 'low-noise',
                      '-p', 'rise_controller.ks:=140.0', scenario='exp1')
     write_params(tmp_path / 'params.yaml', node_parameters(recorded, tmp_path / 'bag'))

@@ -12,8 +12,8 @@ import time
 from iwip_rise_ros.core import sweep as core_sweep
 from iwip_rise_ros.core.batch import base_config, COLUMNS, UNITS
 from iwip_rise_ros.core.simulation import simulate
-from iwip_rise_ros.tools import sweep
 from iwip_rise_ros.tools.cli import describe_from_args, main
+from iwip_rise_ros.tools.workflows import sweep
 import numpy as np
 import pyarrow.parquet as pq
 import pytest

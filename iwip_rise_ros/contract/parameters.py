@@ -5,7 +5,7 @@ One :class:`Table` per node (``NODE_TABLES``). From these rows come the rclpy de
 and the validation of the nodes (``nodes.parameters``), the defaults and checks of the
 core's dataclasses (``RiseGains``, ``SmcGains``, ``IwipParams``, the Levant defaults,
 ``Plant``), the ``config/*.yaml`` files, ``docs/parameters.md`` and what
-``ros2 param describe`` shows (``python -m iwip_rise_ros.tools.config_files`` writes the
+``ros2 param describe`` shows (``python -m iwip_rise_ros.tools.helpers.config_files`` writes the
 files; a test fails when they are stale), and the typed, frozen view of a node's values
 (``Table.view``: ``RISE_CONTROLLER.view(values).ks``). No ROS import.
 

@@ -18,20 +18,20 @@ import signal
 import sys
 
 COMMANDS = {
-    'sim': ('iwip_rise_ros.tools.sim', 'closed loop in one process, no ROS'),
-    'experiment': ('iwip_rise_ros.tools.experiment', 'closed loop over the ROS nodes, recorded'),
-    'report': ('iwip_rise_ros.tools.report', 'metrics, tables and figures from bags'),
-    'recover': ('iwip_rise_ros.tools.recover', 'rebuild a readable bag from a killed recording'),
-    'reproduce': ('iwip_rise_ros.tools.reproduce', "reproduce the paper's tables and figures"),
-    'tune': ('iwip_rise_ros.tools.tune', 'automatic gain tuning on the offline simulator'),
-    'sweep': ('iwip_rise_ros.tools.sweep', 'many closed loops over grids or Monte Carlo'),
-    'robustness': ('iwip_rise_ros.tools.robustness', 'robustness maps: docs/robustness.md'),
-    'param': ('iwip_rise_ros.tools.param', 'list/get/set/describe/dump/load node parameters'),
-    'node': ('iwip_rise_ros.tools.graph:node', 'list the nodes of the ROS graph'),
-    'topic': ('iwip_rise_ros.tools.graph:topic', 'list/echo/hz/info of topics'),
-    'bag': ('iwip_rise_ros.tools.bag', 'info and play of rosbag2 bags'),
-    'replay': ('iwip_rise_ros.tools.replay', 'offline re-run of differentiator + controller'),
-    'switch': ('iwip_rise_ros.tools.switch', 'move the active role to another controller'),
+    'sim': ('.workflows.sim', 'closed loop in one process, no ROS'),
+    'experiment': ('.workflows.experiment', 'closed loop over the ROS nodes, recorded'),
+    'report': ('.workflows.report', 'metrics, tables and figures from bags'),
+    'recover': ('.ros2_verbs.recover', 'rebuild a readable bag from a killed recording'),
+    'reproduce': ('.workflows.reproduce', "reproduce the paper's tables and figures"),
+    'tune': ('.workflows.tune', 'automatic gain tuning on the offline simulator'),
+    'sweep': ('.workflows.sweep', 'many closed loops over grids or Monte Carlo'),
+    'robustness': ('.workflows.robustness', 'robustness maps: docs/robustness.md'),
+    'param': ('.ros2_verbs.param', 'list/get/set/describe/dump/load node parameters'),
+    'node': ('.ros2_verbs.graph:node', 'list the nodes of the ROS graph'),
+    'topic': ('.ros2_verbs.graph:topic', 'list/echo/hz/info of topics'),
+    'bag': ('.ros2_verbs.bag', 'info and play of rosbag2 bags'),
+    'replay': ('.workflows.replay', 'offline re-run of differentiator + controller'),
+    'switch': ('.ros2_verbs.switch', 'move the active role to another controller'),
 }
 
 
@@ -109,7 +109,7 @@ def _usage() -> str:
 def load_command(name: str) -> tuple:
     """Return the argument parser and the run function of command ``name``."""
     module_name, _, part = COMMANDS[name][0].partition(':')
-    module = importlib.import_module(module_name)
+    module = importlib.import_module(module_name, __package__)
     suffix = f'_{part}' if part else ''
     parser = argparse.ArgumentParser(prog=f'iwip {name}', description=COMMANDS[name][1])
     getattr(module, f'add{suffix}_arguments')(parser)

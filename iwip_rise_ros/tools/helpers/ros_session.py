@@ -26,7 +26,7 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from .cli import UsageError
+from ..cli import UsageError
 
 RESEND = 1.0        # s (wall) without an answer before a request is sent again
 SETTLE = 1.0        # s (wall) the graph must stay unchanged to count as discovered

@@ -9,16 +9,16 @@ import dataclasses
 import json
 import sys
 
-from . import progress
-from .config_files import gain_parameters
-from .summary import json_ready
-from ..core.differentiators import ESTIMATORS
-from ..core.presets import KINDS, LEVANT_PRESETS
-from ..core.run_description import ESTIMATOR_CHOICES
-from ..core.tuning import (DEFAULT_PLANT_DISTRIBUTION, make_problem, make_robust_problem,
-                           METRICS, parse_bounds, parse_changes, parse_runs, split_list,
-                           TUNABLE, tune, tune_robust, TuningResult)
-from ..recording.provenance import describe, provenance
+from ..helpers import progress
+from ..helpers.config_files import gain_parameters
+from ..helpers.summary import json_ready
+from ...core.differentiators import ESTIMATORS
+from ...core.presets import KINDS, LEVANT_PRESETS
+from ...core.run_description import ESTIMATOR_CHOICES
+from ...core.tuning import (DEFAULT_PLANT_DISTRIBUTION, make_problem, make_robust_problem,
+                            METRICS, parse_bounds, parse_changes, parse_runs, split_list,
+                            TUNABLE, tune, tune_robust, TuningResult)
+from ...recording.provenance import describe, provenance
 
 
 def add_arguments(parser):

@@ -1,5 +1,5 @@
 """``iwip recover``: rebuild a readable bag from a killed recording."""
-from ..recording.bag_recover import recover
+from ...recording.bag_recover import recover
 
 
 def add_arguments(parser) -> None:

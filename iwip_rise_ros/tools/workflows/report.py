@@ -16,12 +16,12 @@ import json
 import math
 from pathlib import Path
 
-from .summary import json_ready
-from ..core.metrics import improvement
-from ..recording.bag_read import read_bag
-from ..recording.provenance import provenance
-from ..recording.recorded_metrics import bag_metrics
-from ..recording.switches import answers
+from ..helpers.summary import json_ready
+from ...core.metrics import improvement
+from ...recording.bag_read import read_bag
+from ...recording.provenance import provenance
+from ...recording.recorded_metrics import bag_metrics
+from ...recording.switches import answers
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
 INDICES = (('rmse', 'RMSE'), ('ise', 'ISE'), ('iae', 'IAE'))
@@ -213,7 +213,7 @@ def run(args) -> int:
             write_csv(report, args.csv)
         written = []
         if args.figures:
-            from ..recording.figures import write_figures
+            from ...recording.figures import write_figures
             written = write_figures(report['data'], args.figures,
                                     [r['label'] for r in report['runs']], zoom)
     except OSError as exc:

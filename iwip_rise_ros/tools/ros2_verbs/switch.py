@@ -13,9 +13,9 @@ from lifecycle_msgs.msg import Transition
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
-from .cli import UsageError
-from .ros_session import NotFound, RosSession
-from ..contract.topics import CONTROLLER_NODES
+from ..cli import UsageError
+from ..helpers.ros_session import NotFound, RosSession
+from ...contract.topics import CONTROLLER_NODES
 
 KIND_NODES = {node.split('_')[0]: node for node in CONTROLLER_NODES}
 POLL = 0.02     # s (wall) between the checks that the others are inactive

@@ -11,8 +11,8 @@ read-only parameters with a warning. Exit codes: 0 success, 1 a value the node r
 """
 import sys
 
-from .cli import UsageError
-from .ros_session import NotFound, RosSession
+from ..cli import UsageError
+from ..helpers.ros_session import NotFound, RosSession
 
 VERBS = ('list', 'get', 'set', 'describe', 'dump', 'load')
 _TYPE_NAMES = {1: 'boolean', 2: 'integer', 3: 'double', 4: 'string', 5: 'byte array',

@@ -5,7 +5,7 @@ Each params file is one ``<node>: ros__parameters:`` section, loadable with ``--
 --params-file``: the node defaults of contract.parameters, and the controller, Levant and
 scenario presets of the core. ``docs/parameters.md`` lists every parameter of every node
 (type, default, range, read-only, description). Regenerate them after changing a table,
-presets.py or scenarios.py with ``python -m iwip_rise_ros.tools.config_files``; a test
+presets.py or scenarios.py with ``python -m iwip_rise_ros.tools.helpers.config_files``; a test
 checks they are current.
 """
 from dataclasses import asdict
@@ -14,9 +14,9 @@ import textwrap
 
 import yaml
 
-from ..contract.parameters import NODE_TABLES, plausibility_for
-from ..core.presets import CONTROLLER_PRESETS, KINDS, LEVANT_PRESETS
-from ..core.scenarios import scenario_parameters, SCENARIOS
+from ...contract.parameters import NODE_TABLES, plausibility_for
+from ...core.presets import CONTROLLER_PRESETS, KINDS, LEVANT_PRESETS
+from ...core.scenarios import scenario_parameters, SCENARIOS
 
 REPO = Path(__file__).resolve().parent.parent.parent
 CONFIG_DIR = REPO / 'config'
@@ -90,8 +90,8 @@ def _cell(value) -> str:
 def parameters_doc() -> str:
     """Return docs/parameters.md: one table per node, from contract.parameters."""
     lines = ['# Node parameters', '',
-             'Generated from `iwip_rise_ros/contract/parameters.py` by '
-             '`python -m iwip_rise_ros.tools.config_files`; do not edit. Every parameter is '
+             'Generated from `iwip_rise_ros/contract/parameters.py` by `python -m '
+             'iwip_rise_ros.tools.helpers.config_files`; do not edit. Every parameter is '
              'declared with this description and range (`ros2 param describe`); a value '
              'outside the range is refused with the reason. Read-only parameters are set at '
              'start-up only (`-p`, `--params-file`).', '']

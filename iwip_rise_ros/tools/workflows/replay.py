@@ -16,14 +16,14 @@ from pathlib import Path
 import shutil
 import tempfile
 
-from .cli import add_run_arguments, describe_from_args, UsageError
-from ..contract.parameters import NODE_TABLES
-from ..contract.topics import JOINTS
-from ..core.presets import KINDS
-from ..core.run_description import build_controller, build_estimator, LEVANT_NODE
-from ..recording.bag_format import STORAGES
-from ..recording.replay import compare, load_measurements, replay, REPRODUCTION_TOLERANCE
-from ..recording.replay import write_replay_bag
+from ..cli import add_run_arguments, describe_from_args, UsageError
+from ...contract.parameters import NODE_TABLES
+from ...contract.topics import JOINTS
+from ...core.presets import KINDS
+from ...core.run_description import build_controller, build_estimator, LEVANT_NODE
+from ...recording.bag_format import STORAGES
+from ...recording.replay import compare, load_measurements, replay, REPRODUCTION_TOLERANCE
+from ...recording.replay import write_replay_bag
 
 # Parameters every node has besides its table; with the table's rows that do not change the
 # algorithm offline (stamps, plausibility, scheduling, lifecycle), they are skipped.

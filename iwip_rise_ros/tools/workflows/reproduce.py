@@ -18,14 +18,14 @@ import time
 
 import numpy as np
 
-from . import progress
-from .summary import json_ready
-from ..core.disturbances import Sum
-from ..core.metrics import improvement
-from ..core.presets import CONTROLLER_PRESETS
-from ..core.scenarios import scenario
-from ..core.simulation import simulate, simulate_with_result
-from ..recording.provenance import describe, provenance
+from ..helpers import progress
+from ..helpers.summary import json_ready
+from ...core.disturbances import Sum
+from ...core.metrics import improvement
+from ...core.presets import CONTROLLER_PRESETS
+from ...core.scenarios import scenario
+from ...core.simulation import simulate, simulate_with_result
+from ...recording.provenance import describe, provenance
 
 # Table 3, 4, 6, 7 of the paper, as printed.
 PAPER = {
@@ -283,8 +283,8 @@ ZOOM = {'table3': None, 'table4': (9.0, 14.0), 'table6': (6.0, 7.0), 'table7': (
 
 def recorded_run(run_dir: Path):
     """Return the run in ``run_dir``: its bag, or offline its rows as a bag; None if none."""
-    from ..recording.bag_read import read_bag
-    from ..recording.bag_write import run_data
+    from ...recording.bag_read import read_bag
+    from ...recording.bag_write import run_data
     if (run_dir / 'bag').is_dir():
         return read_bag(run_dir / 'bag')
     if (run_dir / OFFLINE_ROWS).is_file():
@@ -295,7 +295,7 @@ def recorded_run(run_dir: Path):
 
 def figures_of(table, selected, results, runs_dir: Path, fig_dir: Path, reading) -> str:
     """Overlay the SMC runs and the first reading's RISE runs of ``table``; markdown links."""
-    from ..recording.figures import write_figures
+    from ...recording.figures import write_figures
     chosen = [c for c in selected if c.table == table and (c.role == 'smc' or
                                                            c.preset == reading)]
     runs = [(c, recorded_run(runs_dir / c.name)) for c in chosen

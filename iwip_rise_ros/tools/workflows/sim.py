@@ -3,10 +3,10 @@ import csv
 import json
 import sys
 
-from .cli import add_run_arguments, describe_from_args
-from .summary import format_table, json_ready
-from ..core.simulation import CSV_COLUMNS, run_summary, simulate_run
-from ..recording.provenance import provenance
+from ..cli import add_run_arguments, describe_from_args
+from ..helpers.summary import format_table, json_ready
+from ...core.simulation import CSV_COLUMNS, run_summary, simulate_run
+from ...recording.provenance import provenance
 
 
 def add_arguments(parser):

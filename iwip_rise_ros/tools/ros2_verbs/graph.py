@@ -21,8 +21,8 @@ import signal
 import sys
 import time
 
-from .cli import UsageError
-from .ros_session import fully_qualified, RosSession, SETTLE
+from ..cli import UsageError
+from ..helpers.ros_session import fully_qualified, RosSession, SETTLE
 
 TOPIC_VERBS = ('list', 'echo', 'hz', 'info')
 

@@ -19,9 +19,9 @@ has acknowledged every message (at most ``--timeout`` s, else exit 1).
 """
 import time
 
-from .cli import UsageError
-from ..contract.topics import CLOCK, DATA_DEPTH
-from ..recording.bag_summary import messages, qos_text, summarize
+from ..cli import UsageError
+from ...contract.topics import CLOCK, DATA_DEPTH
+from ...recording.bag_summary import messages, qos_text, summarize
 
 
 def add_arguments(parser):
@@ -121,7 +121,7 @@ def play(bag, rate: float, clock: bool, topics, loop: bool, start_offset_ns: int
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
     from .graph import message_class
-    from .ros_session import RosSession
+    from ..helpers.ros_session import RosSession
     with RosSession() as session:
         publishers = {}
         clock_pub = session.node.create_publisher(

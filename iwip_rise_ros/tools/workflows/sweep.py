@@ -16,11 +16,11 @@ import uuid
 
 import numpy as np
 
-from .cli import add_run_arguments, describe_from_args
-from .summary import json_ready
-from ..core import sweep as core_sweep
-from ..core.batch import base_config, COLUMNS, UNITS
-from ..recording.provenance import provenance
+from ..cli import add_run_arguments, describe_from_args
+from ..helpers.summary import json_ready
+from ...core import sweep as core_sweep
+from ...core.batch import base_config, COLUMNS, UNITS
+from ...recording.provenance import provenance
 
 FIGURE_COLUMNS = ('tracking_iae', 'theta1_iae', 'settling_time', 'peak_torque', 'torque_tv')
 
@@ -147,7 +147,7 @@ def write_table(path: Path, columns: dict, fmt: str) -> Path:
 
 def write_figures(path: Path, columns: dict, grids: list, samples: int) -> list:
     """Heatmaps of 2-D grids, curves of 1-D grids, histograms and ECDFs of Monte Carlo runs."""
-    from ..recording import sweep_figures as figs
+    from ...recording import sweep_figures as figs
     path.mkdir(parents=True, exist_ok=True)
     out = []
     fell = columns['fell']

@@ -17,19 +17,19 @@ import subprocess
 import sys
 import time
 
-from . import progress
-from .cli import add_run_arguments, describe_from_args
-from .config_files import ros_parameters
-from .summary import format_table, json_ready
-from ..contract.parameters import plausibility_for
-from ..contract.stamps import stamp_ns, to_seconds
-from ..contract.topics import DIAGNOSTICS
-from ..core.run_description import describe_run, LEVANT_NODE, PLANT_NODE
-from ..core.simulation import run_summary
-from ..recording.bag_format import DEFAULT_TOPICS
-from ..recording.bag_read import read_bag
-from ..recording.provenance import provenance
-from ..recording.recorded_metrics import bag_metrics, ground_truth_columns
+from ..cli import add_run_arguments, describe_from_args
+from ..helpers import progress
+from ..helpers.config_files import ros_parameters
+from ..helpers.summary import format_table, json_ready
+from ...contract.parameters import plausibility_for
+from ...contract.stamps import stamp_ns, to_seconds
+from ...contract.topics import DIAGNOSTICS
+from ...core.run_description import describe_run, LEVANT_NODE, PLANT_NODE
+from ...core.simulation import run_summary
+from ...recording.bag_format import DEFAULT_TOPICS
+from ...recording.bag_read import read_bag
+from ...recording.provenance import provenance
+from ...recording.recorded_metrics import bag_metrics, ground_truth_columns
 
 NODE_MODULES = {
     'plant': 'iwip_rise_ros.nodes.plant',
@@ -88,7 +88,7 @@ def check_params_file(path) -> dict:
     bad file is not first found out by the nodes (or ignored).
     """
     import yaml
-    from ..contract.parameters import NODE_TABLES
+    from ...contract.parameters import NODE_TABLES
     try:
         doc = yaml.safe_load(Path(path).read_text())
     except OSError as exc:
@@ -191,7 +191,7 @@ class Monitor:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Bool
-        from .ros_session import RosSession
+        from ..helpers.ros_session import RosSession
         # Ctrl-C stays Python's KeyboardInterrupt: run_experiment's finally stops the nodes.
         self.session = RosSession('experiment_monitor', domain_id=domain_id, signals=False)
         self.node = self.session.node
@@ -318,7 +318,7 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
     summary.update(preset=run.preset, scenario=run.scenario, messages=data.counts,
                    provenance=provenance(), diagnostics=monitor.diagnostics)
     (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
-    from ..recording.figures import write_figures
+    from ...recording.figures import write_figures
     write_figures(data, out / 'figures', labels=[f'{run.preset}, {estimator}'])
     return summary
 

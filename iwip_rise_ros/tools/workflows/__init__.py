@@ -1,0 +1,6 @@
+"""
+The paper's workflows.
+
+``iwip sim``, ``experiment``, ``report``, ``reproduce``, ``tune``, ``sweep``,
+``robustness``, ``replay``.
+"""
