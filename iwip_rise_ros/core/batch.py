@@ -21,9 +21,12 @@ import math
 import os
 import sys
 import tempfile
+import warnings
 
 import numba
+from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
+from numba.typed import List
 import numpy as np
 
 from . import equations
@@ -143,9 +146,13 @@ def base_config(controller=None, preset=None, estimator='levant', levant='standa
     return BatchConfig(kind, estimator, float(scen.duration), period, values)
 
 
-def _node(values: dict, node: str) -> dict:
-    prefix = node + '.'
-    return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+def _nodes(values: dict) -> dict:
+    """Split ``node.name`` values by node, in one pass: node -> {name: value}."""
+    nodes = {}
+    for key, value in values.items():
+        node, _, name = key.partition('.')
+        nodes.setdefault(node, {})[name] = value
+    return nodes
 
 
 def run_period(config: BatchConfig, values: dict) -> float:
@@ -169,14 +176,15 @@ def run_duration(values: dict) -> float:
 
 def build_scalar(config: BatchConfig, values: dict) -> tuple:
     """Build one run as the scalar core objects: (plant, estimator or None, controller, period)."""
-    plant = plant_from_parameters(_node(values, PLANT))
+    nodes = _nodes(values)
+    plant = plant_from_parameters(nodes[PLANT])
     est = None
     if config.estimator != 'true':
-        lev = _node(values, LEVANT)
+        lev = nodes[LEVANT]
         est = make_estimator(config.estimator, lev['lipschitz'],
                              (lev['lambda0'], lev['lambda1'], lev['lambda2']))
         est.reset(lev['initial_estimate'] if lev['use_initial_estimate'] else None)
-    ctrl = _node(values, config.controller_node)
+    ctrl = nodes[config.controller_node]
     model = LumpedParams(**{n: ctrl.pop(f'model_{n}') for n in ('I0', 'm0', 'i2', 'g')})
     controller = CONTROLLERS[config.kind](gains_from_dict(GAINS[config.kind], ctrl), model)
     return plant, est, controller, run_period(config, values)
@@ -315,10 +323,12 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
     for lo in range(0, len(runs), per_chunk):
         hi = min(len(runs), lo + per_chunk)
         noise = _draw_noise(d['rngs'][lo:hi], d['runs'][lo:hi, 11], steps[lo:hi])
-        kernel(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'], steps[lo:hi],
-               d['runs'][lo:hi], d['ints'][lo:hi], d['terms'][lo:hi], d['intervals'],
-               d['gains'][lo:hi], d['levant'][lo:hi], noise,
-               np.array([NOMINAL.I0, NOMINAL.i2]), out[lo:hi])
+        with warnings.catch_warnings():  # numba's pedantic SSA notes on the inlined functions
+            warnings.simplefilter('ignore', NumbaIRAssumptionWarning)
+            kernel(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'],
+                   steps[lo:hi], d['runs'][lo:hi], d['ints'][lo:hi], d['terms'][lo:hi],
+                   d['intervals'], d['gains'][lo:hi], d['levant'][lo:hi], noise,
+                   np.array([NOMINAL.I0, NOMINAL.i2]), out[lo:hi])
     result = {name: out[:, i] for i, name in enumerate(COLUMNS)}
     result['fell'] = result['fell'] != 0.0
     result['samples'] = result['samples'].astype(np.int64)
@@ -351,7 +361,9 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
         ring = np.zeros(ints[r, 0] + 1)
         acc = np.zeros(equations.N_ACC)
         cpr = ints[r, 1]
-        dist = terms[r, :ints[r, 2]]
+        dist = List.empty_list(_ROW)
+        for j in range(ints[r, 2]):
+            dist.append(_row(terms[r, j]))
         g = gains[r]
         c = (levant[r, 0], levant[r, 1], levant[r, 2], levant[r, 3], levant[r, 4],
              levant[r, 5], levant[r, 6], levant[r, 7], levant[r, 8], levant[r, 9])
@@ -461,10 +473,24 @@ JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass
 """The functions of core.equations the kernel calls, compiled from their plain source."""
 
 
+_ROW = numba.types.UniTuple(numba.float64, equations.TERM_WIDTH)
+
+
+@register_jitable(inline='always')
+def _row(values):
+    """Return a disturbance term as a tuple (each row view of a 2-D array costs ~20 ns)."""
+    return (values[0], values[1], values[2], values[3], values[4], values[5])
+
+
 @functools.lru_cache(maxsize=None)
 def _compiled():
-    """Compile (or load from the cache) the kernel: numba njit, parallel over runs."""
+    """
+    Compile (or load from the cache) the kernel: numba njit, parallel over runs.
+
+    The functions are inlined into the kernel (numba IR): called, each would cost about 15 ns
+    of call and reference counting, more than most of them compute.
+    """
     for name in JITABLE:
-        register_jitable(getattr(equations, name))
+        register_jitable(inline='always')(getattr(equations, name))
     numba.config.CACHE_DIR = _cache_dir()
     return numba.njit(parallel=True, cache=True)(_loop)

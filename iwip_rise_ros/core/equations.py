@@ -167,7 +167,12 @@ def sign(x):
 
 
 def positive_cubic_root(a, b, c):
-    """Return the root x >= 0 of x^3 + a x^2 + b x = c, a, b >= 0, c > 0 (Newton, monotone)."""
+    """
+    Return the root x >= 0 of x^3 + a x^2 + b x = c, a, b >= 0, c > 0.
+
+    Newton from an upper bound, monotone. The error after a step is at most step^2 / x
+    (f'' / 2f' <= 1 / x), so a step below 1e-8 x leaves less than an ulp: stop there.
+    """
     x = c ** (1 / 3)
     if b > 0.0:
         x = min(x, c / b)
@@ -177,7 +182,7 @@ def positive_cubic_root(a, b, c):
         f = ((x + a) * x + b) * x - c
         step = f / ((3.0 * x + 2.0 * a) * x + b)
         x -= step
-        if abs(step) <= 1e-15 * max(x, 1e-300):
+        if abs(step) <= 1e-8 * max(x, 1e-300):
             break
     return x
 
@@ -205,7 +210,7 @@ def levant_step(z0, z1, z2, f, h, scheme, c):
     z2' = -lambda0 L sgn(z2 - v1). ``scheme``: EULER (explicit), TAYLOR (explicit plus
     h^2/2 z2 in z0, Livne and Levant 2014) or IMPLICIT (backward Euler of the non-recursive
     form, Mojallizadeh, Brogliato and Acary 2021: sigma = z0(k+1) - f(k+1) solves a cubic
-    in |sigma|^(1/3)).
+    in |sigma|^(1/3), which is used as it is, sigma as its cube).
     """
     if scheme != IMPLICIT:
         v0 = z1 - c[0] * signed_power(z0 - f, 2 / 3)
@@ -215,13 +220,13 @@ def levant_step(z0, z1, z2, f, h, scheme, c):
         return z0n, z1 + h * v1, z2 + h * v2
     p = z0 + h * z1 + c[4] * z2 - f
     if abs(p) <= c[5]:
-        sigma, s = 0.0, p / c[5]
+        cube_root, s = 0.0, p / c[5]
     else:
         s = sign(p)
-        sigma = s * positive_cubic_root(c[6], c[7], abs(p) - c[5]) ** 3.0
+        cube_root = s * positive_cubic_root(c[6], c[7], abs(p) - c[5])
     z2n = z2 - c[8] * s
-    z1n = z1 + h * (z2n - c[9] * signed_power(sigma, 1 / 3))
-    return f + sigma, z1n, z2n
+    z1n = z1 + h * (z2n - c[9] * cube_root)
+    return f + cube_root * cube_root * cube_root, z1n, z2n
 
 
 def first_estimate(sample, initial, has_initial):
