@@ -94,6 +94,10 @@ def main_bench():
           f'{scalar_rate:,.0f} run-steps/s')
 
     start = time.perf_counter()
+    for values in runs:
+        batch.build_scalar(config, values)
+    build = time.perf_counter() - start
+    start = time.perf_counter()
     out = batch.run_batch(config, runs)
     wall = time.perf_counter() - start
     rate = float(out['samples'].sum()) / wall
@@ -101,9 +105,12 @@ def main_bench():
     print(f'batch engine: {args.runs} runs x {steps} steps in {wall:.1f} s = '
           f'{rate:,.0f} run-steps/s = {rate / scalar_rate:.0f} x the scalar engine; '
           f'peak RSS {peak:,.0f} MB; {int(out["fell"].sum())} fell '
-          f'(targets: < 10 s, >= 1000 x, < 1024 MB)')
+          f'(targets: < 10 s, >= 1000 x, < 1024 MB); of which building the runs as scalar '
+          f'objects (build_scalar, one thread): {build:.1f} s')
 
     plain = [{'plant.seed': i} for i in range(args.runs)]
+    # One numba thread a worker process (the workers inherit it; this process keeps its 2).
+    os.environ['NUMBA_NUM_THREADS'] = '1'
     start = time.perf_counter()
     cluster = execute(config, plain, workers=args.workers, progress=False)
     dask_wall = time.perf_counter() - start
@@ -111,7 +118,7 @@ def main_bench():
                for n in batch.COLUMNS)
     print(f'local Dask cluster of {args.workers} workers: {args.runs} runs in {dask_wall:.1f} s '
           f'(with start-up) = {float(cluster["samples"].sum()) / dask_wall:,.0f} run-steps/s; '
-          f'same numbers as in-process: {same}')
+          f'same numbers as in-process: {same}; NUMBA_NUM_THREADS=1 in each worker')
     with open('/proc/loadavg') as f:
         print(f'load average after: {f.read().strip()}')
 

@@ -226,7 +226,7 @@ def describe(built: list) -> dict:
     estimator, levant = _estimator_code([b[1] for b in built], [b[3] for b in built])
     runs = np.zeros((n, len(_P)))
     ints = np.zeros((n, len(_Q)), dtype=np.int64)
-    terms = [p.disturbance_terms for p in plants]
+    terms = [[r for r in p.disturbance_terms if not equations.vanishes(r)] for p in plants]
     width = max(len(t) for t in terms)
     table = np.zeros((n, max(width, 1), equations.TERM_WIDTH))
     for i, (plant, est, ctrl, period) in enumerate(built):

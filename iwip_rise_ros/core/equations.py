@@ -47,6 +47,18 @@ def disturbance(t, terms):
     return d
 
 
+def vanishes(row):
+    """
+    Whether term ``row`` is 0 at every t (zero amplitude, and zero offset for a sine).
+
+    Leaving it out of a sum changes no bit (the sum starts at +0.0 and adds +-0.0 for it);
+    core.batch drops such terms (the plant node describes both kinds, set or not).
+    """
+    if row[0] == SAWTOOTH:
+        return row[1] == 0.0
+    return row[0] == BIASED_SINE and row[1] == 0.0 and row[2] == 0.0
+
+
 def mass_on(t, mass, intervals):
     """Whether a non-zero added mass is on the body at ``t`` (rows (start, end))."""
     if mass > 0.0:
