@@ -299,8 +299,9 @@ def _controller_code(ctrls: list) -> int:
     return codes[kinds.pop()]
 
 
-CHUNK_SAMPLES = 20_000_000
-"""Noise samples pre-drawn at once (8 bytes each): runs are cut into chunks of this size."""
+CHUNK_SAMPLES = 10_000_000
+"""Samples whose noise is pre-drawn at once (two normals, 16 bytes each): runs are cut into
+chunks of this size, drawn into one buffer."""
 
 
 def run_batch(config: BatchConfig, runs: list) -> dict:
@@ -319,10 +320,12 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
                      dtype=np.int64)
     out = np.empty((len(runs), len(COLUMNS)))
     per_chunk = max(1, CHUNK_SAMPLES // int(steps.max()))
+    buffer = np.empty((min(per_chunk, len(runs)), int(steps.max()), 2))
     kernel = _compiled()
     for lo in range(0, len(runs), per_chunk):
         hi = min(len(runs), lo + per_chunk)
-        noise = _draw_noise(d['rngs'][lo:hi], d['runs'][lo:hi, 11], steps[lo:hi])
+        noise = buffer[:hi - lo]
+        _draw_noise(d['rngs'][lo:hi], d['runs'][lo:hi, 11], steps[lo:hi], noise)
         with warnings.catch_warnings():  # numba's pedantic SSA notes on the inlined functions
             warnings.simplefilter('ignore', NumbaIRAssumptionWarning)
             kernel(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'],
@@ -335,17 +338,21 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
     return result
 
 
-def _draw_noise(rngs: list, stds, steps) -> np.ndarray:
-    """Draw theta1's standard normals: each generator draws (theta1, theta2) a sample."""
-    noise = np.zeros((len(rngs), int(steps.max())))
+def _draw_noise(rngs: list, stds, steps, noise: np.ndarray):
+    """
+    Draw each run's standard normals into ``noise`` (runs, samples, 2), in place.
 
+    Each generator draws (theta1, theta2) a sample, as SensorModel.measure; a run without
+    noise gets zeros.
+    """
     def draw(i):
         if stds[i] > 0.0:
-            noise[i, :steps[i]] = rngs[i].standard_normal((int(steps[i]), 2))[:, 0]
+            rngs[i].standard_normal(out=noise[i, :steps[i]])
+        else:
+            noise[i].fill(0.0)
 
     with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # numpy draws without the GIL
         list(pool.map(draw, range(len(rngs))))
-    return noise
 
 
 def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals, gains,
@@ -375,7 +382,8 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
         fell = False
         final = 0.0
         for k in range(steps[r]):
-            meas = equations.measure(x0, x2, x3, 0.0 + runs[r, 11] * noise[r, k], 0.0, cpr)
+            meas = equations.measure(x0, x2, x3, 0.0 + runs[r, 11] * noise[r, k, 0], 0.0,
+                                     cpr)
             if estimator == TRUE_STATE:
                 th, thd = x0, x1
             elif k == 0:
@@ -471,6 +479,9 @@ JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass
            'desired_angle', 'reference', 'reference_acceleration', 'rise_law', 'smc_law',
            'accumulate', 'indices')
 """The functions of core.equations the kernel calls, compiled from their plain source."""
+INLINED = ('disturbance', 'rk4_period', 'mass_on', 'delay_line', 'accumulate')
+"""Those that take arrays, inlined into the kernel (numba IR): called, each call would cost
+about 15 ns of reference counting, more than most of them compute."""
 
 
 _ROW = numba.types.UniTuple(numba.float64, equations.TERM_WIDTH)
@@ -487,10 +498,10 @@ def _compiled():
     """
     Compile (or load from the cache) the kernel: numba njit, parallel over runs.
 
-    The functions are inlined into the kernel (numba IR): called, each would cost about 15 ns
-    of call and reference counting, more than most of them compute.
+    :data:`INLINED` are inlined; the others take floats and tuples only.
     """
     for name in JITABLE:
-        register_jitable(inline='always')(getattr(equations, name))
+        register_jitable(inline='always' if name in INLINED else 'never')(
+            getattr(equations, name))
     numba.config.CACHE_DIR = _cache_dir()
     return numba.njit(parallel=True, cache=True)(_loop)
