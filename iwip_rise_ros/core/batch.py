@@ -21,9 +21,12 @@ import math
 import os
 import sys
 import tempfile
+import warnings
 
 import numba
+from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
+from numba.typed import List
 import numpy as np
 
 from . import equations
@@ -107,9 +110,13 @@ def base_config(run=None, **flags) -> BatchConfig:
     return BatchConfig(run.kind, run.estimator, float(run.duration), run.period, values)
 
 
-def _node(values: dict, node: str) -> dict:
-    prefix = node + '.'
-    return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+def _nodes(values: dict) -> dict:
+    """Split ``node.name`` values by node, in one pass: node -> {name: value}."""
+    nodes = {}
+    for key, value in values.items():
+        node, _, name = key.partition('.')
+        nodes.setdefault(node, {})[name] = value
+    return nodes
 
 
 def run_period(config: BatchConfig, values: dict) -> float:
@@ -133,8 +140,7 @@ def run_duration(values: dict) -> float:
 
 def build_scalar(config: BatchConfig, values: dict) -> tuple:
     """Build one run as the scalar core objects: (plant, estimator or None, controller, period)."""
-    plant, est, controller = build_loop(config.kind, config.estimator, {
-        node: _node(values, node) for node in (PLANT, LEVANT, config.controller_node)})
+    plant, est, controller = build_loop(config.kind, config.estimator, _nodes(values))
     return plant, est, controller, run_period(config, values)
 
 
@@ -174,7 +180,7 @@ def describe(built: list) -> dict:
     estimator, levant = _estimator_code([b[1] for b in built], [b[3] for b in built])
     runs = np.zeros((n, len(_P)))
     ints = np.zeros((n, len(_Q)), dtype=np.int64)
-    terms = [p.disturbance_terms for p in plants]
+    terms = [[r for r in p.disturbance_terms if not equations.vanishes(r)] for p in plants]
     width = max(len(t) for t in terms)
     table = np.zeros((n, max(width, 1), equations.TERM_WIDTH))
     for i, (plant, est, ctrl, period) in enumerate(built):
@@ -247,8 +253,9 @@ def _controller_code(ctrls: list) -> int:
     return codes[kinds.pop()]
 
 
-CHUNK_SAMPLES = 20_000_000
-"""Noise samples pre-drawn at once (8 bytes each): runs are cut into chunks of this size."""
+CHUNK_SAMPLES = 10_000_000
+"""Samples whose noise is pre-drawn at once (two normals, 16 bytes each): runs are cut into
+chunks of this size, drawn into one buffer."""
 
 
 def run_batch(config: BatchConfig, runs: list) -> dict:
@@ -267,31 +274,39 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
                      dtype=np.int64)
     out = np.empty((len(runs), len(COLUMNS)))
     per_chunk = max(1, CHUNK_SAMPLES // int(steps.max()))
+    buffer = np.empty((min(per_chunk, len(runs)), int(steps.max()), 2))
     kernel = _compiled()
     for lo in range(0, len(runs), per_chunk):
         hi = min(len(runs), lo + per_chunk)
-        noise = _draw_noise(d['rngs'][lo:hi], d['runs'][lo:hi, 11], steps[lo:hi])
-        kernel(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'], steps[lo:hi],
-               d['runs'][lo:hi], d['ints'][lo:hi], d['terms'][lo:hi], d['intervals'],
-               d['gains'][lo:hi], d['levant'][lo:hi], noise,
-               np.array([NOMINAL.I0, NOMINAL.i2]), out[lo:hi])
+        noise = buffer[:hi - lo]
+        _draw_noise(d['rngs'][lo:hi], d['runs'][lo:hi, 11], steps[lo:hi], noise)
+        with warnings.catch_warnings():  # numba's pedantic SSA notes on the inlined functions
+            warnings.simplefilter('ignore', NumbaIRAssumptionWarning)
+            kernel(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'],
+                   steps[lo:hi], d['runs'][lo:hi], d['ints'][lo:hi], d['terms'][lo:hi],
+                   d['intervals'], d['gains'][lo:hi], d['levant'][lo:hi], noise,
+                   np.array([NOMINAL.I0, NOMINAL.i2]), out[lo:hi])
     result = {name: out[:, i] for i, name in enumerate(COLUMNS)}
     result['fell'] = result['fell'] != 0.0
     result['samples'] = result['samples'].astype(np.int64)
     return result
 
 
-def _draw_noise(rngs: list, stds, steps) -> np.ndarray:
-    """Draw theta1's standard normals: each generator draws (theta1, theta2) a sample."""
-    noise = np.zeros((len(rngs), int(steps.max())))
+def _draw_noise(rngs: list, stds, steps, noise: np.ndarray):
+    """
+    Draw each run's standard normals into ``noise`` (runs, samples, 2), in place.
 
+    Each generator draws (theta1, theta2) a sample, as SensorModel.measure; a run without
+    noise gets zeros.
+    """
     def draw(i):
         if stds[i] > 0.0:
-            noise[i, :steps[i]] = rngs[i].standard_normal((int(steps[i]), 2))[:, 0]
+            rngs[i].standard_normal(out=noise[i, :steps[i]])
+        else:
+            noise[i].fill(0.0)
 
     with ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # numpy draws without the GIL
         list(pool.map(draw, range(len(rngs))))
-    return noise
 
 
 def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals, gains,
@@ -307,7 +322,9 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
         ring = np.zeros(ints[r, 0] + 1)
         acc = np.zeros(equations.N_ACC)
         cpr = ints[r, 1]
-        dist = terms[r, :ints[r, 2]]
+        dist = List.empty_list(_ROW)
+        for j in range(ints[r, 2]):
+            dist.append(_row(terms[r, j]))
         g = gains[r]
         c = (levant[r, 0], levant[r, 1], levant[r, 2], levant[r, 3], levant[r, 4],
              levant[r, 5], levant[r, 6], levant[r, 7], levant[r, 8], levant[r, 9])
@@ -319,7 +336,8 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
         fell = False
         final = 0.0
         for k in range(steps[r]):
-            meas = equations.measure(x0, x2, x3, 0.0 + runs[r, 11] * noise[r, k], 0.0, cpr)
+            meas = equations.measure(x0, x2, x3, 0.0 + runs[r, 11] * noise[r, k, 0], 0.0,
+                                     cpr)
             if estimator == TRUE_STATE:
                 th, thd = x0, x1
             elif k == 0:
@@ -415,12 +433,29 @@ JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass
            'desired_angle', 'reference', 'reference_acceleration', 'rise_law', 'smc_law',
            'accumulate', 'indices')
 """The functions of core.equations the kernel calls, compiled from their plain source."""
+INLINED = ('disturbance', 'rk4_period', 'mass_on', 'delay_line', 'accumulate')
+"""Those that take arrays, inlined into the kernel (numba IR): called, each call would cost
+about 15 ns of reference counting, more than most of them compute."""
+
+
+_ROW = numba.types.UniTuple(numba.float64, equations.TERM_WIDTH)
+
+
+@register_jitable(inline='always')
+def _row(values):
+    """Return a disturbance term as a tuple (each row view of a 2-D array costs ~20 ns)."""
+    return (values[0], values[1], values[2], values[3], values[4], values[5])
 
 
 @functools.lru_cache(maxsize=None)
 def _compiled():
-    """Compile (or load from the cache) the kernel: numba njit, parallel over runs."""
+    """
+    Compile (or load from the cache) the kernel: numba njit, parallel over runs.
+
+    :data:`INLINED` are inlined; the others take floats and tuples only.
+    """
     for name in JITABLE:
-        register_jitable(getattr(equations, name))
+        register_jitable(inline='always' if name in INLINED else 'never')(
+            getattr(equations, name))
     numba.config.CACHE_DIR = _cache_dir()
     return numba.njit(parallel=True, cache=True)(_loop)
