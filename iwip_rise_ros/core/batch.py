@@ -33,7 +33,7 @@ from . import equations
 from .controllers import RiseController, SmcController
 from .differentiators import FiniteDifference, LevantDifferentiator
 from .model import NOMINAL
-from .run_description import build_loop, describe_run, LEVANT_NODE as LEVANT, PLANT_NODE as PLANT
+from .run_description import build_loop, describe_run, PLANT_NODE as PLANT
 from .run_description import PLANT_DEFAULTS  # noqa: F401 (the plant names a batch sweeps)
 from .simulation import run_closed_loop
 
