@@ -109,8 +109,6 @@ def main_bench():
           f'objects (build_scalar, one thread): {build:.1f} s')
 
     plain = [{'plant.seed': i} for i in range(args.runs)]
-    # One numba thread a worker process (the workers inherit it; this process keeps its 2).
-    os.environ['NUMBA_NUM_THREADS'] = '1'
     start = time.perf_counter()
     cluster = execute(config, plain, workers=args.workers, progress=False)
     dask_wall = time.perf_counter() - start
@@ -118,7 +116,7 @@ def main_bench():
                for n in batch.COLUMNS)
     print(f'local Dask cluster of {args.workers} workers: {args.runs} runs in {dask_wall:.1f} s '
           f'(with start-up) = {float(cluster["samples"].sum()) / dask_wall:,.0f} run-steps/s; '
-          f'same numbers as in-process: {same}; NUMBA_NUM_THREADS=1 in each worker')
+          f'same numbers as in-process: {same}; one numba thread a worker (tools sweep)')
     with open('/proc/loadavg') as f:
         print(f'load average after: {f.read().strip()}')
 

@@ -90,8 +90,10 @@ def _dask(config, parts, workers, scheduler, arrived):
     import distributed
     cluster = None
     if workers:
+        # One numba thread a worker process: the workers are the parallelism.
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                           processes=True, dashboard_address=None)
+                                           processes=True, dashboard_address=None,
+                                           env={'NUMBA_NUM_THREADS': '1'})
     try:
         with distributed.Client(scheduler or cluster, timeout=10) as client:
             token = uuid.uuid4().hex[:8]
