@@ -355,13 +355,19 @@ def test_two_active_controllers_are_resolved_within_a_few_periods(children, moni
 @pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
 def test_live_ks_change_is_bumpless_and_a_fatal_ks_is_refused(children, monitor, tmp_path,
                                                               mode):
-    """Setting ks 100.0 live keeps |theta1| < 1e-2 with no torque step; ks 0.0 and 10.0 refused."""
+    """
+    Setting ks 100.0 live keeps |theta1| < 1e-2 with no torque step; ks 0.0 and 10.0 refused.
+
+    Lockstep runs about as fast as real time here, and the recorder may match the
+    controller's controller_state writer seconds after the plant started (its first
+    states are then not in the bag): the change comes at 5 s of sim time, not 3 s.
+    """
     monitor.reset()
     plant = ['-p', 'theta0:=0.05']
     if mode == 'lockstep':
-        plant += ['-p', 'duration:=8.0', '-p', 'exit_when_done:=true']
+        plant += ['-p', 'duration:=10.0', '-p', 'exit_when_done:=true']
     bag = _loop(children, tmp_path, mode=mode, plant=plant, standby=None)
-    _wait_sim(monitor, 3.0)
+    _wait_sim(monitor, 5.0 if mode == 'lockstep' else 3.0)
     (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=0.0)])
     assert not res.successful and 'ks' in res.reason, res.reason
     (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=10.0)])
@@ -379,6 +385,8 @@ def test_live_ks_change_is_bumpless_and_a_fatal_ks_is_refused(children, monitor,
     torque = state.signal('torque')
     steps = np.abs(np.diff(torque))[state.t[1:] >= changed_at - 1.0]
     t = state.t[1:][state.t[1:] >= changed_at - 1.0]
+    assert np.any(t < changed_at), f'no controller_state recorded in the second before ' \
+        f'{changed_at} s (the first at {state.t[0]} s)'
     before = steps[t < changed_at].max()
     # the change lands within the 0.5 s after the set (service latency, lockstep speed)
     assert steps.max() <= max(JUMP, 2.0 * before), (steps.max(), before)

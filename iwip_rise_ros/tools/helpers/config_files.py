@@ -9,7 +9,6 @@ presets.py or scenarios.py with ``python -m iwip_rise_ros.tools.helpers.config_f
 checks they are current.
 """
 from dataclasses import asdict
-from pathlib import Path
 import textwrap
 
 import yaml
@@ -17,10 +16,10 @@ import yaml
 from ...contract.parameters import NODE_TABLES, plausibility_for
 from ...core.presets import CONTROLLER_PRESETS, KINDS, LEVANT_PRESETS
 from ...core.scenarios import scenario_parameters, SCENARIOS
+from ...recording.provenance import ROOT
 
-REPO = Path(__file__).resolve().parent.parent.parent
-CONFIG_DIR = REPO / 'config'
-PARAMETERS_DOC = REPO / 'docs' / 'parameters.md'
+CONFIG_DIR = ROOT / 'config'
+PARAMETERS_DOC = ROOT / 'docs' / 'parameters.md'
 
 
 def ros_parameters(values: dict) -> dict:

@@ -25,6 +25,7 @@ from ..cli import UsageError
 from ..helpers.ros_session import fully_qualified, RosSession, SETTLE
 
 TOPIC_VERBS = ('list', 'echo', 'hz', 'info')
+HZ_DEPTH = 10000      # the least queue depth of hz
 
 
 def _add_discovery_arguments(parser):
@@ -232,9 +233,11 @@ def _hz(session, topic: str, msgtype: str, args) -> int:
         stamps.append(info['received_timestamp'] * 1e-9)
 
     _interruptible()
-    # A deep queue: a CLI process descheduled for a while loses no sample it should count.
+    # A queue as deep as the window (10000 at least): a CLI process descheduled for a while
+    # loses no sample it should count.
+    depth = max(HZ_DEPTH, args.window + 1)
     session.node.create_subscription(message_class(msgtype), topic, on_message,
-                                     _subscription_qos(session, topic, 10000), raw=True)
+                                     _subscription_qos(session, topic, depth), raw=True)
     end = math.inf if args.duration is None else time.monotonic() + args.duration
     report = time.monotonic() + 1.0
     try:

@@ -15,9 +15,8 @@ import numpy as np
 from .sweep import execute
 from ...core.batch import base_config
 from ...core.presets import CONTROLLER_PRESETS, KINDS
-from ...recording.provenance import describe, provenance
+from ...recording.provenance import describe, provenance, ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 CONTROLLERS = ('table2-theta0', 'table2-theta0-no-e2', 'table2-tau-u', 'table2-tau-u-e2',
                'table5-theta0', 'table5-tau-u', 'rise-tuned', 'rise-robust',
                'smc-paper-like', 'smc-well-tuned', 'smc-robust')
