@@ -321,13 +321,13 @@ def run(args) -> int:
     if not (0.1 <= args.scale <= 10.0):
         raise ValueError(f'--scale must be in [0.1, 10], got {args.scale}')
     doc = Path(args.out)
+    prov = provenance()          # before the figures make the tree dirty
     start = time.perf_counter()
     results, maps = run_maps(controllers, args.scale, args.workers, args.scheduler,
                              not args.no_progress)
     wall = time.perf_counter() - start
     rows = analyse(results, maps, controllers)
     paths = figures(results, maps, controllers, doc.parent / 'figures' / 'robustness')
-    doc.write_text(document(rows, maps, controllers, wall, args.scale, provenance(), paths,
-                            doc))
+    doc.write_text(document(rows, maps, controllers, wall, args.scale, prov, paths, doc))
     print(f'wrote {doc} and {len(paths)} figures ({wall:.0f} s)')
     return 0
