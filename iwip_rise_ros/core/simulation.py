@@ -64,12 +64,11 @@ def simulate_run(run) -> RunResult:
 
 def simulate(**kwargs) -> dict:
     """Run one offline closed loop (``describe_run`` arguments); return its summary."""
-    return simulate_with_result(**kwargs)[1]
+    return simulate_with_result(describe_run(**kwargs))[1]
 
 
-def simulate_with_result(**kwargs) -> tuple:
-    """Run one offline closed loop (``describe_run`` arguments); return (RunResult, summary)."""
-    run = describe_run(**kwargs)
+def simulate_with_result(run) -> tuple:
+    """Run the offline closed loop of ``run`` (a RunDescription); return (RunResult, summary)."""
     result = simulate_run(run)
     return result, run_summary(result.columns, result.metrics(), result.fell, run.kind,
                                run.estimator, run.duration, run.period)

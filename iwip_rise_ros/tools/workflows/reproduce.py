@@ -23,6 +23,7 @@ from ..helpers.summary import json_ready
 from ...core.disturbances import Sum
 from ...core.metrics import improvement
 from ...core.presets import CONTROLLER_PRESETS
+from ...core.run_description import describe_run
 from ...core.scenarios import scenario
 from ...core.simulation import simulate, simulate_with_result
 from ...recording.provenance import describe, provenance
@@ -99,9 +100,9 @@ def run_case(case: Case, out: Path, duration, offline: bool) -> dict:
     the keys the report reads (metrics, preset, scenario, provenance).
     """
     if offline:
-        result, summary = simulate_with_result(
+        result, summary = simulate_with_result(describe_run(
             preset=case.preset, estimator=case.estimator, scenario_name=case.scenario,
-            duration=duration)
+            duration=duration))
         out.mkdir(parents=True)
         np.savez(out / OFFLINE_ROWS, **result.columns)
         summary.update(preset=case.preset, scenario=case.scenario, provenance=provenance())

@@ -5,7 +5,7 @@ import sys
 
 from ..cli import add_run_arguments, describe_from_args
 from ..helpers.summary import format_table, json_ready
-from ...core.simulation import CSV_COLUMNS, run_summary, simulate_run
+from ...core.simulation import CSV_COLUMNS, simulate_with_result
 from ...recording.provenance import provenance
 
 
@@ -24,10 +24,7 @@ def run(args) -> int:
             csv_file = open(args.csv, 'w', newline='')
         except OSError as exc:
             raise ValueError(f'--csv {args.csv}: {exc.strerror}') from None
-    description = describe_from_args(args)
-    result = simulate_run(description)
-    out = run_summary(result.columns, result.metrics(), result.fell, description.kind,
-                      description.estimator, description.duration, description.period)
+    result, out = simulate_with_result(describe_from_args(args))
     if csv_file:
         with csv_file as handle:
             writer = csv.writer(handle)
