@@ -61,6 +61,21 @@ def test_report_sets_every_table_beside_the_paper(reproduction):
     assert all('metrics' in s for s in results.values() if not s.get('fell'))
 
 
+def test_each_sensitivity_sweep_concludes_what_its_rows_show(reproduction):
+    """The sentence under each sweep counts its 'yes' rows (no fixed text)."""
+    doc = reproduction[0].split('## Sensitivity')[1].split('## Errata')[0]
+    assert "each sweep's ends, in runs as short as the cases'." in doc
+    sweeps = re.findall(r'\n\|---[-|]*\n((?:\|.*\|\n)+)\n(.*): holds at (\S+(?: one)?) of the '
+                        r'(\d) values swept\.', doc)
+    assert len(sweeps) == 3, doc
+    for rows, claim, held, total in sweeps:
+        wins = [line.endswith('| yes |') for line in rows.splitlines()]
+        assert int(total) == len(wins) == 2, claim
+        assert held == {0: 'none', len(wins): 'every one'}.get(sum(wins), str(sum(wins))), claim
+    assert 'Levant lowers both E_tau and the torque variation against the finite difference: ' \
+           'holds at every one' in doc
+
+
 def test_report_and_results_record_the_code_and_the_bar_ends_its_line(reproduction):
     doc, results, selected, stderr = reproduction
     assert f'**Code.** {describe()}.' in doc

@@ -5,7 +5,8 @@ Every case runs as ``iwip experiment --composed`` (plant, differentiator and con
 nodes on one executor, lockstep, recorded by ``bag_recorder``); metrics are read back from
 the bags. With ``--offline`` every case runs in the offline simulator instead (the same core
 classes, no ROS; its rows are kept in ``run.npz`` for the figures). The sensitivity sweeps always
-use the offline simulator to stay within the time budget. Writes ``docs/reproduction.md``
+use the offline simulator to stay within the time budget (with ``--quick``, as short runs as the
+cases). Writes ``docs/reproduction.md``
 and its figures, with the provenance of the code that made them and the path that made the
 numbers. Earlier runs and figures are replaced only with ``--force``.
 """
@@ -152,6 +153,10 @@ def pooled(function, jobs: list):
         yield from pool.map(function, jobs)
 
 
+def _figures_of(job: tuple) -> str:
+    return figures_of(*job)
+
+
 def _timed_case(job: tuple) -> tuple:
     start = time.monotonic()
     return run_case(*job), time.monotonic() - start
@@ -246,64 +251,82 @@ def finding(results: dict, selected, table: str, key: str, base, target) -> dict
     return {'holds': vt < vb, 'base': vb, 'target': vt}
 
 
-def sensitivity() -> str:
-    """Offline sweeps over the choices the paper leaves open; markdown tables."""
+def sensitivity(quick: bool = False) -> str:
+    """
+    Offline sweeps over the choices the paper leaves open; markdown tables.
+
+    Each sweep ends with what its rows show, counted from them (``quick``: each sweep's first
+    and last values only, in runs as short as the cases', ``QUICK_DURATION``).
+    """
     lines = []
 
     def row(cells):
         lines.append('| ' + ' | '.join(cells) + ' |')
 
+    def verdict(claim: str, wins: list):
+        held = {0: 'none', len(wins): 'every one'}.get(sum(wins), str(sum(wins)))
+        lines.extend(['', f'{claim}: holds at {held} of the {len(wins)} values swept.'])
+
+    def run(scenario_name: str, **kwargs) -> dict:
+        duration = QUICK_DURATION[scenario_name] if quick else None
+        return {'scenario_name': scenario_name, 'duration': duration, **kwargs}
+
+    def swept(values: tuple) -> tuple:
+        return (values[0], values[-1]) if quick else values
+
+    noise_cases = swept(((0.0, 4096), (5e-4, 4096), (1e-3, 4096), (2e-3, 4096), (1e-3, 1024),
+                         (1e-3, 16384)))
+    masses = swept((0.25, 0.5, 1.0))
+    saw, sine = scenario('sim2').disturbance.parts
+    periods = swept((0.5, 1.0, 3.0))
+    estimators = ('levant', 'finite-difference')
+    presets = ('smc-paper-like', 'table2-theta0', 'table2-tau-u')
+    runs = iter(pooled(_simulate, [
+        *[run('exp1', preset='table2-theta0', estimator=e, noise_std=noise, encoder_cpr=cpr)
+          for noise, cpr in noise_cases for e in estimators],
+        *[run('exp2', preset='table2-theta0', estimator=e,
+              added_mass=replace(scenario('exp2').added_mass, mass=mass))
+          for mass in masses for e in estimators],
+        *[run('sim2', preset=p, estimator='true',
+              disturbance=Sum((replace(saw, period=period), sine)))
+          for period in periods for p in presets]]))
     lines += ['', '**Sensor noise and encoder** (exp1, `table2-theta0`): E_tau and torque TV of '
               'RISE + Levant against RISE on the finite difference.', '',
               '| noise std [rad] | encoder [counts/rev] | E_tau Levant | E_tau FD | '
               'TV Levant | TV FD | Levant wins both |', '|---|---|---|---|---|---|---|']
-    noise_cases = ((0.0, 4096), (5e-4, 4096), (1e-3, 4096), (2e-3, 4096), (1e-3, 1024),
-                   (1e-3, 16384))
-    masses = (0.25, 0.5, 1.0)
-    saw, sine = scenario('sim2').disturbance.parts
-    periods = (0.5, 1.0, 3.0)
-    estimators = ('levant', 'finite-difference')
-    presets = ('smc-paper-like', 'table2-theta0', 'table2-tau-u')
-    runs = iter(pooled(_simulate, [
-        *[{'preset': 'table2-theta0', 'estimator': e, 'scenario_name': 'exp1',
-           'noise_std': noise, 'encoder_cpr': cpr}
-          for noise, cpr in noise_cases for e in estimators],
-        *[{'preset': 'table2-theta0', 'estimator': e, 'scenario_name': 'exp2',
-           'added_mass': replace(scenario('exp2').added_mass, mass=mass)}
-          for mass in masses for e in estimators],
-        *[{'preset': p, 'estimator': 'true', 'scenario_name': 'sim2',
-           'disturbance': Sum((replace(saw, period=period), sine))}
-          for period in periods for p in presets]]))
+    wins = []
     for noise, cpr in noise_cases:
         lev, fd = next(runs), next(runs)
         ml, mf = lev['metrics'], fd['metrics']
-        wins = (not lev['fell'] and ml['e_tau'] < mf['e_tau']
-                and ml['torque_tv'] < mf['torque_tv'])
+        wins.append(not lev['fell'] and ml['e_tau'] < mf['e_tau']
+                    and ml['torque_tv'] < mf['torque_tv'])
         row([_fmt(noise), str(cpr), 'fell' if lev['fell'] else _fmt(ml['e_tau']),
              'fell' if fd['fell'] else _fmt(mf['e_tau']), _fmt(ml['torque_tv']),
-             _fmt(mf['torque_tv']), 'yes' if wins else 'no'])
+             _fmt(mf['torque_tv']), 'yes' if wins[-1] else 'no'])
+    verdict('Levant lowers both E_tau and the torque variation against the finite difference',
+            wins)
     lines += ['', '**Added mass** (exp2, `table2-theta0`): tracking IAE.', '',
               '| mass [kg] at 0.1 m | IAE Levant | IAE FD | Levant better |', '|---|---|---|---|']
+    wins = []
     for mass in masses:
         res = [next(runs) for _ in estimators]
         vals = ['fell' if r['fell'] else _fmt(r['metrics']['tracking']['iae']) for r in res]
-        better = not any(r['fell'] for r in res) and (
-            res[0]['metrics']['tracking']['iae'] < res[1]['metrics']['tracking']['iae'])
-        row([_fmt(mass)] + vals + ['yes' if better else 'no'])
+        wins.append(not any(r['fell'] for r in res) and (
+            res[0]['metrics']['tracking']['iae'] < res[1]['metrics']['tracking']['iae']))
+        row([_fmt(mass)] + vals + ['yes' if wins[-1] else 'no'])
+    verdict('Levant tracks better than the finite difference under the added mass', wins)
     lines += ['', '**Sawtooth period** (sim2, true state): tracking IAE of RISE against the '
               'paper-like SMC.', '',
               '| period [s] | SMC paper-like | `table2-theta0` | `table2-tau-u` | RISE wins |',
               '|---|---|---|---|---|']
+    wins = []
     for period in periods:
         res = [next(runs) for _ in presets]
         iae = [math.inf if r['fell'] else r['metrics']['tracking']['iae'] for r in res]
+        wins.append(iae[0] < math.inf and min(iae[1:]) < iae[0])
         row([_fmt(period)] + ['fell' if r['fell'] else _fmt(v) for r, v in zip(res, iae)]
-            + ['yes' if iae[0] < math.inf and min(iae[1:]) < iae[0] else 'no'])
-    lines += ['', 'The Levant-over-finite-difference saving in E_tau and torque variation, and '
-              'RISE over the paper-like SMC under the disturbances, hold over every value '
-              'swept. Tracking with the Levant estimate against the finite difference under '
-              'the added mass is a tie that tips either way with the mass: no conclusion is '
-              'drawn from it.']
+            + ['yes' if wins[-1] else 'no'])
+    verdict('RISE tracks better than the paper-like SMC under the disturbances', wins)
     return '\n'.join(lines)
 
 
@@ -360,13 +383,15 @@ def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool
               'table6': 'Table 6: experiment-analog scenario 1 (noise, encoder, '
                         'theta1_hat(0) = 0.16)',
               'table7': 'Table 7: experiment-analog scenario 2 (added mass)'}
-    for table, title in titles.items():
-        readings = sorted({c.preset for c in selected if c.table == table
-                           and c.role.startswith('rise')},
-                          key=lambda p: (SIM_READINGS + EXP_READINGS).index(p))
-        parts += [f'## {title}', '', comparison(table, results, selected, readings), '',
-                  figures_of(table, selected, results, runs_dir, fig_dir, readings[0]), '',
-                  DISCUSSION[table], '']
+    readings = {table: sorted({c.preset for c in selected if c.table == table
+                               and c.role.startswith('rise')},
+                              key=lambda p: (SIM_READINGS + EXP_READINGS).index(p))
+                for table in titles}
+    figures = pooled(_figures_of, [(table, selected, results, runs_dir, fig_dir,
+                                    readings[table][0]) for table in titles])
+    for (table, title), links in zip(titles.items(), figures):
+        parts += [f'## {title}', '', comparison(table, results, selected, readings[table]), '',
+                  links, '', DISCUSSION[table], '']
     checks = [
         ('RISE beats the SMC on IAE, +20 %', 'table3', 'iae'),
         ('RISE beats the SMC on ISE, +20 %', 'table3', 'ise'),
@@ -391,8 +416,10 @@ def write_report(doc: Path, selected, results: dict, runs_dir: Path, quick: bool
         parts.append(f'| Levant beats the finite difference on {key} under noise | '
                      f'`{EXP_READINGS[0]}` | {_verdict(f)} | - |')
     parts += ['', '## Sensitivity to the choices the paper leaves open', '',
-              'Offline simulator (the same core, without ROS), full-length runs.',
-              sensitivity(), '', ERRATA]
+              'Offline simulator (the same core, without ROS), '
+              + ("each sweep's ends, in runs as short as the cases'." if quick
+                 else 'full-length runs.'),
+              sensitivity(quick), '', ERRATA]
     doc.write_text('\n'.join(parts) + '\n')
 
 
