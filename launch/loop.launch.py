@@ -2,17 +2,19 @@
 Start the IWIP loop: plant, levant_differentiator and a controller (``ros2 launch``).
 
     ros2 launch iwip_rise_ros loop.launch.py controller:=rise preset:=table2-theta0 \
-        scenario:=nominal mode:=realtime record:=false standby:=false
+        scenario:=nominal mode:=realtime record:=false standby:=false duration:=0
 
 Every node loads its defaults from ``config/<node>.yaml``; ``preset:=NAME`` adds
 ``config/preset-NAME.yaml`` to the controller (a preset is for one kind: give the
 matching ``controller:=``), ``scenario:=NAME`` adds ``config/scenario-NAME.yaml`` to the
-plant, ``mode:=`` sets the plant's mode. ``record:=true`` starts ``bag_recorder``
-(default topics, bag ``rosbag2_<date>`` in the working directory). ``standby:=true``
-starts another controller (``STANDBY``: SMC for RISE, RISE for SMC and adaptive RISE) as
-a hot standby: it computes on the same estimates, its output remapped to
+plant, ``mode:=`` sets the plant's mode and ``duration:=`` its length in s of sim time (the
+default 0 runs until Ctrl-C; a scenario file's own length is not used). ``record:=true``
+starts ``bag_recorder`` (default topics, bag ``rosbag2_<date>`` in the working directory).
+``standby:=true`` starts another controller (``STANDBY``: SMC for RISE, RISE for SMC and
+adaptive RISE) as a hot standby: it computes on the same estimates, its output remapped to
 ``standby/effort`` so it does not drive the plant.
 """
+import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
@@ -30,6 +32,7 @@ ARGUMENTS = {
     'record': ('false', 'true: also start bag_recorder'),
     'standby': ('false', 'true: also start the standby controller (STANDBY), output on '
                 'standby/effort'),
+    'duration': ('0', 'plant: stop after this many s of sim time (0: run until Ctrl-C)'),
 }
 CHOICES = {'controller': ('rise', 'smc', 'adaptive_rise'), 'mode': ('realtime', 'lockstep'),
            'record': ('true', 'false'), 'standby': ('true', 'false')}
@@ -41,11 +44,23 @@ def config(name: str) -> str:
     return os.path.join(get_package_share_directory(PACKAGE), 'config', name)
 
 
+def duration(text: str) -> float:
+    """Return the plant's ``duration`` [s] of ``duration:=text``; RuntimeError if not >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0.0:
+        raise RuntimeError(f'duration:={text}: give a number of seconds >= 0 (0: until Ctrl-C)')
+    return value
+
+
 def _nodes(context):
     values = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     for name, allowed in CHOICES.items():
         if values[name] not in allowed:
             raise RuntimeError(f'{name}:={values[name]}: choose one of {", ".join(allowed)}')
+    length = duration(values['duration'])
     kind = values['controller']
     other = STANDBY[kind]
     controller_files = [config(f'{kind}_controller.yaml')]
@@ -54,7 +69,7 @@ def _nodes(context):
     nodes = [
         Node(package=PACKAGE, executable='plant', name='plant', output='screen',
              parameters=[config('plant.yaml'), config(f'scenario-{values["scenario"]}.yaml'),
-                         {'mode': values['mode']}]),
+                         {'mode': values['mode'], 'duration': length}]),
         Node(package=PACKAGE, executable='levant_differentiator',
              name='levant_differentiator', output='screen',
              parameters=[config('levant_differentiator.yaml')]),

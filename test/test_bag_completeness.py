@@ -69,7 +69,7 @@ def test_a_full_speed_composed_lockstep_bag_holds_every_sample_once_three_times(
             assert (lost, doubled, extra) == ([], [], []), \
                 (run, topic, len(lost), lost[:5], doubled[:5], extra[:5])
         assert counts[GROUND_TRUTH.name][0] == 1, run
-        data = read_bag(bag)
+        data = read_bag(bag, topics={CONTROLLER_STATE.name})
         (state,) = data.get(CONTROLLER_STATE.name).values()
         assert data.counts[DISTURBANCE.name] == SAMPLES + 1, run
         assert data.counts[EFFORT.name] == int(state.signal('active').sum()), run

@@ -43,6 +43,10 @@ def test_round_trip(tmp_path, run, storage, same_metrics):
                                   run.columns['theta1_dot_est'])
     assert np.isnan(data.get('joint_states').joint('velocity', 'pendulum_joint')).all()
     np.testing.assert_array_equal(data.get('disturbance').value, run.columns['disturbance'])
+    # Only the series asked for are read; every topic is still counted.
+    only = bag_read.read_bag(data.path, topics={'disturbance'})
+    assert set(only.series) == {'disturbance'} and only.counts == data.counts
+    np.testing.assert_array_equal(only.get('disturbance').value, data.get('disturbance').value)
     same_metrics(recorded_metrics.bag_metrics(data), back.metrics())
     same_metrics(recorded_metrics.bag_metrics(data, (0.5, 1.5)), run.metrics((0.5, 1.5)))
 

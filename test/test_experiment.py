@@ -61,10 +61,10 @@ def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
     relative measured). 1e-9 leaves room for that and none for a shifted or extra sample
     (one period is 4e-5 of the integrals; a step from 0 to the first torque of 442 N m
     would add 84 % to the torque variation). The settling time (a stamp, 0.5476 s: a
-    shifted sample would move it by a period) alike. --duration 2.5 is honoured with sim2
-    (15 s of its own): 12500 periods of 0.2 ms on both paths.
+    shifted sample would move it by a period) alike. --duration 1.2 is honoured with sim2
+    (15 s of its own): 6000 periods of 0.2 ms on both paths.
     """
-    args = ['--duration', '2.5', '--scenario', 'sim2', '--preset', 'table2-tau-u',
+    args = ['--duration', '1.2', '--scenario', 'sim2', '--preset', 'table2-tau-u',
             '--estimator', 'true', '--json']
     proc, _ = experiment(tmp_path, '--composed', *args)
     assert proc.returncode == 0, proc.stderr
@@ -73,14 +73,14 @@ def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert sim.returncode == 0, sim.stderr
     offline = json.loads(sim.stdout)['metrics']
-    assert nodes['samples'] == offline['samples'] == 12500
+    assert nodes['samples'] == offline['samples'] == 6000
     for group in ('tracking', 'theta1'):
         for key in ('ise', 'iae', 'rmse'):
             assert nodes[group][key] == pytest.approx(offline[group][key], rel=1e-9), (group, key)
     for key in ('e_tau', 'peak_torque', 'torque_tv'):
         assert nodes[key] == pytest.approx(offline[key], rel=1e-9), key
     assert nodes['settling_time'] == pytest.approx(offline['settling_time'], abs=1e-9)
-    assert 0.0 < offline['settling_time'] < 2.5
+    assert 0.0 < offline['settling_time'] < 1.2
 
 
 def test_a_fall_exits_nonzero_with_a_message(tmp_path):

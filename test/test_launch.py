@@ -1,17 +1,24 @@
 """
 launch/loop.launch.py without ``launch`` installed: parsed, and checked against the package.
 
-``launch`` and ``launch_ros`` are not on PyPI, so the file is never run here. The test
-parses it (ast) and checks that its arguments are the documented ones, that every
+``launch`` and ``launch_ros`` are not on PyPI, so ``ros2 launch`` never runs the file here.
+The test parses it (ast) and checks that its arguments are the documented ones, that every
 executable it starts is a console script of setup.py, that every params file it can name
-exists in config/ for every allowed argument value, and that setup.py installs it.
+exists in config/ for every allowed argument value, and that setup.py installs it. It also
+runs the file's node list with stand-ins for ``launch``'s classes (``_launched``): what each
+argument value gives the plant, and a bad value refused.
 """
 import ast
+import importlib.util
 from pathlib import Path
 import re
+import sys
+import types
 
 from iwip_rise_ros.core.presets import CONTROLLER_PRESETS, KINDS
 from iwip_rise_ros.core.scenarios import SCENARIOS
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH = REPO / 'launch' / 'loop.launch.py'
@@ -50,7 +57,8 @@ def _calls(tree, func: str) -> list:
 def test_arguments_are_the_documented_ones():
     tree = _tree()
     arguments = _literal(tree, 'ARGUMENTS')
-    assert set(arguments) == {'controller', 'preset', 'scenario', 'mode', 'record', 'standby'}
+    assert set(arguments) == {'controller', 'preset', 'scenario', 'mode', 'record', 'standby',
+                              'duration'}
     choices = _literal(tree, 'CHOICES')
     assert choices['controller'] == tuple(KINDS)
     standby = _literal(tree, 'STANDBY')
@@ -98,3 +106,67 @@ def test_installed_and_declared():
     for dep in ('launch', 'launch_ros', 'ament_index_python'):
         assert f'<exec_depend>{dep}</exec_depend>' in package
     compile(LAUNCH.read_text(), str(LAUNCH), 'exec')
+
+
+def _launched(monkeypatch, **values) -> list:
+    """
+    Run the launch file's node list for argument ``values`` (else the defaults).
+
+    ``launch``, ``launch_ros`` and the ament index are stand-ins: ``Node`` keeps its keyword
+    arguments, ``LaunchConfiguration(name).perform(context)`` reads ``context[name]``.
+    """
+    class Node(dict):
+        def __init__(self, **kwargs):
+            super().__init__(kwargs)
+
+    class LaunchConfiguration:
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return context[self.name]
+
+    stand_ins = {'launch': {'LaunchDescription': list}, 'launch.actions': {
+        'DeclareLaunchArgument': dict, 'OpaqueFunction': dict},
+        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},
+        'launch_ros.actions': {'Node': Node}}
+    for name, attributes in stand_ins.items():
+        monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attributes))
+    spec = importlib.util.spec_from_file_location('loop_launch', LAUNCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(module, 'get_package_share_directory', lambda package: str(REPO))
+    context = {name: default for name, (default, _) in module.ARGUMENTS.items()}
+    return module._nodes({**context, **values})
+
+
+def _plant_parameters(nodes) -> dict:
+    """Return the plant's parameters: its files' values, then the launch's own."""
+    (plant,) = [node for node in nodes if node['name'] == 'plant']
+    merged = {}
+    for entry in plant['parameters']:
+        if isinstance(entry, dict):
+            merged.update(entry)
+        else:
+            merged.update(yaml.safe_load(Path(entry).read_text())['plant']['ros__parameters'])
+    return merged
+
+
+def test_the_loop_runs_until_ctrl_c_unless_given_a_duration(monkeypatch):
+    """duration:= 0 by default (the scenario file's 10 s no longer ends the loop)."""
+    nodes = _launched(monkeypatch)
+    assert [node['name'] for node in nodes] == ['plant', 'levant_differentiator',
+                                                'rise_controller']
+    assert _plant_parameters(nodes)['duration'] == 0.0
+    assert _plant_parameters(_launched(monkeypatch, duration='2.5'))['duration'] == 2.5
+    assert _plant_parameters(_launched(monkeypatch, scenario='exp2'))['duration'] == 0.0
+    nodes = _launched(monkeypatch, mode='lockstep', standby='true', record='true')
+    assert _plant_parameters(nodes)['mode'] == 'lockstep'
+    assert [node['name'] for node in nodes][3:] == ['smc_controller', 'bag_recorder']
+    assert nodes[3]['remappings'] == [('effort', 'standby/effort')]
+
+
+@pytest.mark.parametrize('value', ['-1', 'abc', 'nan', 'inf'])
+def test_a_bad_duration_is_refused_naming_it(monkeypatch, value):
+    with pytest.raises(RuntimeError, match=f'duration:={value}: give a number of seconds'):
+        _launched(monkeypatch, duration=value)

@@ -159,12 +159,13 @@ def open_reader(path):
     return reader
 
 
-def read_bag(path) -> BagData:
+def read_bag(path, topics=None) -> BagData:
     """
     Read a rosbag2 directory (ours or ``ros2 bag record``'s, sqlite3 or mcap).
 
-    Topics of ``DEFAULT_TOPICS`` become series; other topics are only counted. Raises
-    ``BagError`` with a one-line message for anything that is not a readable bag of them.
+    Topics of ``DEFAULT_TOPICS`` (or of those, only ``topics``) become series; other topics
+    are only counted. Raises ``BagError`` with a one-line message for anything that is not a
+    readable bag of them.
     """
     path = Path(path)
     reader = open_reader(path)
@@ -174,7 +175,7 @@ def read_bag(path) -> BagData:
         for conn in reader.connections:
             topic = conn.topic.lstrip('/')
             counts[topic] = counts.get(topic, 0) + conn.msgcount
-            if topic in DEFAULT_TOPICS:
+            if topic in DEFAULT_TOPICS and (topics is None or topic in topics):
                 if conn.msgtype != DEFAULT_TOPICS[topic]:
                     raise BagError(f'{path}: topic {topic} has type {conn.msgtype}, '
                                    f'expected {DEFAULT_TOPICS[topic]}')
