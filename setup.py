@@ -39,6 +39,7 @@ setup(
             'adaptive_rise_controller = iwip_rise_ros.nodes.controller:main_adaptive_rise',
             'composed = iwip_rise_ros.nodes.composed:main',
             'bag_recorder = iwip_rise_ros.nodes.bag_recorder:main',
+            'command_watchdog = iwip_rise_ros.nodes.command_watchdog:main',
             'iwip = iwip_rise_ros.tools.cli:main',
         ],
     },

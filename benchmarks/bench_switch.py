@@ -6,7 +6,9 @@ Runs plant (realtime), levant_differentiator, rise_controller (active), smc_cont
 ``--switches`` times with ``iwip switch`` every 2 s of sim time from a settled loop, then
 SIGKILLs the active controller; prints, from the bag (``recording.switches``), the samples
 without an answer at each switch (the gap), samples answered twice, the torque jump at each
-switch, the failover gap in periods, and the peak |theta1|.
+switch, the failover gap in periods, the peak |theta1|, and the CPU per sample of each
+process from the settled loop to the kill (``cpu_budget``; the ``iwip switch`` processes
+are not in it).
 
 Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N]``. Runs on a
 private ROS_DOMAIN_ID, localhost only.
@@ -20,6 +22,7 @@ import sys
 import tempfile
 import time
 
+from cpu_budget import CpuMeter
 from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.switches import answers
 import numpy as np
@@ -59,15 +62,22 @@ def main() -> int:
     time.sleep(4.0)
     start('plant', 'iwip_rise_ros.nodes.plant', '--ros-args', '-p', 'theta0:=0.05',
           '-p', 'ground_truth_subscribers:=1', '-p', 'clock_decimation:=10')
+    meter = CpuMeter(procs)
+    failed = []      # the `iwip switch` runs that did not exit 0
     try:
         time.sleep(5.0)
+        meter.start()
         active = 'rise'
         for _ in range(args.switches):
             active = 'smc' if active == 'rise' else 'rise'
-            subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'switch', '--to', active,
-                            '--controllers', 'rise_controller,smc_controller'],
-                           env=env, check=True, capture_output=True, timeout=60)
+            done = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'switch', '--to',
+                                   active, '--controllers', 'rise_controller,smc_controller'],
+                                  env=env, capture_output=True, text=True, timeout=60)
+            if done.returncode:
+                failed.append(f'--to {active}: exit {done.returncode}: '
+                              f'{done.stderr.strip().splitlines()[-1:]}')
             time.sleep(2.0)
+        meter.stop()
         procs[active].send_signal(signal.SIGKILL)
         time.sleep(3.0)
     finally:
@@ -86,6 +96,8 @@ def main() -> int:
     truth = data.get('ground_truth/joint_states')
     settled = truth.t >= (switches[0].t - 1.0 if switches else 0.0)
     theta = np.abs(truth.joint('position', 'pendulum_joint')[settled])
+    print(f'iwip switch: {args.switches - len(failed)}/{args.switches} exited 0'
+          + ''.join(f'\n  {line}' for line in failed))
     print(f'samples {result.samples}; switches {len(switches)} (asked {args.switches}); '
           f'unanswered {len(result.unanswered)} (lost before a controller '
           f'{len(result.lost)}, hand-over gaps {len(result.gaps)}); answered twice '
@@ -102,6 +114,7 @@ def main() -> int:
     else:
         print('failover: none seen in the bag')
     print(f'peak |theta1| from 1 s before the first switch: {theta.max():.2e} rad')
+    print(meter.table((work / 'plant.log').read_text()))
     print(f'logs and bag in {work}')
     return 0
 

@@ -48,7 +48,7 @@ def install(tmp_path_factory):
 def test_every_executable_and_the_ament_index_marker_are_installed(install):
     """install/iwip_rise_ros/lib/iwip_rise_ros/<exe> for each script, and the marker."""
     scripts = _console_scripts()
-    assert len(scripts) == 8 and {'plant', 'composed', 'adaptive_rise_controller'} <= set(scripts)
+    assert len(scripts) == 9 and {'plant', 'composed', 'command_watchdog'} <= set(scripts)
     for name in scripts:
         exe = install / 'lib' / 'iwip_rise_ros' / name
         assert exe.is_file() and os.access(exe, os.X_OK), exe

@@ -40,6 +40,7 @@ MODULES = {
     **{kind.node: ['iwip_rise_ros.nodes.controller', name] for name, kind in KINDS.items()},
     'composed': ['iwip_rise_ros.nodes.composed'],
     'bag_recorder': ['iwip_rise_ros.nodes.bag_recorder'],
+    'command_watchdog': ['iwip_rise_ros.nodes.command_watchdog'],
 }
 SIM = ['-p', 'use_sim_time:=true']
 LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true',
@@ -605,7 +606,8 @@ def test_stale_effort_and_stale_input_stop_the_torque(children, monitor):
 def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
     """Each node process exits with status 0 soon after SIGINT or SIGTERM, no FATAL."""
     ready = {'plant': 'realtime at', 'levant_differentiator': 'levant with',
-             'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:'}
+             'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:',
+             'command_watchdog': 'effort ->'}
     for node in ready:
         # composed in its own namespace, so that its plant does not feed the other nodes
         extra = ['-r', '__ns:=/composed_test'] if node == 'composed' else []

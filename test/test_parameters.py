@@ -18,6 +18,7 @@ from iwip_rise_ros.core.model import IwipParams, NOMINAL
 from iwip_rise_ros.core.plant import Plant, plant_from_parameters
 from iwip_rise_ros.core.presets import controller_preset, KINDS, levant_preset
 from iwip_rise_ros.nodes.bag_recorder import BagRecorder
+from iwip_rise_ros.nodes.command_watchdog import CommandWatchdogNode
 from iwip_rise_ros.nodes.controller import ControllerNode
 from iwip_rise_ros.nodes.differentiator import DifferentiatorNode
 from iwip_rise_ros.nodes.plant import PlantNode
@@ -30,7 +31,7 @@ REPO = Path(__file__).resolve().parent.parent
 NODES = {'plant': PlantNode, 'levant_differentiator': DifferentiatorNode,
          **{kind.node: (lambda name: lambda **kw: ControllerNode(name, **kw))(name)
             for name, kind in KINDS.items()},
-         'bag_recorder': BagRecorder}
+         'bag_recorder': BagRecorder, 'command_watchdog': CommandWatchdogNode}
 
 
 def test_every_node_table_is_declared_by_a_node():

@@ -135,7 +135,7 @@ def dask_cluster():
                 proc.send_signal(signal.SIGTERM)
         for proc in procs:
             try:
-                proc.wait(timeout=20)
+                proc.wait(timeout=3)   # a worker whose scheduler went first can wait 20 s
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()

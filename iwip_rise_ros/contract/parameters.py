@@ -429,5 +429,19 @@ RECORDER = Table('bag_recorder', (
          read_only=True),
 ))
 
+# --- Command watchdog (contract.watchdog) -----------------------------------------------------
+
+WATCHDOG_OUTPUTS = ('float64', 'float64_multi_array')
+COMMAND_WATCHDOG = Table('command_watchdog', (
+    Spec('command_timeout', 0.02, 'send one zero command once no command came for this long '
+         '[s] (steady time, also under sim time).', 1e-3, 10.0),
+    Spec('torque_limit', _TORQUE_LIMIT, 'a command beyond this [N m], or not finite, is sent '
+         'as zero.', 1e-6, 1e4),
+    Spec('output', 'float64', 'message of the command: std_msgs/Float64, or '
+         "Float64MultiArray of one joint (a JointGroupEffortController's commands).",
+         read_only=True, choices=WATCHDOG_OUTPUTS),
+))
+
 NODE_TABLES = {table.node: table for table in (PLANT, LEVANT, RISE_CONTROLLER, SMC_CONTROLLER,
-                                               ADAPTIVE_RISE_CONTROLLER, RECORDER)}
+                                               ADAPTIVE_RISE_CONTROLLER, RECORDER,
+                                               COMMAND_WATCHDOG)}

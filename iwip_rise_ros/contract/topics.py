@@ -45,6 +45,9 @@ JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState',
 ESTIMATED_JOINT_STATES = Topic('estimated_joint_states', 'sensor_msgs/msg/JointState',
                                doc='estimated joint states (differentiator)')
 EFFORT = Topic('effort', 'std_msgs/msg/Float64', doc='wheel torque command [N m] (controller)')
+COMMAND = Topic('command', 'std_msgs/msg/Float64',
+                doc='wheel torque command past the watchdog [N m] (command_watchdog; '
+                'Float64MultiArray with output float64_multi_array)')
 GROUND_TRUTH = Topic('ground_truth/joint_states', 'sensor_msgs/msg/JointState',
                      doc='true state, for evaluation only (plant)')
 DISTURBANCE = Topic('disturbance', 'std_msgs/msg/Float64',

@@ -114,8 +114,9 @@ def run_nodes(factories, args=None) -> int:
     only raise a flag that the spin loop checks at least every 0.1 s (it spins until the
     next deadline of a node that has one, the plant, then calls its ``on_deadline``), so
     that no callback is cut off mid-publish (no "publisher's context is invalid" from a
-    timer) and the nodes are destroyed before the context; ExternalShutdownException or a
-    node shutting the context down end it too. Invalid parameters or an unreadable params
+    timer) and the nodes are destroyed before the context, each after its ``on_stop()`` if
+    it has one (the watchdog's last zero); ExternalShutdownException or a node shutting the
+    context down end it too. Invalid parameters or an unreadable params
     file at start-up print one line and return 2.
     """
     stop = []
@@ -153,6 +154,8 @@ def run_nodes(factories, args=None) -> int:
         code = 1
     finally:
         for node in nodes:
+            if hasattr(node, 'on_stop') and rclpy.ok():
+                node.on_stop()
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -53,6 +53,8 @@ NODE_FILES = {
                               "'standard', implicit scheme, sim time from the plant.", True),
     **{kind.node: (f'Defaults of the {kind.node} node (preset {kind.default_preset}), sim '
                    'time from the plant.', True) for kind in KINDS.values()},
+    'command_watchdog': ('Defaults of the command_watchdog node: between a controller and '
+                         'the wheel, steady time.', False),
 }
 
 

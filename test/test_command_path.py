@@ -1,0 +1,94 @@
+"""
+The safe command path over DDS (issue 21 point 2): a killed controller leaves zero torque.
+
+The realtime 1 kHz loop with the ``command_watchdog`` between the controller and the plant:
+the controller's ``effort`` is remapped to ``controller/effort``, the watchdog forwards it
+to ``effort``, the plant's input (as it would to a JointGroupEffortController's
+``commands``). A listener in this process notes when each message of the two arrives.
+The rules themselves are tested without ROS (test_watchdog); this proves the wiring.
+"""
+import signal
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
+from std_msgs.msg import Float64
+import test_nodes
+from test_nodes import SIM
+
+children = test_nodes.children
+pytestmark = pytest.mark.ros
+TIMEOUT = 0.02      # s: the watchdog's command_timeout here
+MARGIN = 0.25       # s: bound of the zero's arrival after the last command (TIMEOUT and
+#                     the deliveries to this process, on two loaded cores)
+
+
+class Listener:
+    """(arrival time [s, monotonic], value) of each message on ``topics``."""
+
+    def __init__(self, topics):
+        """Subscribe reliably, deep enough for a run."""
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('command_listener', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.got = {topic: [] for topic in topics}
+        for topic in topics:
+            self.node.create_subscription(
+                Float64, topic, lambda msg, seen=self.got[topic]: seen.append(
+                    (time.monotonic(), msg.data)), QoSProfile(depth=10000))
+
+    def spin(self, seconds: float):
+        """Take messages for ``seconds``."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self):
+        """Destroy the node, shut its context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def test_a_killed_controller_leaves_the_wheel_at_zero_through_the_watchdog(children):
+    """
+    SIGKILL of RISE: one zero within TIMEOUT (W3), and nothing more; at SIGINT one more (W4).
+
+    Before the kill every command the plant got is one RISE sent (W1).
+    """
+    listener = Listener(['controller/effort', 'effort'])
+    try:
+        children.start('levant_differentiator', 'levant_differentiator', *SIM)
+        children.start('rise', 'rise_controller', *SIM, '-r', 'effort:=controller/effort')
+        children.start('watchdog', 'command_watchdog', '-p', f'command_timeout:={TIMEOUT}',
+                       '-r', 'effort:=controller/effort', '-r', 'command:=effort')
+        children.wait_log('rise', 'rise:')
+        children.wait_log('watchdog', 'effort ->')
+        children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'theta0:=0.05')
+        end = time.monotonic() + 60.0
+        while len(listener.got['effort']) < 1000:
+            assert time.monotonic() < end, children.log('plant')
+            listener.spin(0.1)
+        children.stop('rise', signal.SIGKILL)
+        listener.spin(1.0)
+        sent, wheel = listener.got['controller/effort'], listener.got['effort']
+        last = sent[-1][0]
+        after = [value for t, value in wheel if t > last]
+        assert after and after[-1] == 0.0, after[-5:]
+        assert after.count(0.0) == 1, after                  # one zero, nothing after it
+        assert {v for _, v in wheel if v != 0.0} <= {v for _, v in sent}
+        zero_at = next(t for t, v in wheel if t > last and v == 0.0)
+        assert zero_at - last < MARGIN, zero_at - last
+        assert 'no command for 20 ms: sent 0' in children.log('watchdog')
+        assert children.stop('watchdog') == 0, children.log('watchdog')
+        count = len(wheel)
+        listener.spin(0.5)
+        assert [v for _, v in wheel[count:]] == [0.0], wheel[count:]
+        print(f'zero {1e3 * (zero_at - last):.1f} ms after the last of {len(sent)} commands '
+              f'(command_timeout {TIMEOUT * 1e3:g} ms)')
+    finally:
+        listener.close()
