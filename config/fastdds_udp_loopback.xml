@@ -14,6 +14,13 @@
     export FASTRTPS_DEFAULT_PROFILES_FILE=$(ros2 pkg prefix iwip_rise_ros)/share/iwip_rise_ros/config/fastdds_udp_loopback.xml
     export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
   Participants find each other through the loopback peers (up to 32 on one ROS_DOMAIN_ID).
+
+  Each participant announces itself every 0.5 s, not Fast DDS's 3 s: a new participant (a
+  command line verb) otherwise waited up to a whole period to learn of a running node whose
+  answer to its first announcements it missed. Measured here, 12 `iwip param get`s each
+  against a running rise_controller: the node found after at most 2.48 s (3 s period),
+  0.97 s (1 s), 0.39 s (0.5 s). The cost is two small packets a second per participant and
+  peer port.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -30,6 +37,9 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports><transport_id>udp_loopback</transport_id></userTransports>
         <builtin>
+          <discovery_config>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
