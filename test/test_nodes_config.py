@@ -1,6 +1,7 @@
 """config/*.yaml hold the nodes' declared defaults and the presets, in ros__parameters form."""
 from pathlib import Path
 
+from iwip_rise_ros.contract.parameters import NODE_TABLES
 from iwip_rise_ros.tools.helpers.config_files import expected_config_files
 import yaml
 
@@ -24,8 +25,7 @@ def test_config_files_are_ros_params_files():
         doc = yaml.safe_load(path.read_text())
         assert len(doc) == 1, path
         (node, section), = doc.items()
-        assert node in ('plant', 'levant_differentiator', 'rise_controller',
-                        'smc_controller', 'adaptive_rise_controller'), path
+        assert node in NODE_TABLES, path
         assert set(section) == {'ros__parameters'}, path
         assert all(isinstance(v, (bool, int, float, str, list))
                    for v in section['ros__parameters'].values()), path
