@@ -95,6 +95,6 @@ def test_a_killed_controller_leaves_the_wheel_at_zero_through_the_watchdog(child
         listener.spin(0.5)
         assert [v for _, v in wheel[count:]] == [0.0], wheel[count:]
         print(f'zero {1e3 * (zero_at - last):.1f} ms after the last of {len(sent)} commands '
-              f'(command_timeout {TIMEOUT * 1e3:g} ms); {found:.1%} of the plant\'s found')
+              f"(command_timeout {TIMEOUT * 1e3:g} ms); {found:.1%} of the plant's found")
     finally:
         listener.close()
