@@ -14,10 +14,10 @@ starts ``bag_recorder`` (default topics, bag ``rosbag2_<date>`` in the working d
 adaptive RISE) as a hot standby: it computes on the same estimates, its output remapped to
 ``standby/effort`` so it does not drive the plant.
 """
-import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from iwip_rise_ros.contract.parameters import PLANT
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
@@ -45,14 +45,13 @@ def config(name: str) -> str:
 
 
 def duration(text: str) -> float:
-    """Return the plant's ``duration`` [s] of ``duration:=text``; RuntimeError if not >= 0."""
+    """Return the plant's ``duration`` [s] of ``duration:=text``, checked by its parameter row."""
+    spec = PLANT['duration']
     try:
-        value = float(text)
+        return spec.check(float(text))
     except ValueError:
-        value = math.nan
-    if not math.isfinite(value) or value < 0.0:
-        raise RuntimeError(f'duration:={text}: give a number of seconds >= 0 (0: until Ctrl-C)')
-    return value
+        raise RuntimeError(f'duration:={text}: give a number of seconds in '
+                           f'{spec.range_text()} (0: until Ctrl-C)') from None
 
 
 def _nodes(context):

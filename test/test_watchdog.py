@@ -84,7 +84,7 @@ class _Repeats(CommandWatchdog):
 class _ForwardsNan(CommandWatchdog):
     def command(self, now_ns, value):     # W2 broken: NaN goes through
         if math.isnan(value):
-            self.last_ns, self.sent = now_ns, value
+            self.last_ns, self.timed_out = now_ns, False
             return value, ''
         return super().command(now_ns, value)
 

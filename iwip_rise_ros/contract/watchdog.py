@@ -26,9 +26,8 @@ class CommandWatchdog:
     def __init__(self, timeout_ns: int, limit: float):
         """Send nothing until the first command."""
         self.timeout_ns, self.limit = timeout_ns, limit
-        self.last_ns = None      # when the last command came
-        self.sent = None         # the last value sent (None: nothing yet)
-        self.timed_out = False   # the zero of W3 was sent since the last command
+        self.last_ns = None      # when the last command came (None: none yet, nothing sent)
+        self.timed_out = False   # the zero of W3 (or W4) was sent since the last command
 
     def command(self, now_ns: int, value: float) -> tuple:
         """Return (the value to send, the reason it is not ``value``, '' if it is): W1, W2."""
@@ -37,9 +36,8 @@ class CommandWatchdog:
             reason = f'command {value!r} is not finite: sent 0'
         elif abs(value) > self.limit:
             reason = f'command {value:g} N m is beyond the limit {self.limit:g} N m: sent 0'
-        self.sent = 0.0 if reason else value
         self.last_ns, self.timed_out = now_ns, False
-        return self.sent, reason
+        return (0.0 if reason else value), reason
 
     def deadline_ns(self) -> Optional[int]:
         """Return when the W3 zero is due, None when none is (no command, or sent)."""
@@ -52,12 +50,12 @@ class CommandWatchdog:
         due = self.deadline_ns()
         if due is None or now_ns < due:
             return None
-        self.sent, self.timed_out = 0.0, True
+        self.timed_out = True
         return 0.0
 
     def stop(self) -> Optional[float]:
         """Return the last zero of W4 (None if nothing was ever sent)."""
-        if self.sent is None:
+        if self.last_ns is None:
             return None
-        self.sent, self.timed_out = 0.0, True
+        self.timed_out = True
         return 0.0
