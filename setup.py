@@ -15,11 +15,14 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/config',
+         glob('config/*.yaml') + glob('config/*.xml') + glob('config/*.rviz')),
+        ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
-    # What the package imports outside ROS; rosbags <0.12: bag_write.flush_mcap relies on its
-    # mcap writer (test_bags checks it). Tested versions: constraints.txt.
+    # What the package imports outside ROS; rosbags <0.12: bag_write.flush_mcap and
+    # bag_mcap.JazzyMcapWriter rely on its mcap writer (test_bags checks it). Tested
+    # versions: constraints.txt.
     install_requires=['cma', 'matplotlib', 'mcap', 'numpy', 'pyyaml', 'rosbags>=0.11,<0.12',
                       'numba', 'scipy', 'tqdm'],
     extras_require={'test': ['pytest', 'flake8', 'pydocstyle',
@@ -40,6 +43,7 @@ setup(
             'composed = iwip_rise_ros.nodes.composed:main',
             'bag_recorder = iwip_rise_ros.nodes.bag_recorder:main',
             'command_watchdog = iwip_rise_ros.nodes.command_watchdog:main',
+            'visualizer = iwip_rise_ros.nodes.visualizer:main',
             'iwip = iwip_rise_ros.tools.cli:main',
         ],
     },

@@ -1,11 +1,15 @@
 """Bag reading, writing and recovery without ROS: round trips, ros2-bag-record layouts."""
+from collections import Counter
 from pathlib import Path
 import shutil
 
-from iwip_rise_ros.recording import bag_format, bag_read, bag_recover, bag_write, recorded_metrics
+from iwip_rise_ros.recording import (bag_format, bag_metadata, bag_read, bag_recover, bag_write,
+                                     recorded_metrics)
+from mcap.reader import make_reader
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
+import yaml
 
 
 INF = {'sec': 9223372036, 'nsec': 854775807}
@@ -92,6 +96,99 @@ def test_writer_refuses_existing_directory(tmp_path):
     (tmp_path / 'bag').mkdir()
     with pytest.raises(bag_format.BagError, match='exists already'):
         bag_write.open_writer(tmp_path / 'bag')
+
+
+def serialized_sample(store, msgtype: str) -> bytes:
+    """Return a serialized message of ``msgtype``: a JointState, a Float64 or a String."""
+    types = store.types
+    if msgtype == bag_format.JOINT_STATE:
+        msg = types[msgtype](
+            header=types['std_msgs/msg/Header'](
+                stamp=types['builtin_interfaces/msg/Time'](sec=1, nanosec=0), frame_id=''),
+            name=['pendulum_joint', 'wheel_joint'], position=np.array([0.1, 2.0]),
+            velocity=np.array([0.3, 4.0]), effort=np.array([]))
+    else:
+        msg = types[msgtype](data=1.5 if msgtype == bag_format.FLOAT64 else 'hello')
+    return store.serialize_cdr(msg, msgtype)
+
+
+def offered_qos(depth: int) -> list:
+    """Return the offered QoS profiles of ``bag_write.qos(depth)``, as rosbag2 writes them."""
+    return [{'history': 'keep_last', 'depth': depth, 'reliability': 'reliable',
+             'durability': 'volatile', 'deadline': INF, 'lifespan': INF,
+             'liveliness': 'automatic', 'liveliness_lease_duration': INF,
+             'avoid_ros_namespace_conventions': False}]
+
+
+JOINTS_AND_EFFORT = {'/joint_states': (bag_format.JOINT_STATE, 1000),
+                     '/effort': (bag_format.FLOAT64, 10)}
+# name, {topic: (type, QoS depth)}, messages a topic, flush_mcap every n messages (0: never),
+# whether rosbags' own McapWriter writes the bag (an untested rosbags), and whether
+# finish_bag then rewrites the mcap file.
+JAZZY_MCAP_CASES = [
+    ('joint states and effort, 2 chunks', JOINTS_AND_EFFORT, 8000, 0, False, False),
+    ('flushed as the recorder does', JOINTS_AND_EFFORT, 3000, 700, False, False),
+    ('a type outside the contract', {'/chatter': ('std_msgs/msg/String', 7)}, 3, 0, False,
+     False),
+    ('no message: rewritten with the opened time', {'/effort': (bag_format.FLOAT64, 10)}, 0,
+     0, False, True),
+    ('untested rosbags: rewritten', JOINTS_AND_EFFORT, 3000, 0, True, True),
+]
+
+
+@pytest.mark.parametrize('topics, count, flush_every, untested, rewritten',
+                         [case[1:] for case in JAZZY_MCAP_CASES],
+                         ids=[case[0] for case in JAZZY_MCAP_CASES])
+def test_mcap_bags_have_jazzy_metadata_without_a_rewrite(tmp_path, monkeypatch, topics, count,
+                                                         flush_every, untested, rewritten):
+    """Channels with QoS and RIHS01 hash, Jazzy's rosbag2 records; finish_bag copies if it must."""
+    if untested:
+        monkeypatch.setattr(bag_write, 'jazzy_mcap_support',
+                            lambda: 'rosbags 0.12.0 is not one of the tested 0.11.x')
+    else:
+        assert bag_write.jazzy_mcap_support() is None, bag_write.jazzy_mcap_support()
+    store = bag_format.typestore()
+    payloads = {msgtype: serialized_sample(store, msgtype) for msgtype, _ in topics.values()}
+    path = tmp_path / 'bag'
+    writer = bag_write.open_writer(path)
+    try:
+        conns = {topic: bag_write.add_topic(writer, topic, msgtype, [bag_write.qos(depth)], store)
+                 for topic, (msgtype, depth) in topics.items()}
+        for k in range(count):
+            for topic, (msgtype, _) in topics.items():
+                writer.write(conns[topic], 1_000_000_000 + k * 1_000_000, payloads[msgtype])
+            if flush_every and k % flush_every == 0:
+                bag_write.flush_mcap(writer)
+    finally:
+        writer.close()
+    file = path / 'bag.mcap'
+    closed, opened_ns = file.stat(), 1_700_000_000_000_000_000
+    bag_metadata.finish_bag(path, opened_ns)
+    finished = file.stat()
+    assert ((finished.st_ino, finished.st_mtime_ns)
+            != (closed.st_ino, closed.st_mtime_ns)) == rewritten
+    text = (path / 'metadata.yaml').read_text()
+    info = yaml.safe_load(text)['rosbag2_bagfile_information']
+    assert info['ros_distro'] == 'jazzy' and info['message_count'] == count * len(topics)
+    assert (info['starting_time']['nanoseconds_since_epoch'] == opened_ns) == (not count)
+    with open(file, 'rb') as stream:
+        reader = make_reader(stream)
+        channels = {c.topic: c.metadata for c in reader.get_summary().channels.values()}
+        records = [(m.name, m.metadata) for m in reader.iter_metadata()]
+        counts = Counter(channel.topic for _, channel, _ in reader.iter_messages())
+    assert {topic: metadata.get('topic_type_hash') for topic, metadata in channels.items()} == \
+        {topic: store.hash_rihs01(msgtype) for topic, (msgtype, _) in topics.items()}
+    assert {topic: yaml.safe_load(metadata['offered_qos_profiles'])
+            for topic, metadata in channels.items()} == \
+        {topic: offered_qos(depth) for topic, (_, depth) in topics.items()}
+    assert records == [('rosbag2', {'ROS_DISTRO': 'jazzy'}),
+                       ('rosbag2', {'serialized_metadata': text})]
+    assert counts == {topic: count for topic in topics if count}
+    with Reader(path) as bag:
+        assert {c.topic: (c.msgtype, c.digest, c.msgcount) for c in bag.connections} == \
+            {topic: (msgtype, store.hash_rihs01(msgtype), count)
+             for topic, (msgtype, _) in topics.items()}
+        assert sum(1 for _ in bag.messages()) == count * len(topics)
 
 
 def ros2_metadata(storage, file_name, topics, start, duration):

@@ -19,16 +19,8 @@ def experiment(tmp_path, *args, name='run'):
     return proc, out
 
 
-@pytest.mark.parametrize('mode, node', [
-    ([], 'rise_controller'),
-    (['--composed', '--controller', 'adaptive_rise', '--scenario', 'nominal'],
-     'adaptive_rise_controller'),      # issue 20: the third kind, composed
-])
-def test_recorded_run_is_upright_and_complete(tmp_path, mode, node):
-    proc, out = experiment(tmp_path, '--duration', '4', '--json', *mode)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert summary == json.loads((out / 'metrics.json').read_text())
+def _assert_recorded_run(summary: dict, out, node: str):
+    """Check a 4 s run: it stayed up, every sample recorded, figures, diagnostics, report."""
     assert summary['fell'] is False
     assert abs(summary['final']['theta1']) < 1e-2
     counts = summary['messages']
@@ -49,6 +41,37 @@ def test_recorded_run_is_upright_and_complete(tmp_path, mode, node):
                              '--json'], capture_output=True, text=True, timeout=120)
     assert report.returncode == 0, report.stderr
     assert json.loads(report.stdout)['runs'][0]['metrics'] == summary['metrics']
+
+
+def test_recorded_run_is_upright_and_complete(tmp_path):
+    """The README's loop (separate node processes), 4 s: ``--json`` prints metrics.json."""
+    proc, out = experiment(tmp_path, '--duration', '4', '--json')
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary == json.loads((out / 'metrics.json').read_text())
+    _assert_recorded_run(summary, out, 'rise_controller')
+
+
+def test_composed_adaptive_run_shows_its_progress_and_records_its_provenance(tmp_path):
+    """
+    Adaptive RISE composed (issue 20), 4 s: a progress bar, then the table; versions recorded.
+
+    The bar (tqdm, with an ETA) ends its line before the table; the provenance is in
+    metrics.json and in the bag.
+    """
+    out = tmp_path / 'run'
+    proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'experiment', '--out',
+                           str(out), '--duration', '4', '--composed', '--controller',
+                           'adaptive_rise', '--scenario', 'nominal'], stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=600,
+                          env=dict(os.environ, IWIP_PROGRESS='1'))
+    assert proc.returncode == 0, proc.stdout
+    bar = re.split('[\r\n]', proc.stdout.split('\ncontroller adaptive_rise')[0])[-1]
+    assert re.fullmatch(r'experiment: 100%\|.*\| 4\.0/4\.0 s \[\d\d:\d\d<\d\d:\d\d\]', bar), bar
+    summary = json.loads((out / 'metrics.json').read_text())
+    assert provenance() == summary['provenance']
+    assert read_bag(out / 'bag').provenance == provenance()
+    _assert_recorded_run(summary, out, 'adaptive_rise_controller')
 
 
 def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
@@ -107,20 +130,6 @@ def test_bad_arguments_exit_two_with_one_line_naming_them(tmp_path, args, names)
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()], proc.stderr
     assert proc.stderr.startswith('iwip experiment: ') and names in proc.stderr, proc.stderr
-
-
-def test_progress_ends_its_line_and_results_record_their_provenance(tmp_path):
-    """The bar (tqdm, with an ETA) ends its line before the table; versions in every output."""
-    out = tmp_path / 'run'
-    proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'experiment', '--out',
-                           str(out), '--duration', '2', '--composed'], stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=600,
-                          env=dict(os.environ, IWIP_PROGRESS='1'))
-    assert proc.returncode == 0, proc.stdout
-    bar = re.split('[\r\n]', proc.stdout.split('\ncontroller rise')[0])[-1]
-    assert re.fullmatch(r'experiment: 100%\|.*\| 2\.0/2\.0 s \[\d\d:\d\d<\d\d:\d\d\]', bar), bar
-    assert provenance() == json.loads((out / 'metrics.json').read_text())['provenance']
-    assert read_bag(out / 'bag').provenance == provenance()
 
 
 def test_a_node_that_dies_is_noticed_at_once_with_its_log(tmp_path):

@@ -4,7 +4,9 @@ The ROS 2 nodes as separate OS processes over DDS (issue 3, part 6).
 Each node runs as ``python -m iwip_rise_ros.nodes.<module>`` on the session's private
 ROS_DOMAIN_ID (test/conftest.py); a monitor node in this process watches the topics and
 calls the parameter services. Closed-loop runs use lockstep, so they are deterministic
-and faster than real time; nothing here asserts a speed (see benchmarks/).
+and faster than real time, with /clock every 10th sample (``clock_decimation``: each of
+its readers costs every sample, 17 % of a test's time here); the default (every sample)
+is ``iwip experiment``'s (test_experiment). Nothing here asserts a speed (see benchmarks/).
 """
 import math
 import os
@@ -41,9 +43,10 @@ MODULES = {
     'composed': ['iwip_rise_ros.nodes.composed'],
     'bag_recorder': ['iwip_rise_ros.nodes.bag_recorder'],
     'command_watchdog': ['iwip_rise_ros.nodes.command_watchdog'],
+    'visualizer': ['iwip_rise_ros.nodes.visualizer'],
 }
 SIM = ['-p', 'use_sim_time:=true']
-LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true',
+LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true', '-p', 'clock_decimation:=10',
             '-p', 'ground_truth_subscribers:=1']      # the monitor
 JOINTS = ['pendulum_joint', 'wheel_joint']
 UPRIGHT = 1e-3      # rad: |theta1| bound of the closed-loop tests
@@ -607,7 +610,7 @@ def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
     """Each node process exits with status 0 soon after SIGINT or SIGTERM, no FATAL."""
     ready = {'plant': 'realtime at', 'levant_differentiator': 'levant with',
              'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:',
-             'command_watchdog': 'effort ->'}
+             'command_watchdog': 'effort ->', 'visualizer': 'drawing '}
     for node in ready:
         # composed in its own namespace, so that its plant does not feed the other nodes
         extra = ['-r', '__ns:=/composed_test'] if node == 'composed' else []
@@ -618,3 +621,37 @@ def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
         assert children.stop(node, sig) == 0, children.log(node)
         log = children.log(node)
         assert 'FATAL' not in log and 'Traceback' not in log, log
+
+
+def test_the_visualizer_draws_the_running_loop(children, monitor):
+    """
+    The visualizer beside a lockstep loop: MarkerArrays of the body, wheel and spoke.
+
+    Its markers are built by core.scene (test_visualizer tables the geometry); here only
+    the wiring: it reads ground truth, publishes on ``markers`` in frame ``iwip``, every
+    value finite, and exits cleanly.
+    """
+    from visualization_msgs.msg import MarkerArray
+    arrays = []
+    sub = monitor.node.create_subscription(MarkerArray, 'markers', arrays.append, 10)
+    try:
+        children.start('visualizer', 'visualizer', '-p', 'use_sim_time:=true')
+        children.wait_log('visualizer', 'drawing ')
+        _run_lockstep(children, monitor, 'rise', duration=3.0)
+        monitor.spin_until(lambda: any(len([m for m in a.markers if m.action == m.ADD]) >= 4
+                                       for a in arrays), 10.0, 'markers of the loop')
+    finally:
+        monitor.node.destroy_subscription(sub)
+    drawn = [a for a in arrays if any(m.ns == 'body' and m.action == m.ADD for m in a.markers)]
+    assert drawn, [[(m.ns, m.action) for m in a.markers] for a in arrays[-3:]]
+    parts = {m.ns for a in drawn for m in a.markers if m.action == m.ADD}
+    assert {'body', 'wheel', 'spoke'} <= parts, parts
+    for array in drawn:
+        for marker in array.markers:
+            assert marker.header.frame_id == 'iwip'
+            values = [marker.pose.position.x, marker.pose.position.z, marker.scale.x,
+                      *[c for p in marker.points for c in (p.x, p.y, p.z)]]
+            assert all(math.isfinite(v) for v in values), marker
+    assert children.stop('visualizer') == 0, children.log('visualizer')
+    log = children.log('visualizer')
+    assert 'FATAL' not in log and 'Traceback' not in log, log

@@ -3,8 +3,11 @@ import ast
 import importlib.metadata
 from pathlib import Path
 import re
+import runpy
 import sys
 import xml.etree.ElementTree as ElementTree
+
+import setuptools
 
 REPO = Path(__file__).resolve().parent.parent
 # Keys of ros/rosdistro rosdep/python.yaml for the Python libraries the package.xml names.
@@ -59,6 +62,21 @@ def lazy_top_levels() -> set:
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 inner.add(node.module.split('.')[0])
     return inner - top
+
+
+def test_setup_installs_every_file_of_config(monkeypatch):
+    """Params files, the DDS profile, the RViz2 config and the Foxglove layout: all in share."""
+    captured = {}
+    monkeypatch.setattr(setuptools, 'setup', lambda **kwargs: captured.update(kwargs))
+    monkeypatch.chdir(REPO)
+    runpy.run_path('setup.py')
+    installed = {str(Path(directory) / Path(source).name)
+                 for directory, sources in captured['data_files'] for source in sources}
+    config = {f'share/iwip_rise_ros/{path.relative_to(REPO)}'
+              for path in (REPO / 'config').rglob('*') if path.is_file()}
+    assert {'share/iwip_rise_ros/config/iwip.rviz',
+            'share/iwip_rise_ros/config/foxglove/iwip.json'} <= config
+    assert config <= installed, config - installed
 
 
 def test_every_ros_package_imported_is_an_exec_depend():

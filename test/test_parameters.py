@@ -22,6 +22,7 @@ from iwip_rise_ros.nodes.command_watchdog import CommandWatchdogNode
 from iwip_rise_ros.nodes.controller import ControllerNode
 from iwip_rise_ros.nodes.differentiator import DifferentiatorNode
 from iwip_rise_ros.nodes.plant import PlantNode
+from iwip_rise_ros.nodes.visualizer import VisualizerNode
 from iwip_rise_ros.tools.helpers.config_files import PARAMETERS_DOC, parameters_doc
 import pytest
 from rcl_interfaces.msg import ParameterType
@@ -31,7 +32,8 @@ REPO = Path(__file__).resolve().parent.parent
 NODES = {'plant': PlantNode, 'levant_differentiator': DifferentiatorNode,
          **{kind.node: (lambda name: lambda **kw: ControllerNode(name, **kw))(name)
             for name, kind in KINDS.items()},
-         'bag_recorder': BagRecorder, 'command_watchdog': CommandWatchdogNode}
+         'bag_recorder': BagRecorder, 'command_watchdog': CommandWatchdogNode,
+         'visualizer': VisualizerNode}
 
 
 def test_every_node_table_is_declared_by_a_node():

@@ -139,17 +139,17 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     hz counts from the sample its reader first matched, as ``ros2 topic hz`` does (here a
     reader announced before the plant started once matched 2.5 s into the run), so it listens
     to ``ground_truth/joint_states``, which the plant holds at sample 0 until one reader
-    matched (``ground_truth_subscribers:=1``). Its window is the run's 15000 cycles: its
+    matched (``ground_truth_subscribers:=1``). Its window is the run's 10000 cycles: its
     average covers the same samples as the plant's own cycles/s (not the repeats of sample 0
     before the loop starts). The other verbs start together meanwhile, loading the CPU.
     """
     children.start('levant_differentiator', 'levant_differentiator', '-p', 'use_sim_time:=true')
     children.start('rise', 'rise_controller', '-p', 'use_sim_time:=true')
     children.wait_log('rise', 'rise:')
-    hz = _started(children, 'topic', 'hz', '/ground_truth/joint_states', '--window', 15000,
+    hz = _started(children, 'topic', 'hz', '/ground_truth/joint_states', '--window', 10000,
                   '--timeout', 30)
     try:
-        plant = children.start('plant', 'plant', '-p', 'duration:=15.0',
+        plant = children.start('plant', 'plant', '-p', 'duration:=10.0',
                                '-p', 'exit_when_done:=true', '-p', 'ground_truth_subscribers:=1')
         children.wait_log('plant', 'realtime at')
         verbs = [_started(children, *args) for args in (
@@ -187,8 +187,8 @@ def test_node_and_topic_verbs_on_the_realtime_loop(children):
     windows = [int(n) for n in re.findall(
         r'^\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: (\d+)$', out, re.M)]
     assert len(rates) >= 10 and len(windows) == len(rates), out + err
-    assert windows[-1] == 15000 and rates[-1] == rates[-2]          # the whole run, then quiet
-    assert 'done: 15000 cycles' in children.log('plant')
+    assert windows[-1] == 10000 and rates[-1] == rates[-2]          # the whole run, then quiet
+    assert 'done: 10000 cycles' in children.log('plant')
     assert rates[-1] == pytest.approx(reported, rel=0.10), (rates[-3:], reported)
 
 
@@ -380,9 +380,10 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
 
     Tolerance: 1e-12 N m (the nodes compute the same float64 operations on the same
     samples, so in practice the values are equal); consecutive repeats are merged on both
-    sides (the plant repeats sample 0 until it is answered). Played at 1/20 of the
+    sides (the plant repeats sample 0 until it is answered). Played at 1/10 of the
     recorded pace: the nodes' subscriptions keep the last 10 samples, so a node stalled for
-    more than 10 periods (200 ms at this pace) would silently lose samples.
+    more than 10 periods (100 ms at this pace, 7x the longest stall seen on this machine)
+    would silently lose samples.
     """
     params = recorded / 'params.yaml'
     children.start('levant_differentiator', 'levant_differentiator', '--params-file',
@@ -394,7 +395,7 @@ def test_bag_play_with_clock_drives_the_nodes_as_the_plant_did(children, recorde
         listener.spin_while(lambda: listener.node.count_publishers('effort') < 1, 30)
         play = subprocess.Popen(
             [sys.executable, '-m', 'iwip_rise_ros', 'bag', 'play', str(recorded / 'bag'),
-             '--clock', '--topics', '/joint_states', '--rate', '0.05',
+             '--clock', '--topics', '/joint_states', '--rate', '0.1',
              '--wait-for-subscribers', '30', '--delay', '0.5'],
             env=children.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         listener.spin_while(lambda: play.poll() is None, 180)

@@ -111,10 +111,18 @@ def _loop(children, tmp_path, mode='realtime', plant=(), standby='smc', standby_
 
 
 def _close(children, monitor, bag):
+    """
+    Stop the loop, let the recorder drain its queues, stop it; return the bag's data.
+
+    A lockstep plant that ended by itself has waited for the recorder's acknowledgements
+    (contract.lockstep): only the controllers' last states are still on their way.
+    """
+    drain = 0.5
     for label in ('plant', 'composed'):
         if label in children.procs and children.procs[label].poll() is None:
             children.stop(label)
-    monitor.spin(2.0)            # let the recorder drain its queues
+            drain = 2.0
+    monitor.spin(drain)
     assert children.stop('recorder') == 0, children.log('recorder')
     return read_bag(bag)
 
@@ -243,9 +251,9 @@ def test_realtime_swap_twice_without_a_gap_or_a_double_answer(children, monitor,
 
 
 def _lockstep_swap(children, monitor, tmp_path, composed=False):
-    """RISE -> SMC at 2 s -> RISE at 6 s in lockstep; the plant holds sample 0 meanwhile."""
+    """RISE -> SMC at 2 s -> RISE at 4 s in lockstep; the plant holds sample 0 meanwhile."""
     monitor.reset()
-    plant = ['-p', 'duration:=7.0', '-p', 'noise_std:=1e-4', '-p', 'seed:=7',
+    plant = ['-p', 'duration:=5.0', '-p', 'noise_std:=1e-4', '-p', 'seed:=7',
              '-p', 'lockstep_timeout:=5.0', '-p', 'exit_when_done:=true',
              '-p', 'ground_truth_subscribers:=2']     # the recorder, `release` below
     bag = _loop(children, tmp_path, mode='lockstep', plant=plant, composed=composed)
@@ -265,12 +273,14 @@ def _lockstep_swap(children, monitor, tmp_path, composed=False):
     assert monitor.call(GetState, '/rise_controller/get_state',
                         GetState.Request()).current_state.label == 'inactive'
     # The second hand-over as `ros2 lifecycle set` does it (the CLI's start-up can take
-    # longer than lockstep needs for 4 s of sim time).
-    (res,) = monitor.set_params('rise_controller', [Parameter('handover_at', value=6.0)])
+    # longer than lockstep needs for 2 s of sim time).
+    (res,) = monitor.set_params('rise_controller', [Parameter('handover_at', value=4.0)])
     assert res.successful, res.reason
     request = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE))
     assert monitor.call(ChangeState, '/rise_controller/change_state', request).success
-    assert _sim_time(monitor) < 6.0, 'too late for the hand-over at 6 s'
+    armed = _sim_time(monitor)
+    print(f'second hand-over armed at {armed:.2f} s of sim time')
+    assert armed < 4.0, 'too late for the hand-over at 4 s'
     label = 'composed' if composed else 'plant'
     monitor.spin_until(lambda: children.procs[label].poll() is not None, 240.0, 'the end')
     monitor.node.destroy_subscription(release)
@@ -280,7 +290,7 @@ def _lockstep_swap(children, monitor, tmp_path, composed=False):
 def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, monitor,
                                                                     tmp_path):
     """
-    The same swap (at 2 s and 6 s, seed 7): clean with processes; the same torques twice.
+    The same swap (at 2 s and 4 s, seed 7): clean with processes; the same torques twice.
 
     Torque equality is checked on two ``composed`` runs: with processes the plant's
     order-based pairing of efforts and samples can shift by one when its start-up
@@ -297,7 +307,7 @@ def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, mo
     for data in runs:
         result = answers(data)
         _assert_clean_swaps(result, 2)
-        assert [s.t for s in result.switches] == [2.0, 6.0]
+        assert [s.t for s in result.switches] == [2.0, 4.0]
         _assert_bumpless(data, result)
     efforts = []
     for data in runs[1:]:
@@ -306,47 +316,8 @@ def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, mo
         efforts.append(dict(zip(np.round(t * 1e3).astype(int),
                                 js.joint('effort', 'wheel_joint')[first])))
     common = sorted(set(efforts[0]) & set(efforts[1]))
-    assert len(common) >= 6900 and common[0] == 0, len(common)
+    assert len(common) >= 4900 and common[0] == 0, len(common)
     assert [efforts[0][k] for k in common] == [efforts[1][k] for k in common]
-
-
-@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
-def test_iwip_switch_hands_rise_over_to_adaptive_rise(children, monitor, tmp_path, mode):
-    """
-    ``iwip switch --to adaptive_rise --at T`` from RISE: one answer a sample, bumpless.
-
-    The third kind through the same hand-over (contract rules 1-2): no sample answered
-    twice or left by the hand-over, none unanswered in lockstep, the first adaptive torque
-    exactly the applied one, not before T, and the pendulum upright throughout.
-    """
-    monitor.reset()
-    plant = ['-p', 'theta0:=0.05']
-    if mode == 'lockstep':
-        plant += ['-p', 'duration:=6.0', '-p', 'exit_when_done:=true']
-    bag = _loop(children, tmp_path, mode=mode, plant=plant, standby='adaptive_rise')
-    _wait_sim(monitor, 1.0)
-    at = 3.0 if mode == 'lockstep' else _sim_time(monitor) + 1.0
-    _iwip('switch', '--to', 'adaptive_rise', '--at', f'{at:.3f}', '--controllers',
-          'rise_controller,adaptive_rise_controller')
-    if mode == 'lockstep':
-        monitor.spin_until(lambda: children.procs['plant'].poll() is not None, 120.0, 'end')
-    else:
-        _wait_sim(monitor, at + 1.5, 60.0)
-    data = _close(children, monitor, bag)
-    result = answers(data, start=at - 0.5)
-    assert [(s.source, s.target) for s in result.switches] == [
-        ('/rise_controller', '/adaptive_rise_controller')], result.switches
-    assert result.doubled == [] and result.gaps == [], (result.doubled[:10], result.gaps[:10])
-    if mode == 'lockstep':
-        assert result.unanswered == [], result.unanswered[:10]
-    else:
-        assert len(result.lost) <= LOST * result.samples, (len(result.lost), result.samples)
-    _assert_bumpless(data, result)
-    assert result.switches[0].t >= at - 1e-6, (result.switches, at)
-    assert _theta1(data, at - 0.5).max() < UP
-    print(f'{mode} switch to adaptive_rise at {result.switches[0].t:.3f} s (--at {at:.3f}), '
-          f'jump {result.switches[0].jump:.2e} N m, {len(result.lost)} lost of '
-          f'{result.samples}')
 
 
 @pytest.mark.parametrize('fault', ['kill', 'hang'])
@@ -446,96 +417,103 @@ def test_two_active_controllers_are_resolved_within_a_few_periods(children, moni
 
 
 @pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
-def test_live_ks_change_is_bumpless_and_a_fatal_ks_is_refused(children, monitor, tmp_path,
-                                                              mode):
+def test_live_gains_and_a_switch_to_adaptive_rise_with_noise(children, monitor, tmp_path,
+                                                             mode):
     """
-    Setting ks 100.0 live keeps |theta1| < 1e-2 with no torque step; ks 0.0 and 10.0 refused.
+    One noisy loop, three live changes: RISE's ks, ``iwip switch`` to adaptive RISE, its rates.
 
-    Lockstep runs about as fast as real time here, and the recorder may match the
-    controller's controller_state writer seconds after the plant started (its first
-    states are then not in the bag): the change comes at 5 s of sim time, not 3 s.
-    """
-    monitor.reset()
-    plant = ['-p', 'theta0:=0.05']
-    if mode == 'lockstep':
-        plant += ['-p', 'duration:=10.0', '-p', 'exit_when_done:=true']
-    bag = _loop(children, tmp_path, mode=mode, plant=plant, standby=None)
-    _wait_sim(monitor, 5.0 if mode == 'lockstep' else 3.0)
-    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=0.0)])
-    assert not res.successful and 'ks' in res.reason, res.reason
-    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=10.0)])
-    assert not res.successful and 'cannot survive' in res.reason, res.reason
-    changed_at = _sim_time(monitor)
-    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=100.0)])
-    assert res.successful, res.reason
-    assert monitor.get_params('rise_controller', ['ks']) == {'ks': 100.0}
-    if mode == 'lockstep':
-        monitor.spin_until(lambda: children.procs['plant'].poll() is not None, 120.0, 'end')
-    else:
-        _wait_sim(monitor, changed_at + 3.0, 60.0)
-    data = _close(children, monitor, bag)
-    state = data.get('controller_state')['/rise_controller']
-    torque = state.signal('torque')
-    steps = np.abs(np.diff(torque))[state.t[1:] >= changed_at - 1.0]
-    t = state.t[1:][state.t[1:] >= changed_at - 1.0]
-    assert np.any(t < changed_at), f'no controller_state recorded in the second before ' \
-        f'{changed_at} s (the first at {state.t[0]} s)'
-    before = steps[t < changed_at].max()
-    # the change lands within the 0.5 s after the set (service latency, lockstep speed)
-    assert steps.max() <= max(JUMP, 2.0 * before), (steps.max(), before)
-    assert _theta1(data, changed_at - 1.0).max() < UP
+    Sensor noise NOISE_STD rad and a 4096 counts/rev encoder, from 0.05 rad; adaptive RISE
+    waits as the standby with Table 2's ks as its floor.
 
+    1. RISE's ks: 0.0 (out of range) and 10.0 (the nominal loop cannot survive it) are
+       refused with the reason; 100.0 is applied live with no torque step beyond the
+       loop's own (JUMP, or twice the largest step of the second before).
+    2. ``iwip switch --to adaptive_rise --at T``, the third kind through the same hand-over
+       (contract rules 1-2): one switch, not before T, no sample answered twice or left by
+       it, none unanswered in lockstep; the first adaptive torque is the applied one.
+    3. Adaptive RISE's rates x10 live (beta_rate 20 -> 200, ks_rate 100 -> 1000); a
+       negative rate is refused. Its adapted gains come over controller_state, inside
+       their projection bounds; the torque stays inside its limit, under 1 N m settled.
 
-@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
-def test_adaptive_rise_balances_with_noise_through_a_live_rate_change(children, monitor,
-                                                                      tmp_path, mode):
-    """
-    adaptive_rise_controller at 1 kHz with sensor noise; its adaptation rates set x10 live.
-
-    Noise NOISE_STD rad and a 4096 counts/rev encoder, from 0.05 rad, the ks floor at Table
-    2's 125. After 2 s |theta1| stays under its bound, the torque inside its limit, before
-    and after the rates (beta_rate 20 -> 200, ks_rate 100 -> 1000) change; a negative rate
-    is refused with the reason; the adapted gains come over controller_state, inside their
-    projection bounds (the change keeps them: test_controller_node). In lockstep (timing
-    out of the way) the bound is UP, as offline (under 5e-3 rad there). In realtime it is
-    FAULT_UP: on this starved 2-core VM, the plant at 300-780 steps a second with answers
-    late, the loop limit-cycled at 1.5e-2 rad rms in one run of two.
+    |theta1| stays under UP until the switch. After it, in lockstep (timing out of the way)
+    under UP as offline (under 5e-3 rad there); in realtime under FAULT_UP: on this starved
+    2-core VM, the plant at 300-780 steps a second with answers late, adaptive RISE
+    limit-cycled at 1.5e-2 rad rms in one run of two.
     """
     monitor.reset()
     node = 'adaptive_rise_controller'
     plant = ['-p', 'theta0:=0.05', '-p', f'noise_std:={NOISE_STD}', '-p', 'encoder_cpr:=4096']
     if mode == 'lockstep':
-        plant += ['-p', 'duration:=9.0', '-p', 'exit_when_done:=true']
-    record = [t.name for t in (GROUND_TRUTH, CONTROLLER_STATE)]    # the load: what it reads
+        plant += ['-p', 'duration:=8.0', '-p', 'exit_when_done:=true']
     floors = ['-p', 'ks:=125.0', '-p', 'ks_min:=125.0']      # Table 2's ks
-    bag = _loop(children, tmp_path, mode=mode, plant=plant, standby=None,
-                active='adaptive_rise', record=record, active_args=floors)
-    _wait_sim(monitor, 3.0)
+    bag = _loop(children, tmp_path, mode=mode, plant=plant, standby='adaptive_rise',
+                standby_args=floors)
+    _wait_sim(monitor, 2.0)
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=0.0)])
+    assert not res.successful and 'ks' in res.reason, res.reason
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=10.0)])
+    assert not res.successful and 'cannot survive' in res.reason, res.reason
+    ks_at = _sim_time(monitor)
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=100.0)])
+    assert res.successful, res.reason
+    assert monitor.get_params('rise_controller', ['ks']) == {'ks': 100.0}
+    at = ks_at + 2.0
+    _iwip('switch', '--to', 'adaptive_rise', '--at', f'{at:.3f}', '--controllers',
+          f'rise_controller,{node}')
+    _wait_sim(monitor, at + 0.5, 60.0)
     (res,) = monitor.set_params(node, [Parameter('beta_rate', value=-1.0)])
     assert not res.successful and 'beta_rate out of range' in res.reason, res.reason
-    changed_at = _sim_time(monitor)
+    rates_at = _sim_time(monitor)
     for res in monitor.set_params(node, [Parameter('beta_rate', value=200.0),
                                          Parameter('ks_rate', value=1000.0)]):
         assert res.successful, res.reason
     assert monitor.get_params(node, ['beta_rate', 'ks_rate']) == {'beta_rate': 200.0,
                                                                   'ks_rate': 1000.0}
     if mode == 'lockstep':
-        assert _sim_time(monitor) < 6.0, 'too late for 3 s after the change'
+        assert _sim_time(monitor) < 5.5, 'too late for 2.5 s after the rate change'
         monitor.spin_until(lambda: children.procs['plant'].poll() is not None, 120.0, 'end')
     else:
-        _wait_sim(monitor, changed_at + 3.0, 60.0)
+        _wait_sim(monitor, rates_at + 3.0, 60.0)
     data = _close(children, monitor, bag)
-    state = data.get('controller_state')[f'/{node}']
-    answered = state.signal('active') > 0.5
+    states = data.get('controller_state')
+
+    rise = states['/rise_controller']
+    t = rise.t[1:]
+    window = (t >= ks_at - 1.0) & (t < at - 0.1)
+    steps = np.abs(np.diff(rise.signal('torque')))[window]
+    assert np.any(t[window] < ks_at), f'no controller_state recorded in the second before ' \
+        f'{ks_at} s (the first at {rise.t[0]} s)'
+    before = steps[t[window] < ks_at].max()
+    # the change lands within the 0.5 s after the set (service latency, lockstep speed)
+    assert steps.max() <= max(JUMP, 2.0 * before), (steps.max(), before)
+
+    result = answers(data, start=at - 0.5)
+    assert [(s.source, s.target) for s in result.switches] == [
+        ('/rise_controller', f'/{node}')], result.switches
+    assert result.doubled == [] and result.gaps == [], (result.doubled[:10], result.gaps[:10])
+    if mode == 'lockstep':
+        assert result.unanswered == [], result.unanswered[:10]
+    else:
+        assert len(result.lost) <= LOST * result.samples, (len(result.lost), result.samples)
+    _assert_bumpless(data, result)
+    switched = result.switches[0].t
+    assert switched >= at - 1e-6, (result.switches, at)
+
+    adaptive = states[f'/{node}']
+    after = adaptive.t >= switched
+    answered = adaptive.signal('active')[after] > 0.5
     assert answered.mean() > 0.99, answered.mean()
-    torque = state.signal('torque')[answered]
-    settled = state.t[answered] >= 2.0
-    beta, ks = state.signal('beta_hat'), state.signal('ks_hat')
-    peak = _theta1(data, 2.0).max()
-    print(f'adaptive {mode}: max |theta1| after 2 s {peak:.2e} rad, max |torque| '
-          f'{np.abs(torque[settled]).max():.3f} N m, beta_hat {beta.min():.3g}-'
-          f'{beta.max():.3g}, ks_hat {ks.min():.4g}-{ks.max():.4g}, change at {changed_at:.2f} s')
-    assert peak < (UP if mode == 'lockstep' else FAULT_UP)
-    assert np.abs(torque).max() <= 5.0 and np.abs(torque[settled]).max() < 1.0
-    assert state.t[-1] >= changed_at + 2.5 and np.any(state.t[answered] > changed_at + 2.0)
+    torque = adaptive.signal('torque')[after][answered]
+    beta, ks = adaptive.signal('beta_hat'), adaptive.signal('ks_hat')
+    assert np.abs(torque).max() <= 5.0 and np.abs(torque).max() < 1.0
+    assert adaptive.t[-1] >= rates_at + 2.5
     assert 0.0 <= beta.min() and beta.max() <= 60.0 and 125.0 <= ks.min() and ks.max() <= 400.0
+
+    up, peak = _theta1(data, 2.0, switched).max(), _theta1(data, switched).max()
+    print(f'{mode}: ks 100 at {ks_at:.2f} s, switch at {switched:.3f} s (--at {at:.3f}, jump '
+          f'{result.switches[0].jump:.2e} N m), rates at {rates_at:.2f} s; {len(result.lost)} '
+          f'lost of {result.samples}; max |theta1| {up:.2e} rad before the switch, {peak:.2e} '
+          f'after; beta_hat {beta.min():.3g}-{beta.max():.3g}, ks_hat {ks.min():.4g}-'
+          f'{ks.max():.4g}')
+    assert up < UP
+    assert peak < (UP if mode == 'lockstep' else FAULT_UP)

@@ -442,6 +442,20 @@ COMMAND_WATCHDOG = Table('command_watchdog', (
          read_only=True, choices=WATCHDOG_OUTPUTS),
 ))
 
+# --- Visualizer (core.scene) ------------------------------------------------------------------
+
+VISUALIZER = Table('visualizer', (
+    Spec('rate', 30.0, 'markers published per second (wall time, also under sim time) [Hz].',
+         0.1, 100.0, read_only=True),
+    Spec('frame_id', 'iwip', 'frame of the markers: x right, z up, the pivot at the origin '
+         '(the fixed frame of RViz or Foxglove).'),
+    Spec('torque_limit', _TORQUE_LIMIT, 'torque drawn as the full arc, three quarters of a '
+         'turn [N m] (a larger one is drawn full).', 1e-6, 1e4),
+    Spec('state_timeout', 0.1, 'a controller_state stamped more than this before the newest '
+         'sample seen shows no torque and no desired angle (its controller stopped) [s].',
+         1e-3, 3600.0),
+))
+
 NODE_TABLES = {table.node: table for table in (PLANT, LEVANT, RISE_CONTROLLER, SMC_CONTROLLER,
                                                ADAPTIVE_RISE_CONTROLLER, RECORDER,
-                                               COMMAND_WATCHDOG)}
+                                               COMMAND_WATCHDOG, VISUALIZER)}

@@ -61,6 +61,8 @@ DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', depth
 CONTROLLER_STATE = Topic('controller_state', 'sensor_msgs/msg/JointState',
                          doc="controllers' internal signals per sample, a named vector "
                          '(frame_id: the controller)')
+MARKERS = Topic('markers', 'visualization_msgs/msg/MarkerArray', depth=1,
+                doc='the pendulum drawn: body, wheel, spoke, torque, desired angle (visualizer)')
 # One node a controller kind of core.presets.KINDS, in its order (the contract imports no
 # core; test_registries checks the two agree).
 CONTROLLER_NODES = ('rise_controller', 'smc_controller', 'adaptive_rise_controller')

@@ -5,37 +5,51 @@ from pathlib import Path
 ROS_DISTRO = 'jazzy'
 
 
-def finish_bag(path, opened_ns: int) -> None:
+def jazzy_metadata(doc: dict, opened_ns: int) -> str:
     """
-    Give a bag closed by rosbags the metadata rosbag2 (Jazzy) writes.
+    Return the metadata.yaml text of ``doc`` as rosbag2 (Jazzy) writes it.
 
-    rosbags writes ``ros_distro: rosbags``, a start of 2**63 - 1 ns for an empty bag, and
-    mcap channels without the ``topic_type_hash`` (RIHS01) that Jazzy's mcap plugin puts
-    in each channel's metadata. This sets ``ros_distro`` to ``jazzy`` (metadata.yaml, the
-    sqlite3 ``schema`` and ``metadata`` tables, the mcap ``rosbag2`` metadata record), an
-    empty bag's start to ``opened_ns`` (wall clock when it was opened), and the hash of
-    each topic's ``type_description_hash`` on its mcap channel. A bag with messages keeps
-    the start of its first message, as rosbag2 computes it.
+    ``ros_distro`` is ``jazzy``; an empty bag starts at ``opened_ns`` (wall clock when it
+    was opened), with a duration of 0. A bag with messages keeps the start of its first
+    message, as rosbag2 computes it.
     """
     import yaml
-    path = Path(path)
-    meta_file = path / 'metadata.yaml'
-    doc = yaml.safe_load(meta_file.read_text())
     info = doc['rosbag2_bagfile_information']
     info['ros_distro'] = ROS_DISTRO
     if not info['message_count']:
         for part in [info] + list(info.get('files') or []):
             part['starting_time'] = {'nanoseconds_since_epoch': int(opened_ns)}
             part['duration'] = {'nanoseconds': 0}
-    text = yaml.safe_dump(doc, sort_keys=True, default_flow_style=False)
+    return yaml.safe_dump(doc, sort_keys=True, default_flow_style=False)
+
+
+def finish_bag(path, opened_ns: int) -> None:
+    """
+    Give a bag closed by rosbags the metadata rosbag2 (Jazzy) writes.
+
+    rosbags writes ``ros_distro: rosbags`` and a start of 2**63 - 1 ns for an empty bag;
+    metadata.yaml and the sqlite3 ``schema`` and ``metadata`` tables get ``jazzy_metadata``.
+    Jazzy's mcap plugin also puts ``topic_type_hash`` (RIHS01) in each channel's metadata
+    and writes the ``rosbag2`` records ``ROS_DISTRO`` and ``serialized_metadata`` (that
+    text). ``bag_write.open_writer`` writes them with the bag when the installed rosbags is
+    a tested one (``bag_write.jazzy_mcap_support``): the mcap file is then only checked.
+    Otherwise, and for an empty bag (whose start only ``opened_ns`` gives), the file is
+    rewritten with them, a copy of every message.
+    """
+    import yaml
+    path = Path(path)
+    meta_file = path / 'metadata.yaml'
+    doc = yaml.safe_load(meta_file.read_text())
+    text = jazzy_metadata(doc, opened_ns)
+    info = doc['rosbag2_bagfile_information']
     hashes = {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
               for t in info['topics_with_message_count']}
     for name in info['relative_file_paths']:
         file = path / name
-        if info['storage_identifier'] == 'mcap':
-            _rewrite_mcap(file, hashes, text)
-        else:
+        if info['storage_identifier'] != 'mcap':
             _update_sqlite3(file, text)
+        elif not _has_jazzy_metadata(file, text):
+            _rewrite_mcap(file, hashes, text)
     tmp = meta_file.with_name('metadata.yaml.tmp')
     tmp.write_text(text)
     tmp.replace(meta_file)
@@ -50,6 +64,19 @@ def _update_sqlite3(file: Path, metadata_text: str) -> None:
             db.execute('UPDATE metadata SET metadata = ?', (metadata_text,))
     finally:
         db.close()
+
+
+def _has_jazzy_metadata(file: Path, metadata_text: str) -> bool:
+    """Return True if every channel of the mcap ``file`` has its type hash and the records."""
+    from mcap.reader import make_reader
+    with open(file, 'rb') as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        if summary is None:
+            return False
+        records = [m.metadata for m in reader.iter_metadata() if m.name == 'rosbag2']
+    return (all('topic_type_hash' in c.metadata for c in summary.channels.values())
+            and records == [{'ROS_DISTRO': ROS_DISTRO}, {'serialized_metadata': metadata_text}])
 
 
 def _rewrite_mcap(file: Path, hashes: dict, metadata_text: str) -> None:

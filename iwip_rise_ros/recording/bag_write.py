@@ -1,10 +1,11 @@
 """
 Write rosbag2 bags with ``rosbags`` (metadata version 9), no ROS needed.
 
-``open_writer`` opens one with this process's provenance in its custom data, ``add_topic``
-registers a topic with its offered QoS (``qos``), ``flush_mcap`` writes the pending chunk
-of an open mcap bag; ``run_data`` is the bag of an offline run's columns, in memory, and
-``write_run_bag`` writes it.
+``open_writer`` opens one with this process's provenance in its custom data (an mcap one
+as Jazzy writes it, ``jazzy_mcap_support``), ``add_topic`` registers a topic with its
+offered QoS (``qos``), ``flush_mcap`` writes the pending chunk of an open mcap bag;
+``run_data`` is the bag of an offline run's columns, in memory, and ``write_run_bag``
+writes it.
 """
 import math
 from pathlib import Path
@@ -48,7 +49,9 @@ def open_writer(path, storage: str = 'mcap'):
 
     Close it with ``writer.close()`` in a ``finally``: ``with Writer(...)`` aborts on an
     exception and loses the bag. Raises ``BagError`` if ``path`` exists. The provenance
-    of this process goes into the custom data.
+    of this process goes into the custom data. An mcap bag is written by
+    ``bag_mcap.JazzyMcapWriter`` when ``jazzy_mcap_support`` accepts the installed rosbags,
+    else by rosbags' own ``McapWriter``.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.errors import WriterError
@@ -59,6 +62,9 @@ def open_writer(path, storage: str = 'mcap'):
         raise BagError(f'{path} exists already; not overwriting it')
     plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
     writer = Writer(path, version=9, storage_plugin=plugin)
+    if storage == 'mcap' and jazzy_mcap_support() is None:
+        from .bag_mcap import JazzyMcapWriter
+        writer.STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, plugin: JazzyMcapWriter}
     for key, value in provenance_.custom_data().items():
         writer.set_custom_data(key, value)
     try:
@@ -68,8 +74,9 @@ def open_writer(path, storage: str = 'mcap'):
     return writer
 
 
-# rosbags has no public flush: flush_mcap uses its mcap writer's internals, as in these
-# versions (setup.py pins the range; test_bags checks the version and the behaviour).
+# rosbags has no public flush nor storage hook: flush_mcap and bag_mcap.JazzyMcapWriter use
+# its mcap writer's internals, as in these versions (setup.py pins the range; test_bags and
+# test_provenance check the version and the behaviour).
 ROSBAGS_FLUSH_VERSIONS = ('0.11.',)
 
 
@@ -84,6 +91,23 @@ def flush_support() -> str:
     if not callable(getattr(McapWriter, 'close_chunk', None)):
         return f'rosbags {installed} has no McapWriter.close_chunk'
     return None
+
+
+def jazzy_mcap_support() -> str:
+    """
+    Return None if ``open_writer`` writes mcap bags as Jazzy does, else the reason.
+
+    Then ``bag_mcap.JazzyMcapWriter`` replaces rosbags' ``McapWriter``: channel metadata
+    with ``topic_type_hash`` and the ``rosbag2`` metadata records as they are written, and
+    ``finish_bag`` does not rewrite the file. Otherwise rosbags' own mcap bag is written,
+    and ``finish_bag`` rewrites it, a copy of every message (minutes for an hour's bag).
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    reason = flush_support()
+    if reason is None and Writer.STORAGE_PLUGINS.get(StoragePlugin.MCAP) is not McapWriter:
+        reason = 'rosbags Writer.STORAGE_PLUGINS has no McapWriter'
+    return reason
 
 
 def flush_mcap(writer) -> None:

@@ -1,0 +1,7 @@
+# Defaults of the visualizer node: the pendulum drawn on markers, wall time.
+visualizer:
+  ros__parameters:
+    rate: 30.0
+    frame_id: iwip
+    torque_limit: 5.0
+    state_timeout: 0.1
