@@ -1,5 +1,6 @@
 """``iwip experiment``: the closed loop over separate node processes, recorded and reported."""
 import json
+import math
 import os
 import re
 import signal
@@ -7,9 +8,14 @@ import subprocess
 import sys
 import time
 
-from iwip_rise_ros.recording.bag_read import read_bag
+from iwip_rise_ros.core.model import IwipParams
+from iwip_rise_ros.recording.bag_format import typestore
+from iwip_rise_ros.recording.bag_read import open_reader, read_bag
 from iwip_rise_ros.recording.provenance import provenance
+import numpy as np
 import pytest
+
+L = IwipParams().L      # m: the body's drawn length (core.scene), Table 1
 
 
 def experiment(tmp_path, *args, name='run'):
@@ -52,19 +58,43 @@ def test_recorded_run_is_upright_and_complete(tmp_path):
     _assert_recorded_run(summary, out, 'rise_controller')
 
 
-def test_composed_adaptive_run_shows_its_progress_and_records_its_provenance(tmp_path):
+def _assert_markers_draw_the_ground_truth(bag):
+    """Each recorded MarkerArray draws the body L long along the theta1 of its stamp's sample."""
+    truth = read_bag(bag).get('ground_truth/joint_states')
+    theta1 = dict(zip(np.round(truth.t * 1e3).astype(int).tolist(),
+                      truth.joint('position', 'pendulum_joint')))
+    reader, store, drawn = open_reader(bag), typestore(), 0
+    try:
+        conns = [c for c in reader.connections if c.topic.lstrip('/') == 'markers']
+        for conn, _, raw in reader.messages(connections=conns):
+            body = {m.ns: m for m in store.deserialize_cdr(raw, conn.msgtype).markers}['body']
+            k = round((body.header.stamp.sec * 10 ** 9 + body.header.stamp.nanosec) / 1e6)
+            if body.action == 0 and k in theta1:       # ADD, once the run has started
+                centre = body.pose.position             # a cylinder: its middle, its length
+                assert (centre.x, centre.y, centre.z, body.scale.z) == pytest.approx(
+                    (L / 2 * math.sin(theta1[k]), 0.0, L / 2 * math.cos(theta1[k]), L),
+                    abs=1e-9), k
+                drawn += 1
+    finally:
+        reader.close()
+    assert drawn >= 20, drawn     # 30 a wall second over a run of several wall seconds
+
+
+def test_composed_adaptive_run_with_markers_shows_its_progress_and_records_its_provenance(
+        tmp_path):
     """
-    Adaptive RISE composed (issue 20), 4 s: a progress bar, then the table; versions recorded.
+    Adaptive RISE composed (issue 20), 4 s, ``--visualize``: a bar, the table, markers, versions.
 
     The bar (tqdm, with an ETA) ends its line before the table; the provenance is in
-    metrics.json and in the bag.
+    metrics.json and in the bag; the visualizer's markers are recorded and draw the body
+    where the ground truth of their sample has it (issue 21).
     """
     out = tmp_path / 'run'
     proc = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'experiment', '--out',
                            str(out), '--duration', '4', '--composed', '--controller',
-                           'adaptive_rise', '--scenario', 'nominal'], stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=600,
-                          env=dict(os.environ, IWIP_PROGRESS='1'))
+                           'adaptive_rise', '--scenario', 'nominal', '--visualize'],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          timeout=600, env=dict(os.environ, IWIP_PROGRESS='1'))
     assert proc.returncode == 0, proc.stdout
     bar = re.split('[\r\n]', proc.stdout.split('\ncontroller adaptive_rise')[0])[-1]
     assert re.fullmatch(r'experiment: 100%\|.*\| 4\.0/4\.0 s \[\d\d:\d\d<\d\d:\d\d\]', bar), bar
@@ -72,6 +102,7 @@ def test_composed_adaptive_run_shows_its_progress_and_records_its_provenance(tmp
     assert provenance() == summary['provenance']
     assert read_bag(out / 'bag').provenance == provenance()
     _assert_recorded_run(summary, out, 'adaptive_rise_controller')
+    _assert_markers_draw_the_ground_truth(out / 'bag')
 
 
 def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):

@@ -5,8 +5,9 @@ Each node runs as ``python -m iwip_rise_ros.nodes.<module>`` on the session's pr
 ROS_DOMAIN_ID (test/conftest.py); a monitor node in this process watches the topics and
 calls the parameter services. Closed-loop runs use lockstep, so they are deterministic
 and faster than real time, with /clock every 10th sample (``clock_decimation``: each of
-its readers costs every sample, 17 % of a test's time here); the default (every sample)
-is ``iwip experiment``'s (test_experiment). Nothing here asserts a speed (see benchmarks/).
+its readers costs every sample, 17 % of a test's time here), as ``iwip experiment`` runs;
+the default (every sample) runs in the realtime tests. Nothing here asserts a speed (see
+benchmarks/).
 """
 import math
 import os

@@ -1,5 +1,9 @@
-"""The rule of ``RosSession.settle``: when the discovered graph counts as settled."""
-from iwip_rise_ros.tools.helpers.ros_session import Settling
+"""The rules of ``RosSession``: when the graph counts as settled, where a Ctrl-C comes out."""
+import os
+import signal
+import time
+
+from iwip_rise_ros.tools.helpers.ros_session import deferred_sigint, Settling
 import pytest
 
 EMPTY = ((), (), ())
@@ -44,3 +48,44 @@ def test_settling(name):
     rule = Settling(settle, timeout, 0.0, looks, FIRST if 'announcement' in name else 0.0)
     assert [rule.update(t, graph, known) for t, graph, known, _ in steps] == \
         [verdict for *_, verdict in steps]
+
+
+def _interrupt_inside(handler):
+    """Send SIGINT to this process inside ``deferred_sigint``; return what ran and came out."""
+    ran, previous = [], signal.signal(signal.SIGINT, handler)
+    try:
+        with deferred_sigint():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)        # the signal is handled at the next bytecode, here
+            ran.append('the rest of the block')
+    except KeyboardInterrupt:
+        ran.append('KeyboardInterrupt after it')
+    finally:
+        restored = signal.getsignal(signal.SIGINT) is handler
+        signal.signal(signal.SIGINT, previous)
+    return ran, restored
+
+
+def _record(signum, frame):
+    CALLED.append(signum)
+
+
+CALLED = []
+# handler -> (what ran, the handler called after the block)
+DEFERRED = {
+    "Python's default: the block ends, then KeyboardInterrupt": (
+        signal.default_int_handler, ['the rest of the block', 'KeyboardInterrupt after it'],
+        []),
+    'a handler of our own: called once, after the block': (
+        _record, ['the rest of the block'], [signal.SIGINT]),
+    'ignored: stays ignored': (signal.SIG_IGN, ['the rest of the block'], []),
+}
+
+
+@pytest.mark.parametrize('name', DEFERRED)
+def test_a_ctrl_c_inside_rclpy_comes_out_after_it(name):
+    """``deferred_sigint``: the executor is never interrupted inside a message conversion."""
+    handler, ran, called = DEFERRED[name]
+    CALLED.clear()
+    assert _interrupt_inside(handler) == (ran, True)
+    assert CALLED == called

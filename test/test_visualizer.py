@@ -20,7 +20,8 @@ from iwip_rise_ros.core.managed import LABELS
 from iwip_rise_ros.core.model import IwipParams
 from iwip_rise_ros.core.scene import (answering_signals, ARC_RADIUS, ARROW, COLORS, CYLINDER,
                                       LINE, PARTS, pendulum_shapes, TORQUE_SWEEP)
-from iwip_rise_ros.nodes.visualizer import marker_array, shapes_of
+from iwip_rise_ros.nodes.visualizer import (CONTROLLERS_KEPT, marker_array, remember_state,
+                                            shapes_of)
 import pytest
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
@@ -259,6 +260,17 @@ def test_the_node_draws_the_joints_by_name_and_the_answering_controller():
     assert {shape.part for shape in shapes} == {'body', 'wheel', 'spoke'}
     shapes, stamp = shapes_of(None, [], view)
     assert shapes == () and stamp == Time()
+
+
+def test_the_node_remembers_the_latest_state_of_the_newest_eight_controllers():
+    states = {}
+    for sec in range(20):        # a sender naming itself anew each time, and the RISE one
+        remember_state(states, _state(f'/renamed_{sec}', 'smc', sec))
+        remember_state(states, _state('/rise_controller', 'rise', sec, torque=float(sec)))
+    assert len(states) == CONTROLLERS_KEPT
+    assert set(states) == {'/rise_controller'} | {f'/renamed_{sec}' for sec in range(13, 20)}
+    rise = states['/rise_controller']
+    assert dict(zip(rise.name, rise.position))['torque'] == 19.0
 
 
 def _floats(msg) -> list:

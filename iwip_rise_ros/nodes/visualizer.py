@@ -35,6 +35,7 @@ from ..contract.topics import CONTROLLER_STATE, GROUND_TRUTH, JOINTS, MARKERS
 from ..core.scene import answering_signals, ARROW, CYLINDER, LINE, PARTS, pendulum_shapes
 
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+CONTROLLERS_KEPT = 8    # controller_state senders remembered (the newest), so memory is bounded
 MARKER_TYPES = {CYLINDER: Marker.CYLINDER, LINE: Marker.LINE_STRIP, ARROW: Marker.ARROW}
 
 
@@ -53,6 +54,13 @@ def shapes_of(joints, states, view) -> tuple:
     torque, theta1d = answering_signals(signals, from_seconds(view.state_timeout), newest)
     pendulum, wheel = (positions.get(joint, math.nan) for joint in JOINTS)
     return pendulum_shapes(pendulum, wheel, torque, theta1d, view.torque_limit), stamp
+
+
+def remember_state(states: dict, msg: JointState):
+    """Keep ``msg`` as its controller's (header.frame_id) latest; forget the oldest past 8."""
+    states[msg.header.frame_id] = msg
+    if len(states) > CONTROLLERS_KEPT:     # a sender with a new frame_id each time
+        del states[min(states, key=lambda name: stamp_ns(states[name].header.stamp))]
 
 
 def marker_array(shapes, frame_id: str, stamp: Time) -> MarkerArray:
@@ -103,7 +111,7 @@ class VisualizerNode(Node):
         self.joints = msg
 
     def _on_state(self, msg: JointState):
-        self.states[msg.header.frame_id] = msg
+        remember_state(self.states, msg)
 
     def _draw(self):
         view = self.params.view

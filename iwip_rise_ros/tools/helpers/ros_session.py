@@ -20,7 +20,9 @@ What it does once for all of them:
   ``RESEND`` and an unanswered one is checked against the node's state (done, only its
   response was lost) before it is sent again.
 """
+import contextlib
 import os
+import signal
 import time
 
 import rclpy
@@ -43,6 +45,29 @@ class NotFound(UsageError):
 def fully_qualified(name: str) -> str:
     """Return ``/name`` for ``name``; ``/ns/name`` stays as it is."""
     return name if name.startswith('/') else '/' + name
+
+
+@contextlib.contextmanager
+def deferred_sigint():
+    """
+    Hold a Ctrl-C back until the block ends, then raise it (or call the handler) there.
+
+    A KeyboardInterrupt raised while rclpy converts a taken message comes out of the
+    executor as a RuntimeError ("Unable to convert call argument"), so the executor is never
+    interrupted inside; an ignored or default SIGINT is left as it is.
+    """
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        yield
+        return
+    caught = []
+    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        previous(signal.SIGINT, caught[0])
 
 
 def _domain() -> str:
@@ -121,11 +146,16 @@ class RosSession:
         self.close()
 
     # -- spinning ---------------------------------------------------------------------------
+    def spin_once(self, timeout: float):
+        """One executor turn of at most ``timeout`` s; a Ctrl-C comes out after it."""
+        with deferred_sigint():
+            self.executor.spin_once(timeout_sec=timeout)
+
     def spin(self, seconds: float):
         """Process callbacks (and discovery) for ``seconds``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+            self.spin_once(min(0.05, max(end - time.monotonic(), 0.0)))
 
     def spin_until(self, predicate, timeout: float) -> bool:
         """Spin until ``predicate()`` is true; return False after ``timeout`` seconds."""
@@ -133,7 +163,7 @@ class RosSession:
         while not predicate():
             if time.monotonic() >= end:
                 return False
-            self.executor.spin_once(timeout_sec=TICK)
+            self.spin_once(TICK)
         return True
 
     # -- the graph --------------------------------------------------------------------------
@@ -251,7 +281,7 @@ class RosSession:
                     raise NotFound(f'service {service} did not answer within {timeout:g} s')
                 if resend and time.monotonic() - sent > RESEND:
                     break
-                self.executor.spin_once(timeout_sec=0.01)
+                self.spin_once(0.01)
             if future.done():
                 return future.result()
             client.remove_pending_request(future)

@@ -177,6 +177,7 @@ def _wait_for_matches(session, publishers: dict, timeout: float) -> list:
 def _play_once(bag, rate, topics, start_offset_ns, publishers, clock_pub) -> int:
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
+    from ..helpers.ros_session import deferred_sigint
     start_wall, first, last_clock, count = time.monotonic(), None, None, 0
     for topic, _, _, stamp, raw in messages(bag, topics, start_offset_ns):
         if topic not in publishers:
@@ -187,10 +188,11 @@ def _play_once(bag, rate, topics, start_offset_ns, publishers, clock_pub) -> int
             time.sleep(wait)
         else:
             start_wall -= wait        # late (descheduled): slip, rather than burst to catch up
-        if clock_pub is not None and (last_clock is None or stamp > last_clock):
-            sec, nanosec = divmod(stamp, 1_000_000_000)
-            clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
-            last_clock = stamp
-        publishers[topic].publish(raw)
+        with deferred_sigint():     # Ctrl-C between messages, never inside a publish
+            if clock_pub is not None and (last_clock is None or stamp > last_clock):
+                sec, nanosec = divmod(stamp, 1_000_000_000)
+                clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
+                last_clock = stamp
+            publishers[topic].publish(raw)
         count += 1
     return count

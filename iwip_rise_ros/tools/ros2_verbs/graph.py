@@ -210,7 +210,7 @@ def _echo(session, topic: str, msgtype: str, args) -> int:
     end = math.inf if args.duration is None else time.monotonic() + args.duration
     try:
         while time.monotonic() < end and not (args.once and received):
-            session.executor.spin_once(timeout_sec=0.05)
+            session.spin_once(0.05)
     except KeyboardInterrupt:
         pass
     if args.once and not received:
@@ -242,7 +242,7 @@ def _hz(session, topic: str, msgtype: str, args) -> int:
     report = time.monotonic() + 1.0
     try:
         while time.monotonic() < end:
-            session.executor.spin_once(timeout_sec=0.01)
+            session.spin_once(0.01)
             if time.monotonic() >= report:
                 report += 1.0
                 del stamps[:-args.window - 1]

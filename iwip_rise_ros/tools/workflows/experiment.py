@@ -5,7 +5,8 @@ It starts ``bag_recorder``, a controller, ``levant_differentiator`` and ``plant`
 separate processes (or ``composed`` plus the recorder with ``--composed``) on a private
 ROS_DOMAIN_ID, in lockstep, for the scenario's duration; then stops them cleanly, reads the
 bag and writes ``DIR/bag/``, ``DIR/metrics.json`` (the keys of ``iwip sim --json``),
-``DIR/params.yaml`` and ``DIR/figures/*.png``.
+``DIR/params.yaml`` and ``DIR/figures/*.png``. ``--visualize`` adds the ``visualizer``
+node, watched live in Foxglove or RViz, and records its markers.
 """
 from dataclasses import replace
 import datetime
@@ -23,7 +24,7 @@ from ..helpers.config_files import ros_parameters
 from ..helpers.summary import format_table, json_ready
 from ...contract.parameters import plausibility_for
 from ...contract.stamps import stamp_ns, to_seconds
-from ...contract.topics import DIAGNOSTICS
+from ...contract.topics import DIAGNOSTICS, MARKERS
 from ...core.presets import KINDS
 from ...core.run_description import describe_run, LEVANT_NODE, PLANT_NODE
 from ...core.simulation import run_summary
@@ -38,10 +39,14 @@ NODE_MODULES = {
     **{kind.node: 'iwip_rise_ros.nodes.controller' for kind in KINDS.values()},
     'bag_recorder': 'iwip_rise_ros.nodes.bag_recorder',
     'composed': 'iwip_rise_ros.nodes.composed',
+    'visualizer': 'iwip_rise_ros.nodes.visualizer',
 }
 STOP_GRACE = 10.0  # s: SIGINT, then SIGTERM, then SIGKILL
 LOG_LINES = 8  # last lines of a dead node's log in the error
 GRAPH_SETTLE = 1.0  # s between seeing the nodes in the graph and starting the plant
+# /clock every 10th sample: each of its readers pays for it every sample (4 s runs 1.4x as
+# fast); the nodes' clock then lags by 10 ms at most, far within future_tolerance.
+CLOCK_DECIMATION = 10
 
 
 class ExperimentError(RuntimeError):
@@ -54,27 +59,36 @@ def add_arguments(parser):
     parser.add_argument('--params-file', help='a ROS params file applied after the scenario')
     parser.add_argument('--composed', action='store_true',
                         help='plant, differentiator and controller in one process')
+    parser.add_argument('--visualize', action='store_true',
+                        help='also run the visualizer (markers for Foxglove or RViz) and '
+                        'record its markers')
     parser.add_argument('--out', help='output directory (default: a new one under runs/)')
     parser.add_argument('--json', action='store_true', help='print metrics.json')
 
 
-def node_parameters(run, bag_path) -> dict:
-    """Parameters of every node of ``run`` (a RunDescription), by node name, ``-p`` applied."""
+def node_parameters(run, bag_path, visualize: bool = False) -> dict:
+    """
+    Parameters of every node of ``run`` (a RunDescription), by node name, ``-p`` applied.
+
+    ``visualize``: the recorder records the visualizer's markers too.
+    """
     values = run.values(overrides=False)
     bounds = plausibility_for(float(values[PLANT_NODE]['torque_limit']))
     rate = 1.0 / run.period
     params = {PLANT_NODE: {
         **values[PLANT_NODE], 'mode': 'lockstep', 'exit_when_done': True,
-        'ground_truth_subscribers': 1, 'pendulum_rate_sensor': run.estimator == 'true',
-        'max_torque': bounds['max_torque']}}
+        # Sample 0 waits for the recorder's ground truth reader (and the visualizer's).
+        'clock_decimation': CLOCK_DECIMATION, 'ground_truth_subscribers': 1 + visualize,
+        'pendulum_rate_sensor': run.estimator == 'true', 'max_torque': bounds['max_torque']}}
     # With "true" the differentiator runs only in --composed, unread: the Levant defaults.
     levant = run if run.estimator != 'true' else replace(run, estimator='levant')
     params[LEVANT_NODE] = {'use_sim_time': True, 'method': levant.estimator, **bounds,
                            'rate': rate, **levant.values(overrides=False)[LEVANT_NODE]}
     params[run.controller_node] = {'use_sim_time': True, 'rate': rate,
                                    **values[run.controller_node], **bounds}
+    markers = [f'{MARKERS.name}:{MARKERS.msg_type}'] if visualize else []
     params['bag_recorder'] = {'use_sim_time': True, 'bag_path': str(bag_path),
-                              'topics': list(DEFAULT_TOPICS)}
+                              'topics': list(DEFAULT_TOPICS) + markers}
     return run.apply_overrides(params)
 
 
@@ -222,7 +236,7 @@ class Monitor:
 
     def spin(self, seconds: float):
         """Handle the messages that arrive within ``seconds``."""
-        self.session.executor.spin_once(timeout_sec=seconds)
+        self.session.spin_once(seconds)
 
     def wait_for_graph(self, topics, seconds: float, check=lambda: None) -> bool:
         """Wait until every topic shows a publisher and a bag_recorder subscription."""
@@ -239,11 +253,12 @@ class Monitor:
 
 
 def run_experiment(out, run=None, composed=False, params_file=None, show_progress=True,
-                   **flags) -> dict:
+                   visualize=False, **flags) -> dict:
     """
     Run one recorded experiment into directory ``out``; return the summary dict.
 
-    ``run`` is a RunDescription, else ``describe_run(**flags)`` (scenario default noisy).
+    ``run`` is a RunDescription, else ``describe_run(**flags)`` (scenario default noisy);
+    ``visualize`` runs the visualizer too, its markers recorded.
     A node that exits early raises ExperimentError at once, with the end of its log.
     """
     if run is None:
@@ -254,7 +269,7 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'{out} exists and is not empty; choose a new --out')
     (out / 'logs').mkdir(parents=True, exist_ok=True)
-    params = node_parameters(run, out / 'bag')
+    params = node_parameters(run, out / 'bag', visualize)
     kind, estimator, scen = run.kind, run.estimator, run.scene
     params_path = out / 'params.yaml'
     write_params(params_path, params)
@@ -278,6 +293,8 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
         launch.start('bag_recorder', NODE_MODULES['bag_recorder'], ros_args)
         time.sleep(1.0)
         launch.check()
+        if visualize:
+            launch.start('visualizer', NODE_MODULES['visualizer'], ros_args)
         if composed:
             launch.start('composed', NODE_MODULES['composed'],
                          ['--controller', kind] + ros_args + remap)
@@ -290,7 +307,8 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
                              ros_args)
             # The plant holds sample 0 until the recorder has matched its ground truth; the
             # controller's and differentiator's outputs must reach the recorder from sample 0.
-            outputs = ['/effort'] + (['/estimated_joint_states'] if estimator != 'true' else [])
+            outputs = ['/effort'] + (['/estimated_joint_states'] if estimator != 'true' else []) \
+                + (['/' + MARKERS.name] if visualize else [])
             if not monitor.wait_for_graph(outputs, 30.0, launch.check):
                 raise ExperimentError('the controller or differentiator did not come up '
                                       'within 30 s; their logs: ' + str(out / 'logs'))
@@ -344,7 +362,7 @@ def run(args) -> int:
     out = args.out or Path('runs') / datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     try:
         summary = run_experiment(out, describe_from_args(args), args.composed,
-                                 args.params_file)
+                                 args.params_file, visualize=args.visualize)
     except ExperimentError as exc:
         print(f'iwip experiment: {exc}', file=sys.stderr)
         return 1
