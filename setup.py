@@ -44,6 +44,7 @@ setup(
             'bag_recorder = iwip_rise_ros.nodes.bag_recorder:main',
             'command_watchdog = iwip_rise_ros.nodes.command_watchdog:main',
             'visualizer = iwip_rise_ros.nodes.visualizer:main',
+            'ros2_control_stand_in = iwip_rise_ros.nodes.ros2_control_stand_in:main',
             'iwip = iwip_rise_ros.tools.cli:main',
         ],
     },

@@ -26,6 +26,8 @@ adaptive_rise_controller:
     model_g: 9.8
     rate: 1000.0
     input_timeout: 0.05
+    unactuated_joint: pendulum_joint
+    actuated_joint: wheel_joint
     max_angle: 1.5707963267948966
     max_velocity: 100.7
     max_wheel_speed: 11970.0

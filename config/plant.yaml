@@ -48,6 +48,8 @@ plant:
     ground_truth_subscribers: 0
     lockstep_timeout: 1.0
     command_timeout: 0.05
+    unactuated_joint: pendulum_joint
+    actuated_joint: wheel_joint
     max_torque: 10.0
     realtime_priority: 0
     cpu: -1

@@ -5,3 +5,5 @@ visualizer:
     frame_id: iwip
     torque_limit: 5.0
     state_timeout: 0.1
+    unactuated_joint: pendulum_joint
+    actuated_joint: wheel_joint

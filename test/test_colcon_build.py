@@ -25,7 +25,7 @@ COLCON = 'import sys; from colcon_core.command import main; sys.exit(main())'
 def _console_scripts() -> list:
     """Names of the console_scripts setup.py registers."""
     text = (REPO / 'setup.py').read_text()
-    return re.findall(r"'([a-z_]+) = iwip_rise_ros[.\w]*:\w+'", text)
+    return re.findall(r"'([a-z0-9_]+) = iwip_rise_ros[.\w]*:\w+'", text)
 
 
 @pytest.fixture(scope='module')
@@ -48,14 +48,14 @@ def install(tmp_path_factory):
 def test_every_executable_and_the_ament_index_marker_are_installed(install):
     """install/iwip_rise_ros/lib/iwip_rise_ros/<exe> for each script, and the marker."""
     scripts = _console_scripts()
-    assert len(scripts) == 10 and {'plant', 'composed', 'visualizer'} <= set(scripts)
+    assert len(scripts) == 11 and {'plant', 'composed', 'visualizer'} <= set(scripts)
     for name in scripts:
         exe = install / 'lib' / 'iwip_rise_ros' / name
         assert exe.is_file() and os.access(exe, os.X_OK), exe
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'iwip_rise_ros').is_file()
     assert (install / 'share' / 'iwip_rise_ros' / 'package.xml').is_file()
-    for name in ('plant.yaml', 'iwip.rviz', 'foxglove/iwip.json'):
+    for name in ('plant.yaml', 'hardware.yaml', 'iwip.rviz', 'foxglove/iwip.json'):
         assert (install / 'share' / 'iwip_rise_ros' / 'config' / name).is_file(), name
 
 

@@ -5,7 +5,9 @@ The realtime 1 kHz loop with the ``command_watchdog`` between the controller and
 the controller's ``effort`` is remapped to ``controller/effort``, the watchdog forwards it
 to ``effort``, the plant's input (as it would to a JointGroupEffortController's
 ``commands``). A listener in this process notes when each message of the two arrives.
-The rules themselves are tested without ROS (test_watchdog); this proves the wiring.
+The rules themselves are tested without ROS (test_watchdog); this proves the wiring. Then
+the hardware profile (issue 21) through a stand-in of ros2_control (joint_state_broadcaster
+and a JointGroupEffortController that holds the last command for ever).
 """
 import signal
 import time
@@ -14,6 +16,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 import test_nodes
 from test_nodes import SIM
@@ -30,8 +33,12 @@ FOUND = 0.9         # share of the plant's commands found among RISE's as this p
 class Listener:
     """(arrival time [s, monotonic], value) of each message on ``topics``."""
 
-    def __init__(self, topics):
-        """Subscribe reliably, deep enough for a run."""
+    def __init__(self, topics, angles=None):
+        """
+        Subscribe reliably, deep enough for a run.
+
+        ``angles``: (JointState topic, joint): also note (arrival, position) of that joint.
+        """
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('command_listener', context=self.context)
@@ -42,6 +49,12 @@ class Listener:
             self.node.create_subscription(
                 Float64, topic, lambda msg, seen=self.got[topic]: seen.append(
                     (time.monotonic(), msg.data)), QoSProfile(depth=10000))
+        self.angles = []
+        if angles is not None:
+            topic, joint = angles
+            self.node.create_subscription(JointState, topic, lambda msg: self.angles.append(
+                (time.monotonic(), msg.position[list(msg.name).index(joint)])),
+                QoSProfile(depth=10000))
 
     def spin(self, seconds: float):
         """Take messages for ``seconds``."""
@@ -96,5 +109,60 @@ def test_a_killed_controller_leaves_the_wheel_at_zero_through_the_watchdog(child
         assert [v for _, v in wheel[count:]] == [0.0], wheel[count:]
         print(f'zero {1e3 * (zero_at - last):.1f} ms after the last of {len(sent)} commands '
               f"(command_timeout {TIMEOUT * 1e3:g} ms); {found:.1%} of the plant's found")
+    finally:
+        listener.close()
+
+
+URDF = ['-p', 'unactuated_joint:=iwip/pendulum', '-p', 'actuated_joint:=iwip/wheel']
+WALL_TIME = ['-p', 'use_sim_time:=false']       # as config/hardware.yaml has it
+UP = 0.1        # rad: |theta1| bound while RISE balances through the stand-in, from 0.05
+SETTLED = 1e-2  # rad: ... and over its last 1000 samples before the kill (2-3 s on)
+
+
+def test_the_hardware_profile_balances_through_ros2_control_and_a_kill_leaves_zero(children):
+    """
+    Realtime 1 kHz through the stand-in: URDF names, a rate sensor, Float64MultiArray.
+
+    The plant feeds the stand-in (``plant/joint_states``, ``plant/effort``); the stand-in
+    broadcasts ``/joint_states`` and writes the held command; the differentiator (measured
+    theta1_dot), RISE and the watchdog (``float64_multi_array`` to the effort controller's
+    ``commands``) run as ``launch/hardware.launch.py`` starts them, on wall time. RISE keeps
+    the body within UP; after its SIGKILL the watchdog's zero is held: every torque written
+    from then on is zero (W3 through a controller that holds the last command).
+    """
+    listener = Listener(['plant/effort'], angles=('/joint_states', 'iwip/pendulum'))
+    try:
+        children.start('stand_in', 'ros2_control_stand_in')
+        children.start('levant_differentiator', 'levant_differentiator', *URDF, *WALL_TIME,
+                       '-p', 'pendulum_velocity:=measured')
+        children.start('rise', 'rise_controller', *URDF, *WALL_TIME,
+                       '-r', 'effort:=controller/effort')
+        children.start('watchdog', 'command_watchdog', '-p', f'command_timeout:={TIMEOUT}',
+                       '-p', 'output:=float64_multi_array', '-r', 'effort:=controller/effort',
+                       '-r', 'command:=/effort_controller/commands')
+        for label, text in (('rise', 'rise:'), ('watchdog', 'effort ->'),
+                            ('stand_in', 'holding')):
+            children.wait_log(label, text)
+        children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'theta0:=0.05', *URDF,
+                       '-p', 'pendulum_rate_sensor:=true',
+                       '-r', 'joint_states:=plant/joint_states', '-r', 'effort:=plant/effort')
+        end = time.monotonic() + 60.0
+        while len(listener.got['plant/effort']) < 3000:
+            assert time.monotonic() < end, children.log('plant')
+            listener.spin(0.1)
+        angles = [abs(theta1) for _, theta1 in listener.angles]
+        assert len(angles) > 2000 and max(angles) < UP, (len(angles), max(angles))
+        assert max(angles[-1000:]) < SETTLED, max(angles[-1000:])
+        children.stop('rise', signal.SIGKILL)
+        killed = time.monotonic()
+        listener.spin(1.0)
+        written = listener.got['plant/effort']
+        after = [value for t, value in written if t > killed + MARGIN]
+        assert len(after) > 100 and set(after) == {0.0}, after[:5]
+        assert 'no command for 20 ms: sent 0' in children.log('watchdog')
+        assert 'dropped command' not in children.log('stand_in')
+        print(f'max |theta1| {max(angles):.2e} rad over {len(angles)} samples through the '
+              f'stand-in, {max(angles[-1000:]):.2e} rad over the last 1000; {len(after)} zero '
+              'torques written after the kill')
     finally:
         listener.close()

@@ -1,12 +1,13 @@
 """
-launch/loop.launch.py without ``launch`` installed: parsed, and checked against the package.
+launch/*.launch.py without ``launch`` installed: parsed, and checked against the package.
 
 ``launch`` and ``launch_ros`` are not on PyPI, so ``ros2 launch`` never runs the file here.
 The test parses it (ast) and checks that its arguments are the documented ones, that every
 executable it starts is a console script of setup.py, that every params file it can name
 exists in config/ for every allowed argument value, and that setup.py installs it. It also
 runs the file's node list with stand-ins for ``launch``'s classes (``_launched``): what each
-argument value gives the plant, and a bad value refused.
+argument value gives the plant, and a bad value refused. ``hardware.launch.py`` (issue 21)
+the same way: the joint names and the command path it wires.
 """
 import ast
 import importlib.util
@@ -15,6 +16,7 @@ import re
 import sys
 import types
 
+from iwip_rise_ros.contract.parameters import LEVANT
 from iwip_rise_ros.core.presets import CONTROLLER_PRESETS, KINDS
 from iwip_rise_ros.core.scenarios import SCENARIOS
 import pytest
@@ -22,10 +24,11 @@ import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH = REPO / 'launch' / 'loop.launch.py'
+HARDWARE = REPO / 'launch' / 'hardware.launch.py'
 
 
-def _tree():
-    return ast.parse(LAUNCH.read_text(), str(LAUNCH))
+def _tree(launch=LAUNCH):
+    return ast.parse(launch.read_text(), str(launch))
 
 
 def _literal(tree, name: str):
@@ -33,7 +36,7 @@ def _literal(tree, name: str):
         if isinstance(node, ast.Assign) and any(
                 isinstance(t, ast.Name) and t.id == name for t in node.targets):
             return ast.literal_eval(node.value)
-    raise AssertionError(f'{name} not found in {LAUNCH.name}')
+    raise AssertionError(f'{name} not found')
 
 
 def _console_scripts() -> set:
@@ -72,13 +75,14 @@ def test_arguments_are_the_documented_ones():
     assert 'def generate_launch_description' in LAUNCH.read_text()
 
 
-def test_every_executable_is_a_console_script():
-    tree = _tree()
+@pytest.mark.parametrize('launch, count', [(LAUNCH, 5), (HARDWARE, 3)])
+def test_every_executable_is_a_console_script(launch, count):
+    tree = _tree(launch)
     scripts = _console_scripts()
     kinds = _literal(tree, 'CHOICES')['controller']
     executables = [kw.value for call in _calls(tree, 'Node') for kw in call.keywords
                    if kw.arg == 'executable']
-    assert len(executables) == 5
+    assert len(executables) == count
     for value in executables:
         pattern = _pattern(value)
         names = [pattern.format(kind) for kind in kinds] if '{}' in pattern else [pattern]
@@ -86,13 +90,16 @@ def test_every_executable_is_a_console_script():
             assert name in scripts, (name, sorted(scripts))
 
 
-def test_every_params_file_exists_for_every_argument_value():
-    tree = _tree()
+@pytest.mark.parametrize('launch, files', [
+    (LAUNCH, {'plant.yaml', 'levant_differentiator.yaml', 'scenario-{}.yaml'}),
+    (HARDWARE, {'levant_differentiator.yaml', 'hardware.yaml', 'command_watchdog.yaml'})])
+def test_every_params_file_exists_for_every_argument_value(launch, files):
+    tree = _tree(launch)
     kinds = _literal(tree, 'CHOICES')['controller']
     values = {'{}_controller.yaml': kinds, 'preset-{}.yaml': tuple(CONTROLLER_PRESETS),
               'scenario-{}.yaml': tuple(SCENARIOS)}
     patterns = {_pattern(call.args[0]) for call in _calls(tree, 'config')}
-    assert patterns == {'plant.yaml', 'levant_differentiator.yaml', *values}, patterns
+    assert patterns == files | {'{}_controller.yaml', 'preset-{}.yaml'}, patterns
     for pattern in patterns:
         for value in values.get(pattern, (None,)):
             name = pattern.format(value) if value else pattern
@@ -105,10 +112,11 @@ def test_installed_and_declared():
     package = (REPO / 'package.xml').read_text()
     for dep in ('launch', 'launch_ros', 'ament_index_python'):
         assert f'<exec_depend>{dep}</exec_depend>' in package
-    compile(LAUNCH.read_text(), str(LAUNCH), 'exec')
+    for launch in (LAUNCH, HARDWARE):
+        compile(launch.read_text(), str(launch), 'exec')
 
 
-def _launched(monkeypatch, **values) -> list:
+def _launched(monkeypatch, launch=LAUNCH, **values) -> list:
     """
     Run the launch file's node list for argument ``values`` (else the defaults).
 
@@ -132,7 +140,7 @@ def _launched(monkeypatch, **values) -> list:
         'launch_ros.actions': {'Node': Node}}
     for name, attributes in stand_ins.items():
         monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attributes))
-    spec = importlib.util.spec_from_file_location('loop_launch', LAUNCH)
+    spec = importlib.util.spec_from_file_location(launch.stem.replace('.', '_'), launch)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     monkeypatch.setattr(module, 'get_package_share_directory', lambda package: str(REPO))
@@ -140,16 +148,22 @@ def _launched(monkeypatch, **values) -> list:
     return module._nodes({**context, **values})
 
 
-def _plant_parameters(nodes) -> dict:
-    """Return the plant's parameters: its files' values, then the launch's own."""
-    (plant,) = [node for node in nodes if node['name'] == 'plant']
+def _parameters(node) -> dict:
+    """Return a node's parameters: its files' sections of it, then the launch's own."""
     merged = {}
-    for entry in plant['parameters']:
+    for entry in node['parameters']:
         if isinstance(entry, dict):
             merged.update(entry)
         else:
-            merged.update(yaml.safe_load(Path(entry).read_text())['plant']['ros__parameters'])
+            doc = yaml.safe_load(Path(entry).read_text())
+            merged.update(doc.get(node['name'], {}).get('ros__parameters', {}))
     return merged
+
+
+def _plant_parameters(nodes) -> dict:
+    """Return the plant's parameters: its files' values, then the launch's own."""
+    (plant,) = [node for node in nodes if node['name'] == 'plant']
+    return _parameters(plant)
 
 
 def test_the_loop_runs_until_ctrl_c_unless_given_a_duration(monkeypatch):
@@ -170,3 +184,37 @@ def test_the_loop_runs_until_ctrl_c_unless_given_a_duration(monkeypatch):
 def test_a_bad_duration_is_refused_naming_it(monkeypatch, value):
     with pytest.raises(RuntimeError, match=f'duration:={value}: give a number of seconds'):
         _launched(monkeypatch, duration=value)
+
+
+def test_the_hardware_launch_wires_the_urdf_names_and_the_watchdog_to_the_effort_controller(
+        monkeypatch):
+    """Differentiator and controller read the URDF's names; the watchdog sends the commands."""
+    nodes = {node['name']: node for node in _launched(
+        monkeypatch, HARDWARE, controller='smc', unactuated_joint='iwip/pendulum',
+        actuated_joint='iwip/wheel', pendulum_velocity='measured')}
+    assert list(nodes) == ['levant_differentiator', 'smc_controller', 'command_watchdog']
+    params = {name: _parameters(node) for name, node in nodes.items()}
+    for name in ('levant_differentiator', 'smc_controller'):
+        assert (params[name]['unactuated_joint'], params[name]['actuated_joint']) == (
+            'iwip/pendulum', 'iwip/wheel'), name
+    assert params['levant_differentiator']['pendulum_velocity'] == 'measured'
+    assert all(p['use_sim_time'] is False for p in params.values()), params
+    assert params['command_watchdog']['output'] == 'float64_multi_array'
+    assert nodes['smc_controller']['remappings'] == [('effort', 'controller/effort')]
+    assert nodes['command_watchdog']['remappings'] == [
+        ('effort', 'controller/effort'), ('command', '/effort_controller/commands')]
+    defaults = _launched(monkeypatch, HARDWARE)
+    assert _parameters(defaults[0])['pendulum_velocity'] == \
+        LEVANT['pendulum_velocity'].default == 'estimate'
+    assert (_parameters(defaults[1])['unactuated_joint'],
+            _parameters(defaults[1])['actuated_joint']) == ('pendulum_joint', 'wheel_joint')
+
+
+@pytest.mark.parametrize('values, refusal', [
+    ({'unactuated_joint': 'joint', 'actuated_joint': 'joint'}, 'two different names'),
+    ({'unactuated_joint': ''}, 'two different names'),
+    ({'pendulum_velocity': 'guessed'}, 'pendulum_velocity:=guessed: choose one of'),
+    ({'controller': 'pid'}, 'controller:=pid: choose one of')])
+def test_the_hardware_launch_refuses_bad_arguments_naming_them(monkeypatch, values, refusal):
+    with pytest.raises(RuntimeError, match=refusal):
+        _launched(monkeypatch, HARDWARE, **values)

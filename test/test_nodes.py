@@ -45,6 +45,7 @@ MODULES = {
     'bag_recorder': ['iwip_rise_ros.nodes.bag_recorder'],
     'command_watchdog': ['iwip_rise_ros.nodes.command_watchdog'],
     'visualizer': ['iwip_rise_ros.nodes.visualizer'],
+    'ros2_control_stand_in': ['iwip_rise_ros.nodes.ros2_control_stand_in'],
 }
 SIM = ['-p', 'use_sim_time:=true']
 LOCKSTEP = ['-p', 'mode:=lockstep', '-p', 'exit_when_done:=true', '-p', 'clock_decimation:=10',
@@ -161,6 +162,7 @@ class Monitor:
         self.applied = []      # wheel torque the plant reports as applied
         self.efforts = []
         self.fallen = None
+        self.measured_names = set()    # the joint names seen on joint_states
         self.sim_time = -1.0   # s: the last /clock (samples=False)
         for reader in self.readers:
             self.node.destroy_subscription(reader)
@@ -184,6 +186,7 @@ class Monitor:
         self.sim_time = to_seconds(stamp_ns(msg.clock))
 
     def _on_measured(self, msg):
+        self.measured_names.add(tuple(msg.name))
         if len(msg.effort) == 2 and list(msg.name) == JOINTS:
             self.applied.append(msg.effort[1])
 
@@ -261,16 +264,23 @@ def children(tmp_path):
     kids.stop_all()
 
 
-def _start_loop(children, monitor, controller='rise', *plant_args):
+def _start_loop(children, monitor, controller='rise', *plant_args, every=(),
+                differentiator=()):
     """Forget the monitor's records; start differentiator, controller, lockstep plant."""
     monitor.reset()
-    children.start('levant_differentiator', 'levant_differentiator', *SIM)
-    children.start(controller, f'{controller}_controller', *SIM)
-    return children.start('plant', 'plant', *LOCKSTEP, *plant_args)
+    children.start('levant_differentiator', 'levant_differentiator', *SIM, *every,
+                   *differentiator)
+    children.start(controller, f'{controller}_controller', *SIM, *every)
+    return children.start('plant', 'plant', *LOCKSTEP, *plant_args, *every)
 
 
-def _run_lockstep(children, monitor, controller='rise', duration=7.0, composed=False):
-    """Run a lockstep loop until the plant is done; return the plant's log."""
+def _run_lockstep(children, monitor, controller='rise', duration=7.0, composed=False,
+                  plant=(), every=(), differentiator=()):
+    """
+    Run a lockstep loop until the plant is done; return the plant's log.
+
+    ``plant``, ``differentiator``: ROS arguments of that node; ``every``: of every node.
+    """
     if composed:
         monitor.reset()
         label = 'composed'
@@ -278,7 +288,8 @@ def _run_lockstep(children, monitor, controller='rise', duration=7.0, composed=F
                                extra=['--controller', controller])
     else:
         label = 'plant'
-        plant = _start_loop(children, monitor, controller, '-p', f'duration:={duration}')
+        plant = _start_loop(children, monitor, controller, '-p', f'duration:={duration}',
+                            *plant, every=every, differentiator=differentiator)
     monitor.spin_until(lambda: plant.poll() is not None, 180.0, 'the plant to finish')
     monitor.spin(0.5)
     assert plant.returncode == 0, children.log(label)
@@ -296,12 +307,48 @@ def _assert_upright(monitor, log, duration):
     assert max(late) < UPRIGHT, f'max |theta1| after {SETTLE} s: {max(late):.2e} rad'
 
 
-@pytest.mark.parametrize('controller', ['rise', 'smc'])
-def test_lockstep_three_processes_bring_the_pendulum_upright(children, monitor, controller):
-    """Three processes (plant, differentiator, controller): 0.2 rad to < 1e-3 rad in 6 s."""
-    log = _run_lockstep(children, monitor, controller)
+URDF_JOINTS = ('iwip/pendulum', 'iwip/wheel')     # a hardware's names, not the contract's
+
+
+def test_lockstep_three_processes_bring_the_pendulum_upright(children, monitor):
+    """Three processes (plant, differentiator, RISE): 0.2 rad to < 1e-3 rad in 6 s."""
+    log = _run_lockstep(children, monitor, 'rise')
     assert 'lockstep timeouts 0' in log, log
+    assert monitor.measured_names == {tuple(JOINTS)}
     _assert_upright(monitor, log, 7.0)
+
+
+def test_the_hardware_profile_balances_on_a_urdfs_joint_names_and_a_rate_sensor(
+        children, monitor, tmp_path):
+    """
+    Issue 21's hardware profile, SMC in lockstep: a URDF's names and a measured theta1_dot.
+
+    Every node has ``unactuated_joint``/``actuated_joint`` set: joint_states and
+    estimated_joint_states carry those names (ground truth keeps the contract's); the
+    plant reports the true theta1_dot (a rate sensor) and the differentiator, with
+    ``pendulum_velocity:=measured``, passes it on as given.
+    """
+    bag = tmp_path / 'estimates'
+    children.start('recorder', 'bag_recorder', *SIM, '-p', f'bag_path:={bag}',
+                   '-p', 'topics:=["joint_states", "estimated_joint_states"]')
+    children.wait_log('recorder', 'recording')
+    every = ['-p', f'unactuated_joint:={URDF_JOINTS[0]}', '-p',
+             f'actuated_joint:={URDF_JOINTS[1]}']
+    log = _run_lockstep(children, monitor, 'smc', every=every,
+                        plant=['-p', 'pendulum_rate_sensor:=true'],
+                        differentiator=['-p', 'pendulum_velocity:=measured'])
+    assert 'lockstep timeouts 0' in log, log
+    assert monitor.measured_names == {URDF_JOINTS}
+    _assert_upright(monitor, log, 7.0)
+    assert children.stop('recorder') == 0, children.log('recorder')
+    data = read_bag(bag)
+    measured, estimated = data.get('joint_states'), data.get('estimated_joint_states')
+    assert set(measured.names) == set(estimated.names) == set(URDF_JOINTS)
+    rate = dict(zip(measured.t.tolist(), measured.joint('velocity', URDF_JOINTS[0])))
+    passed = dict(zip(estimated.t.tolist(), estimated.joint('velocity', URDF_JOINTS[0])))
+    common = set(rate) & set(passed)
+    assert len(common) > 6000, len(common)
+    assert all(passed[t] == rate[t] and math.isfinite(rate[t]) for t in common)
 
 
 def test_composed_brings_the_pendulum_upright(children, monitor):
@@ -611,7 +658,8 @@ def test_every_executable_exits_cleanly_on_a_signal(children, monitor, sig):
     """Each node process exits with status 0 soon after SIGINT or SIGTERM, no FATAL."""
     ready = {'plant': 'realtime at', 'levant_differentiator': 'levant with',
              'rise_controller': 'rise:', 'smc_controller': 'smc:', 'composed': 'rise:',
-             'command_watchdog': 'effort ->', 'visualizer': 'drawing '}
+             'command_watchdog': 'effort ->', 'visualizer': 'drawing ',
+             'ros2_control_stand_in': 'holding'}
     for node in ready:
         # composed in its own namespace, so that its plant does not feed the other nodes
         extra = ['-r', '__ns:=/composed_test'] if node == 'composed' else []

@@ -3,6 +3,7 @@ from pathlib import Path
 
 from iwip_rise_ros.contract.parameters import NODE_TABLES
 from iwip_rise_ros.tools.helpers.config_files import expected_config_files
+from iwip_rise_ros.tools.workflows.experiment import check_params_file
 import yaml
 
 REPO = Path(__file__).resolve().parent.parent
@@ -20,12 +21,17 @@ def test_config_files_match_declared_defaults_and_presets():
 
 
 def test_config_files_are_ros_params_files():
-    """Each file is one node section with a ros__parameters mapping of plain values."""
+    """
+    Each file is one node section (the hardware profile one a node) of valid plain values.
+
+    ``check_params_file`` is what ``iwip experiment --params-file`` checks a file with.
+    """
     for path in (REPO / 'config').glob('*.yaml'):
         doc = yaml.safe_load(path.read_text())
-        assert len(doc) == 1, path
-        (node, section), = doc.items()
-        assert node in NODE_TABLES, path
-        assert set(section) == {'ros__parameters'}, path
-        assert all(isinstance(v, (bool, int, float, str, list))
-                   for v in section['ros__parameters'].values()), path
+        assert len(doc) == 1 or path.name == 'hardware.yaml', path
+        for node, section in doc.items():
+            assert node in NODE_TABLES, path
+            assert set(section) == {'ros__parameters'}, path
+            assert all(isinstance(v, (bool, int, float, str, list))
+                       for v in section['ros__parameters'].values()), path
+        check_params_file(path)

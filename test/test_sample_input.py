@@ -2,6 +2,7 @@
 from iwip_rise_ros.contract.topics import JOINTS
 from iwip_rise_ros.core.admission import StampGate
 from iwip_rise_ros.nodes.messages import SampleInput
+import pytest
 import rclpy.logging
 from sensor_msgs.msg import JointState
 
@@ -95,3 +96,35 @@ def test_going_back_below_junk_ahead_resumes_the_stream_without_a_crash():
     ns, _, _, dt = admitted[-1]
     assert ns == (1000 + StampGate.RUN) * MS and dt is None
     assert gate.drops.counts == {'resync': 2, 'stamp went backwards': StampGate.RUN - 1}
+
+
+HARDWARE = {'unactuated_joint': 'iwip/pendulum', 'actuated_joint': 'iwip/wheel'}
+# names of the message -> (theta1 read, or the drop kind) with HARDWARE configured
+NAMED = {
+    'the hardware names': (('iwip/pendulum', 'iwip/wheel'), 0.1),
+    'the hardware names the other way round': (('iwip/wheel', 'iwip/pendulum'), 0.0),
+    "the contract's names": (JOINTS, 'joint names'),
+    'one hardware name missing': (('iwip/pendulum', 'wheel_joint'), 'joint names'),
+}
+
+
+@pytest.mark.parametrize('name', NAMED)
+def test_an_input_reads_the_configured_joint_names_into_the_contracts(name):
+    """``unactuated_joint``/``actuated_joint``: a URDF's names, read by name (issue 21)."""
+    names, want = NAMED[name]
+    gate, _, _ = make()
+    gate.configure(HARDWARE)
+    admitted = gate.admit(sample(5, names))
+    if isinstance(want, str):
+        assert admitted is None and gate.drops.counts == {want: 1}
+    else:
+        assert admitted[1] == {'pendulum_joint': want, 'wheel_joint': 0.1 - want}
+
+
+@pytest.mark.parametrize('unactuated, actuated', [
+    ('', 'wheel'), ('pendulum', ' '), ('joint', 'joint')])
+def test_joint_names_that_cannot_tell_the_joints_apart_are_refused(unactuated, actuated):
+    gate, _, _ = make()
+    with pytest.raises(ValueError, match='two different names'):
+        gate.configure({'unactuated_joint': unactuated, 'actuated_joint': actuated})
+    assert gate.joints == JOINTS

@@ -16,7 +16,7 @@ gains with tau = Theta0 u and the e2(0) term (preset ``table2-theta0``), the pap
 from dataclasses import dataclass, field, make_dataclass
 import math
 
-from .topics import RECORDED
+from .topics import JOINTS, RECORDED
 
 _KIND_NAMES = {bool: 'a bool', int: 'an integer', float: 'a double', str: 'a string'}
 
@@ -257,6 +257,26 @@ PLAUSIBILITY = (
 )
 
 
+# --- Joint names (every node reading or publishing joint_states; a URDF's names) ----------
+
+JOINT_NAMES = (
+    Spec('unactuated_joint', JOINTS[0], "name of the pendulum's (unactuated) joint in "
+         'joint_states and estimated_joint_states, as the hardware (joint_state_broadcaster: '
+         "the URDF's) names it; ground_truth/joint_states keeps pendulum_joint.",
+         read_only=True),
+    Spec('actuated_joint', JOINTS[1], "name of the wheel's (actuated) joint, likewise; "
+         'ground_truth/joint_states keeps wheel_joint.', read_only=True),
+)
+
+
+def check_joint_names(unactuated: str, actuated: str) -> tuple:
+    """Return (unactuated, actuated) joint names; ValueError if one is empty or both agree."""
+    if not unactuated.strip() or not actuated.strip() or unactuated == actuated:
+        raise ValueError('unactuated_joint and actuated_joint must be two different names; '
+                         f'got {unactuated!r} and {actuated!r}')
+    return unactuated, actuated
+
+
 def plausibility_for(torque_limit: float) -> dict:
     """Return max_torque and max_wheel_speed for an actuator limit other than 5 N m."""
     return {'max_torque': 2.0 * torque_limit,
@@ -343,7 +363,7 @@ PLANT = Table('plant', PHYSICAL, (
          'time [s], holding the last torque.', 1e-3, 3600.0),
     Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
          'this (sim time) [s].', 0.0, 3600.0),
-), PLAUSIBILITY[3:], SCHEDULING)
+), JOINT_NAMES, PLAUSIBILITY[3:], SCHEDULING)
 
 # --- Differentiator ------------------------------------------------------------------------
 
@@ -357,12 +377,16 @@ LEVANT = Table('levant_differentiator', (
     Spec('lambda0', 1.1, 'Levant lambda0 (eq. 25).', 1e-9, 1e6),
     Spec('lambda1', 1.5, 'Levant lambda1 (eq. 24).', 1e-9, 1e6),
     Spec('lambda2', 2.0, 'Levant lambda2 (eq. 23).', 1e-9, 1e6),
+    Spec('pendulum_velocity', 'estimate', 'estimate: theta1_dot from the estimator (the '
+         "pendulum has no speed sensor); measured: the hardware's theta1 and theta1_dot "
+         'as given (a sample without a finite one is dropped).', read_only=True,
+         choices=('estimate', 'measured')),
     Spec('use_initial_estimate', False, 'start theta1_hat at initial_estimate instead of the '
          'first sample.', read_only=True),
     Spec('initial_estimate', 0.16, 'theta1_hat(0) [rad] (Table 5: 0.16).', -3.2, 3.2,
          read_only=True),
     SAMPLE_RATE,
-), PLAUSIBILITY, STAMP_RULES, SCHEDULING)
+), JOINT_NAMES, PLAUSIBILITY, STAMP_RULES, SCHEDULING)
 
 # --- Controller nodes ----------------------------------------------------------------------
 
@@ -401,7 +425,8 @@ CONTROLLER_LIFECYCLE = (
          'HANDOVER_LEAD periods after the activation; contract.topics).', 0.0, 1e9),
 )
 
-CONTROLLER_INPUT = (*CONTROLLER_TIMING, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK, *SCHEDULING)
+CONTROLLER_INPUT = (*CONTROLLER_TIMING, *JOINT_NAMES, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK,
+                    *SCHEDULING)
 RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT,
                         CONTROLLER_LIFECYCLE)
 SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT,
@@ -454,7 +479,7 @@ VISUALIZER = Table('visualizer', (
     Spec('state_timeout', 0.1, 'a controller_state stamped more than this before the newest '
          'sample seen shows no torque and no desired angle (its controller stopped) [s].',
          1e-3, 3600.0),
-))
+), JOINT_NAMES)
 
 NODE_TABLES = {table.node: table for table in (PLANT, LEVANT, RISE_CONTROLLER, SMC_CONTROLLER,
                                                ADAPTIVE_RISE_CONTROLLER, RECORDER,

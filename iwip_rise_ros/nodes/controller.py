@@ -27,7 +27,7 @@ from .diagnostics import Diagnostics
 from .messages import SampleInput, stamp_ns
 from .parameters import ParameterTable
 from .runtime import log, run_nodes
-from ..contract.parameters import CONTROLLER_TABLES
+from ..contract.parameters import check_joint_names, CONTROLLER_TABLES
 from ..contract.stamps import from_seconds
 from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
                                SUBSCRIPTION_DEPTH)
@@ -39,9 +39,9 @@ __all__ = ['ControllerNode', 'KINDS', 'LABELS', 'main', 'main_adaptive_rise', 'm
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 
 
-def _applied(msg: JointState) -> float:
+def _applied(msg: JointState, actuated: str) -> float:
     """Return the wheel torque a sample reports applied (NaN if it reports none)."""
-    return msg.effort[list(msg.name).index('wheel_joint')] if msg.effort else math.nan
+    return msg.effort[list(msg.name).index(actuated)] if msg.effort else math.nan
 
 
 class ControllerNode(LifecycleNode):
@@ -54,6 +54,7 @@ class ControllerNode(LifecycleNode):
         started = []
 
         def build(params):
+            check_joint_names(params.unactuated_joint, params.actuated_joint)
             gains = gains_for(kind, params)
             problem = survival_problem(kind, params, gains)
             if problem and started:             # a live change: refused
@@ -205,14 +206,15 @@ class ControllerNode(LifecycleNode):
         if sample is not None:
             ns, pos, vel, _ = sample
             estimate = (pos['pendulum_joint'], vel['pendulum_joint'], vel['wheel_joint'])
-            self._follow(ns, self.input, msg, self.core.estimate(ns, estimate, _applied(msg)))
+            self._follow(ns, self.input, msg, self.core.estimate(
+                ns, estimate, _applied(msg, self.input.joints[1])))
 
     def _on_joint_states(self, msg: JointState):
         sample = self.fallback_input.admit(msg)
         if sample is not None:
             ns, pos, vel, dt = sample
             out = self.core.joint_states(ns, pos['pendulum_joint'], vel['wheel_joint'], dt,
-                                         _applied(msg))
+                                         _applied(msg, self.fallback_input.joints[1]))
             self._follow(ns, self.fallback_input, msg, out)
 
     def _follow(self, ns: int, source: SampleInput, msg: JointState, out):

@@ -1,8 +1,10 @@
 """
 The ``levant_differentiator`` node: estimates theta1 and theta1_dot (paper eqs. 22-26).
 
-Subscribes ``joint_states``, publishes ``estimated_joint_states`` with the same stamp; dt
-is taken from the stamps. The estimator comes from core ``differentiators.make_estimator``.
+Subscribes ``joint_states``, publishes ``estimated_joint_states`` with the same stamp and
+joint names (``unactuated_joint``, ``actuated_joint``); dt is taken from the stamps. With
+``pendulum_velocity:=measured`` a hardware rate sensor's theta1_dot is passed on as given.
+The estimator comes from core ``differentiators.make_estimator``.
 """
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -11,14 +13,15 @@ from .diagnostics import Diagnostics
 from .messages import SampleInput
 from .parameters import ParameterTable
 from .runtime import run_nodes
-from ..contract.parameters import LEVANT
+from ..contract.parameters import check_joint_names, LEVANT
 from ..contract.topics import ESTIMATED_JOINT_STATES, JOINT_STATES, JOINTS, SUBSCRIPTION_DEPTH
 from ..core.checks import finite_output
 from ..core.differentiators import LevantDifferentiator, make_estimator
 
 
 def _levant_settings(v: dict) -> tuple:
-    """(L, lambdas) after the core has validated them (ValueError if invalid)."""
+    """(L, lambdas) after the core has validated them and the joint names (ValueError)."""
+    check_joint_names(v['unactuated_joint'], v['actuated_joint'])
     lambdas = (v['lambda0'], v['lambda1'], v['lambda2'])
     LevantDifferentiator(v['lipschitz'], lambdas)
     return v['lipschitz'], lambdas
@@ -34,17 +37,20 @@ class DifferentiatorNode(Node):
         v = self.params.values
         self.estimator = make_estimator(v['method'], *self.params.current)
         self.initial = v['initial_estimate'] if v['use_initial_estimate'] else None
+        self.measured = v['pendulum_velocity'] == 'measured'
         self._restart()
         self.input = SampleInput(
             self, JOINT_STATES.name,
             self.create_publisher(JointState, ESTIMATED_JOINT_STATES.name,
                                   ESTIMATED_JOINT_STATES.depth),
-            restart=self._restart, velocity_required=('wheel_joint',),
+            restart=self._restart,
+            velocity_required=JOINTS if self.measured else ('wheel_joint',),
             values={**v, 'use_sim_time': self.get_parameter('use_sim_time').value})
         self.first_dt = 1.0 / v['rate']
         self.create_subscription(JointState, JOINT_STATES.name, self._on_sample,
                                  SUBSCRIPTION_DEPTH)
-        self.diagnostics = Diagnostics(self, lambda: ('ok', v['method'], {}), self.input.drops)
+        what = 'measured theta1_dot' if self.measured else v['method']
+        self.diagnostics = Diagnostics(self, lambda: ('ok', what, {}), self.input.drops)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
                                f'{self.params.current[1]}')
 
@@ -64,6 +70,9 @@ class DifferentiatorNode(Node):
             return
         ns, pos, vel, dt = sample
         self.diagnostics.sample()
+        if self.measured:
+            self._answer(ns, msg, pos['pendulum_joint'], vel['pendulum_joint'], pos, vel)
+            return
         try:
             theta1, theta1_dot, _ = self.estimator.update(pos['pendulum_joint'],
                                                           dt or self.first_dt)
@@ -74,9 +83,15 @@ class DifferentiatorNode(Node):
             self.estimator.reset()
             self.input.drop(f'estimator: {exc}')
             return
-        out = JointState(name=list(JOINTS), position=[theta1, pos['wheel_joint']],
+        self._answer(ns, msg, theta1, theta1_dot, pos, vel)
+
+    def _answer(self, ns: int, msg: JointState, theta1: float, theta1_dot: float, pos: dict,
+                vel: dict):
+        """Publish the estimate of sample ``ns``, the wheel and effort as they came."""
+        joints = self.input.joints
+        out = JointState(name=list(joints), position=[theta1, pos['wheel_joint']],
                          velocity=[theta1_dot, vel['wheel_joint']],
-                         effort=[msg.effort[msg.name.index(j)] for j in JOINTS]
+                         effort=[msg.effort[msg.name.index(j)] for j in joints]
                          if msg.effort else [])
         out.header.stamp = msg.header.stamp
         self.input.answer(ns, out)

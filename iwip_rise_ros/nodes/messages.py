@@ -10,6 +10,7 @@ import time
 
 from builtin_interfaces.msg import Time
 
+from ..contract.parameters import check_joint_names
 from ..contract.stamps import split_ns, stamp_ns
 from ..contract.topics import JOINTS
 from ..core.admission import Bounds, quote, RateMeter, StampGate
@@ -21,23 +22,27 @@ def to_stamp(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def parse_joint_state(msg, velocity_required=JOINTS) -> tuple:
+def parse_joint_state(msg, velocity_required=JOINTS, joints=JOINTS) -> tuple:
     """
     Check a JointState of the contract; return (stamp_ns, positions, velocities).
 
-    Positions and velocities are dicts by joint name. Raises ValueError naming the fault
-    (the first word is the kind it is counted under): names other than exactly
-    pendulum_joint and wheel_joint, array lengths that do not match the names, or a
-    non-finite value (velocities only for ``velocity_required``). The cheap checks come
-    first, so that a flood of foreign messages costs little; bad input is quoted truncated.
+    ``joints`` are the (unactuated, actuated) names the message must have, exactly, in any
+    order (a URDF's: parameters unactuated_joint, actuated_joint); positions and velocities
+    are dicts by the contract's names, pendulum_joint and wheel_joint. Raises ValueError
+    naming the fault (the first word is the kind it is counted under): other names,
+    array lengths that do not match the names, or a non-finite value (velocities only for
+    ``velocity_required``). The cheap checks come first, so that a flood of foreign
+    messages costs little; bad input is quoted truncated.
     """
     names = msg.name
-    if len(names) != len(JOINTS) or sorted(names) != sorted(JOINTS):
-        raise ValueError(f'joint names {quote(list(names))}, expected {list(JOINTS)!r}')
+    if len(names) != len(joints) or sorted(names) != sorted(joints):
+        raise ValueError(f'joint names {quote(list(names))}, expected {list(joints)!r}')
     n = len(names)
     if len(msg.position) != n or len(msg.velocity) != n or len(msg.effort) not in (0, n):
         raise ValueError(f'array lengths position {len(msg.position)}, velocity '
                          f'{len(msg.velocity)}, effort {len(msg.effort)} for {n} names')
+    if joints != JOINTS:
+        names = [JOINTS[joints.index(name)] for name in names]
     positions = dict(zip(names, msg.position))
     velocities = dict(zip(names, msg.velocity))
     if not all(math.isfinite(v) for v in positions.values()):
@@ -131,12 +136,15 @@ class SampleInput:
         self.last_out = None
         self.gate = StampGate()
         self.bounds = Bounds()
+        self.joints = JOINTS        # the (unactuated, actuated) names of the input
         self.sim_time = False
         self._clock = (None, 0)     # (sim time, wall time when it last changed) [ns]
         self.configure(values or {})
 
     def configure(self, values: dict):
-        """Take the bounds and stamp rules from parameter ``values`` (missing: unchanged)."""
+        """Take joint names, bounds, stamp rules from parameter ``values`` (missing: unchanged)."""
+        if 'unactuated_joint' in values:
+            self.joints = check_joint_names(values['unactuated_joint'], values['actuated_joint'])
         if 'max_angle' in values:
             self.bounds = Bounds.from_values(values)
         gate = self.gate
@@ -175,7 +183,7 @@ class SampleInput:
     def admit(self, msg):
         """Return (stamp_ns, positions, velocities, dt) of a new sample, else None."""
         try:
-            ns, pos, vel = parse_joint_state(msg, self.velocity_required)
+            ns, pos, vel = parse_joint_state(msg, self.velocity_required, self.joints)
         except ValueError as exc:
             return self.drop(str(exc))
         reason = self.bounds.violation(pos['pendulum_joint'], vel['pendulum_joint'],

@@ -29,7 +29,7 @@ from .parameters import ParameterTable
 from .runtime import run_nodes
 from ..contract.lockstep import (ADVANCE, Handshake, LAGGING, OFFER, RECORDED, REPEAT, START,
                                  TIMEOUT)
-from ..contract.parameters import PLANT
+from ..contract.parameters import check_joint_names, PLANT
 from ..contract.stamps import stamp_ns
 from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
                                JOINTS, SUBSCRIPTION_DEPTH)
@@ -53,6 +53,7 @@ class PlantNode(Node):
         self.period = self.period_ns * 1e-9
         self.lockstep = v['mode'] == 'lockstep'
         self.rate_sensor = v['pendulum_rate_sensor']
+        self.joints = (v['unactuated_joint'], v['actuated_joint'])   # of joint_states
         # Realtime: /clock, ground truth and disturbance wait until the answer (off the
         # loop's critical path); lockstep has no idle time to move them into.
         self.defer = v['defer_outputs'] and not self.lockstep
@@ -88,6 +89,7 @@ class PlantNode(Node):
 
     @staticmethod
     def _build(v: dict) -> dict:
+        check_joint_names(v['unactuated_joint'], v['actuated_joint'])
         plant_from_parameters(v)
         return {'lockstep': v['lockstep_timeout'], 'command': v['command_timeout']}
 
@@ -230,7 +232,7 @@ class PlantNode(Node):
         plant = self.plant
         stamp = to_stamp(k * self.period_ns)
         theta1_m, theta2_m, wheel_speed_m = plant.measure()
-        js = JointState(name=list(JOINTS), position=[theta1_m, theta2_m],
+        js = JointState(name=list(self.joints), position=[theta1_m, theta2_m],
                         velocity=[float(plant.x[1]) if self.rate_sensor else math.nan,
                                   wheel_speed_m],
                         effort=[0.0, plant.applied_torque])

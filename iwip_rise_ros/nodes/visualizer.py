@@ -29,7 +29,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .parameters import ParameterTable
 from .runtime import run_nodes
-from ..contract.parameters import VISUALIZER
+from ..contract.parameters import check_joint_names, VISUALIZER
 from ..contract.stamps import from_seconds, stamp_ns
 from ..contract.topics import CONTROLLER_STATE, GROUND_TRUTH, JOINTS, MARKERS
 from ..core.scene import answering_signals, ARROW, CYLINDER, LINE, PARTS, pendulum_shapes
@@ -52,8 +52,16 @@ def shapes_of(joints, states, view) -> tuple:
     stamp = joints.header.stamp if joints is not None else Time()
     newest = max([stamp_ns(stamp)] + [ns for ns, _ in signals])
     torque, theta1d = answering_signals(signals, from_seconds(view.state_timeout), newest)
-    pendulum, wheel = (positions.get(joint, math.nan) for joint in JOINTS)
+    # The hardware's names (a remap to joint_states) or the contract's (ground truth).
+    names = (view.unactuated_joint, view.actuated_joint)
+    pendulum, wheel = (positions.get(name, positions.get(joint, math.nan))
+                       for name, joint in zip(names, JOINTS))
     return pendulum_shapes(pendulum, wheel, torque, theta1d, view.torque_limit), stamp
+
+
+def _checked(view):
+    check_joint_names(view.unactuated_joint, view.actuated_joint)
+    return view
 
 
 def remember_state(states: dict, msg: JointState):
@@ -94,8 +102,7 @@ class VisualizerNode(Node):
         """Declare the parameters, subscribe the inputs, publish on a steady-clock timer."""
         super().__init__(name, **kwargs)
         # Nothing to apply: each frame reads params.view.
-        self.params = ParameterTable(self, VISUALIZER, lambda view: view, lambda view: None,
-                                     typed=True)
+        self.params = ParameterTable(self, VISUALIZER, _checked, lambda view: None, typed=True)
         view = self.params.view
         self.joints = None      # the latest ground_truth/joint_states
         self.states = {}        # controller (header.frame_id) -> its latest controller_state

@@ -3,10 +3,11 @@ Files generated from the code: the params files of config/ and docs/parameters.m
 
 Each params file is one ``<node>: ros__parameters:`` section, loadable with ``--ros-args
 --params-file``: the node defaults of contract.parameters, and the controller, Levant and
-scenario presets of the core. ``docs/parameters.md`` lists every parameter of every node
-(type, default, range, read-only, description). Regenerate them after changing a table,
-presets.py or scenarios.py with ``python -m iwip_rise_ros.tools.helpers.config_files``; a test
-checks they are current.
+scenario presets of the core; ``hardware.yaml``, the hardware profile of
+``launch/hardware.launch.py``, has a section for each node it starts. ``docs/parameters.md``
+lists every parameter of every node (type, default, range, read-only, description).
+Regenerate them after changing a table, presets.py or scenarios.py with ``python -m
+iwip_rise_ros.tools.helpers.config_files``; a test checks they are current.
 """
 from dataclasses import asdict
 import textwrap
@@ -41,9 +42,13 @@ def levant_parameters(preset) -> dict:
 
 
 def _file(node: str, values: dict, comment: str) -> str:
+    return _sections({node: values}, comment)
+
+
+def _sections(values: dict, comment: str) -> str:
     lines = ''.join(f'# {line}\n' for line in textwrap.wrap(comment, 88))
-    return lines + yaml.safe_dump({node: ros_parameters(values)}, sort_keys=False,
-                                  default_flow_style=False, width=88)
+    return lines + yaml.safe_dump({node: ros_parameters(v) for node, v in values.items()},
+                                  sort_keys=False, default_flow_style=False, width=88)
 
 
 NODE_FILES = {
@@ -57,6 +62,14 @@ NODE_FILES = {
                          'the wheel, steady time.', False),
     'visualizer': ('Defaults of the visualizer node: the pendulum drawn on markers, '
                    'wall time.', False),
+}
+
+
+# Loaded after each node's defaults by launch/hardware.launch.py (its arguments add the names).
+HARDWARE_PROFILE = {
+    'levant_differentiator': {'use_sim_time': False},
+    **{kind.node: {'use_sim_time': False} for kind in KINDS.values()},
+    'command_watchdog': {'use_sim_time': False, 'output': 'float64_multi_array'},
 }
 
 
@@ -79,6 +92,11 @@ def expected_config_files() -> dict:
     for name, preset in LEVANT_PRESETS.items():
         files[f'levant-{name}.yaml'] = _file('levant_differentiator', levant_parameters(preset),
                                              f'Levant preset {name} (presets.py): {preset.doc}')
+    files['hardware.yaml'] = _sections(
+        HARDWARE_PROFILE, 'The hardware profile of launch/hardware.launch.py, loaded after '
+        'config/<node>.yaml: wall time against the stamps of joint_state_broadcaster (no '
+        '/clock), and the command as a JointGroupEffortController takes it. The joint names '
+        'are arguments of the launch file.')
     return files
 
 
