@@ -9,6 +9,8 @@ The rules themselves are tested without ROS (test_watchdog); this proves the wir
 the hardware profile (issue 21) through a stand-in of ros2_control (joint_state_broadcaster
 and a JointGroupEffortController that holds the last command for ever).
 """
+import math
+import os
 import signal
 import time
 
@@ -119,7 +121,12 @@ UP = 0.1        # rad: |theta1| bound while RISE balances through the stand-in, 
 SETTLED = 1e-2  # rad: ... and over its last 1000 samples before the kill (2-3 s on)
 
 
-def test_the_hardware_profile_balances_through_ros2_control_and_a_kill_leaves_zero(children):
+def _window(received, start: float, end: float = math.inf) -> list:
+    """Return the values of ``received`` ((arrival, value)) that arrived in (start, end)."""
+    return [value for t, value in received if start < t < end]
+
+
+def test_the_hardware_profile_balances_through_ros2_control_and_zeroes_when_it_stops(children):
     """
     Realtime 1 kHz through the stand-in: URDF names, a rate sensor, Float64MultiArray.
 
@@ -127,10 +134,16 @@ def test_the_hardware_profile_balances_through_ros2_control_and_a_kill_leaves_ze
     broadcasts ``/joint_states`` and writes the held command; the differentiator (measured
     theta1_dot), RISE and the watchdog (``float64_multi_array`` to the effort controller's
     ``commands``) run as ``launch/hardware.launch.py`` starts them, on wall time. RISE keeps
-    the body within UP; after its SIGKILL the watchdog's zero is held: every torque written
-    from then on is zero (W3 through a controller that holds the last command).
+    the body within UP and settles. Then RISE's own zero (contract.watchdog): one when its
+    input stops for input_timeout (the plant stopped, C1), one when it is deactivated and
+    one when it stops (SIGINT, C2); the stand-in holds the last, so the torques written
+    from then on are zero.
     """
-    listener = Listener(['plant/effort'], angles=('/joint_states', 'iwip/pendulum'))
+    from iwip_rise_ros.tools.helpers.ros_session import RosSession
+    from lifecycle_msgs.msg import Transition
+    listener = Listener(['plant/effort', 'controller/effort'],
+                        angles=('/joint_states', 'iwip/pendulum'))
+    session = RosSession()
     try:
         children.start('stand_in', 'ros2_control_stand_in')
         children.start('levant_differentiator', 'levant_differentiator', *URDF, *WALL_TIME,
@@ -143,9 +156,10 @@ def test_the_hardware_profile_balances_through_ros2_control_and_a_kill_leaves_ze
         for label, text in (('rise', 'rise:'), ('watchdog', 'effort ->'),
                             ('stand_in', 'holding')):
             children.wait_log(label, text)
-        children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'theta0:=0.05', *URDF,
-                       '-p', 'pendulum_rate_sensor:=true',
-                       '-r', 'joint_states:=plant/joint_states', '-r', 'effort:=plant/effort')
+        plant = children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'theta0:=0.05',
+                               *URDF, '-p', 'pendulum_rate_sensor:=true',
+                               '-r', 'joint_states:=plant/joint_states',
+                               '-r', 'effort:=plant/effort')
         end = time.monotonic() + 60.0
         while len(listener.got['plant/effort']) < 3000:
             assert time.monotonic() < end, children.log('plant')
@@ -153,16 +167,41 @@ def test_the_hardware_profile_balances_through_ros2_control_and_a_kill_leaves_ze
         angles = [abs(theta1) for _, theta1 in listener.angles]
         assert len(angles) > 2000 and max(angles) < UP, (len(angles), max(angles))
         assert max(angles[-1000:]) < SETTLED, max(angles[-1000:])
-        children.stop('rise', signal.SIGKILL)
-        killed = time.monotonic()
+        sent = listener.got['controller/effort']
+        paused = time.monotonic()                      # C1: no input for input_timeout
+        os.kill(plant.pid, signal.SIGSTOP)
+        listener.spin(0.3)
+        resumed = time.monotonic()
+        os.kill(plant.pid, signal.SIGCONT)
+        listener.spin(0.5)
+        assert _window(sent, paused, resumed).count(0.0) == 1, _window(sent, paused, resumed)
+        assert any(v != 0.0 for v in _window(sent, resumed)), 'RISE did not answer again'
+        deactivated = time.monotonic()                 # C2: a deactivation
+        session.transition('/rise_controller', Transition.TRANSITION_DEACTIVATE,
+                           'deactivate', 'inactive', 10.0)
+        listener.spin(0.3)
+        after = _window(sent, deactivated)
+        assert after.count(0.0) == 1 and after[-1] == 0.0, after[-5:]
+        session.transition('/rise_controller', Transition.TRANSITION_ACTIVATE, 'activate',
+                           'active', 10.0)
+        listener.spin(0.3)
+        stopped = time.monotonic()                     # C2: a stop
+        assert children.stop('rise') == 0, children.log('rise')
         listener.spin(1.0)
-        written = listener.got['plant/effort']
-        after = [value for t, value in written if t > killed + MARGIN]
-        assert len(after) > 100 and set(after) == {0.0}, after[:5]
-        assert 'no command for 20 ms: sent 0' in children.log('watchdog')
+        after = _window(sent, stopped)
+        assert after.count(0.0) == 1 and after[-1] == 0.0, after[-5:]
+        # This process reads three 1 kHz topics and lags: the torques written last, not
+        # those that arrived after a time, are the ones after the stop.
+        written = [value for _, value in listener.got['plant/effort']]
+        held = len(written) - max(i for i, v in enumerate(written) if v != 0.0) - 1
+        assert held > 100, written[-5:]
+        log = children.log('rise')
+        for why in ('no sample answered for input_timeout 0.05 s', 'deactivated', 'stopping'):
+            assert f'{why}: sent one zero torque' in log, (why, log)
         assert 'dropped command' not in children.log('stand_in')
         print(f'max |theta1| {max(angles):.2e} rad over {len(angles)} samples through the '
-              f'stand-in, {max(angles[-1000:]):.2e} rad over the last 1000; {len(after)} zero '
-              'torques written after the kill')
+              f'stand-in, {max(angles[-1000:]):.2e} rad over the last 1000; the last {held} '
+              'torques written are zero')
     finally:
+        session.close()
         listener.close()

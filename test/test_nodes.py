@@ -462,7 +462,8 @@ def _answer(monitor, k: int) -> float:
 def test_controller_parameters_through_the_service(children, monitor):
     """Gains set atomically change the torque at the next sample; bad values are rejected."""
     monitor.reset()
-    children.start('rise', 'rise_controller')
+    # Wall time, samples far apart: no zero of its own between them (input_timeout 0: none).
+    children.start('rise', 'rise_controller', '-p', 'input_timeout:=0.0')
     children.wait_log('rise', 'rise:', monitor)
     monitor.spin_until(lambda: monitor.node.count_subscribers('estimated_joint_states') > 0,
                        20.0, 'the controller subscription')

@@ -1,5 +1,5 @@
 """
-The command watchdog's rules W1-W4 (contract/watchdog.py) as tables of events, no ROS.
+The watchdog's rules W1-W4 and a controller's own zero C1-C3 (contract/watchdog.py), no ROS.
 
 Each case is a sequence of events, ``('command', ms, value)``, ``('tick', ms)`` or
 ``('stop',)``, and what the watchdog sends for each (``None``: nothing); a command's
@@ -8,7 +8,7 @@ tables catch.
 """
 import math
 
-from iwip_rise_ros.contract.watchdog import CommandWatchdog
+from iwip_rise_ros.contract.watchdog import CommandWatchdog, ControllerZero
 import pytest
 
 TIMEOUT_MS = 20
@@ -115,3 +115,76 @@ class _Late(CommandWatchdog):
                                     _Late], ids=lambda t: t.__name__)
 def test_each_broken_rule_fails_a_table(broken):
     assert not all(_holds(broken, events) for events in CASES.values())
+
+
+# The controller's own zero (ControllerZero, C1-C3): events ('answer', ms, torque),
+# ('tick', ms), ('yield',), ('stop', peer_claimed) and what it sends for each.
+CONTROLLER_CASES = {
+    'C1 one zero once nothing was answered for the timeout, then silence': [
+        (('answer', 0, 1.5), None), (('tick', 19), None), (('answer', 10, -1.0), None),
+        (('tick', 29), None), (('tick', 30), 0.0), (('tick', 31), None),
+        (('tick', 1000), None), (('stop', False), None)],
+    'C1 nothing owed before a non-zero answer, or after a zero one': [
+        (('tick', 1000), None), (('answer', 1000, 0.0), None), (('tick', 2000), None),
+        (('stop', False), None)],
+    'C2 one zero at a deactivation or stop owing one': [
+        (('answer', 0, 2.0), None), (('stop', False), 0.0), (('stop', False), None),
+        (('tick', 100), None)],
+    'C2 none when a peer has claimed the loop': [
+        (('answer', 0, 2.0), None), (('stop', True), None), (('tick', 100), None)],
+    'C3 a yield owes nothing': [
+        (('answer', 0, 2.0), None), (('yield',), None), (('tick', 100), None),
+        (('stop', False), None)],
+}
+
+
+def _replay_controller(zero_type, events) -> list:
+    zero, sent = zero_type(TIMEOUT_MS * MS), []
+    for event in events:
+        kind = event[0]
+        if kind == 'answer':
+            zero.answered(event[1] * MS, event[2])
+            sent.append(None)
+        elif kind == 'tick':
+            sent.append(zero.tick(event[1] * MS))
+        elif kind == 'yield':
+            zero.yielded()
+            sent.append(None)
+        else:
+            sent.append(zero.stop(event[1]))
+    return sent
+
+
+@pytest.mark.parametrize('name', CONTROLLER_CASES)
+def test_the_controllers_own_zero_follows_rules_c1_to_c3(name):
+    events = CONTROLLER_CASES[name]
+    assert _replay_controller(ControllerZero, [e for e, _ in events]) == [
+        want for _, want in events]
+
+
+class ZeroEveryTick(ControllerZero):
+    """Broken C1: a zero at every tick past the timeout."""
+
+    def tick(self, now_ns):
+        due = self.deadline_ns()
+        return 0.0 if due is not None and now_ns >= due else None
+
+
+class ZeroDespiteAPeer(ControllerZero):
+    """Broken C2: a zero at a stop even when a peer has claimed the loop."""
+
+    def stop(self, peer_claimed):
+        return super().stop(False)
+
+
+class ZeroAfterAYield(ControllerZero):
+    """Broken C3: a yield keeps the zero owed."""
+
+    def yielded(self):
+        pass
+
+
+@pytest.mark.parametrize('broken', [ZeroEveryTick, ZeroDespiteAPeer, ZeroAfterAYield])
+def test_each_broken_controller_zero_rule_fails_a_table(broken):
+    assert any(_replay_controller(broken, [e for e, _ in events]) != [w for _, w in events]
+               for events in CONTROLLER_CASES.values())

@@ -112,6 +112,10 @@ class Handover:
         return {name: peer for name, peer in self.peers.items()
                 if peer.stamp >= ns - self.window * period_ns}
 
+    def peer_claimed(self, ns: int, period_ns: int) -> bool:
+        """Whether a current peer (at sample ``ns``) has claimed the loop."""
+        return any(peer.since is not None for peer in self.current_peers(ns, period_ns).values())
+
     def failover_due(self, ns: int) -> bool:
         """
         Whether a standby fails over at sample ``ns`` (rule 4).

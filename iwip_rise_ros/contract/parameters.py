@@ -397,7 +397,9 @@ CONTROLLER_MODEL = tuple(
 CONTROLLER_TIMING = (
     SAMPLE_RATE,
     Spec('input_timeout', 0.05, 'with use_sim_time: stop commanding when a sample is '
-         'older than this [s] (0: no check).', 0.0, 3600.0),
+         'older than this [s]; without (hardware): send one zero torque once no sample was '
+         'answered for this long, steady time (contract.watchdog C1) (0: neither).',
+         0.0, 3600.0),
 )
 
 # The controller's own estimator on joint_states (LEVANT defaults), for a lost differentiator.

@@ -20,6 +20,7 @@ process can run N of them through the same rules the nodes follow (``docs/contra
   applied, NaN if none; ``dt`` None after a resync), both returning an :class:`Output`;
   ``peer(name, stamp, values)`` for a peer's ``controller_state`` ({label: value});
   ``effort(value)`` for an ``effort`` seen, read only while ``watches_efforts``;
+  ``peer_claims()``: a peer has claimed the loop (no zero of contract.watchdog C2 then);
   ``restart_primary()`` / ``restart_fallback()`` when a source restarted (StampGate);
 - ``report()``: the diagnostics (level, message, key-values).
 
@@ -236,6 +237,11 @@ class ManagedController:
                            None if math.isnan(since) else int(round(since * 1e9)))
         return (('info', f'first controller_state of {name}: t = {stamp * 1e-9:.3f} s'),) \
             if new else ()
+
+    def peer_claims(self) -> bool:
+        """Whether a peer has claimed the loop, as of the last sample handled."""
+        return self.handled is not None and self.handover.peer_claimed(
+            self.handled, int(round(1e9 / self.params.rate)))
 
     # --- samples --------------------------------------------------------------------------
 

@@ -14,11 +14,14 @@ Subscribes ``estimated_joint_states``, ``joint_states`` (the fallback estimator)
 ``controller_state`` (the peers) and, with ``failover:=true`` only, ``effort``; publishes
 ``controller_state`` for every sample handled and ``effort`` for those it answers. A
 parameter change is validated as a whole set (a gain set the nominal loop cannot survive
-is refused) and applied bumpless from the next sample.
+is refused) and applied bumpless from the next sample. Without sim time (hardware, where
+the last command holds) it also sends its own zero (contract.watchdog, rules C1-C3).
 """
 import math
+import time
 
 from lifecycle_msgs.srv import ChangeState
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -31,12 +34,14 @@ from ..contract.parameters import check_joint_names, CONTROLLER_TABLES
 from ..contract.stamps import from_seconds
 from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
                                SUBSCRIPTION_DEPTH)
+from ..contract.watchdog import ControllerZero
 from ..core.managed import gains_for, KINDS, LABELS, ManagedController, survival_problem
 
 __all__ = ['ControllerNode', 'KINDS', 'LABELS', 'main', 'main_adaptive_rise', 'main_rise',
            'main_smc']
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+STOP_ACK_TIMEOUT = 0.5   # s: the zero of a stop is waited for, so that it is not lost at exit
 
 
 def _applied(msg: JointState, actuated: str) -> float:
@@ -67,6 +72,10 @@ class ControllerNode(LifecycleNode):
                                      typed=True)
         started.append(True)
         self.sim_time = self.get_parameter('use_sim_time').value
+        # Where the command holds (no sim time: hardware), the controller's own zero.
+        self.zero = None if self.sim_time else ControllerZero(
+            from_seconds(self.params.view.input_timeout))
+        self.effort_pub = None
         self.core = ManagedController(kind, self.params.view, self.get_fully_qualified_name(),
                                       self.params.current)
         self.input = self.fallback_input = None
@@ -115,7 +124,7 @@ class ControllerNode(LifecycleNode):
         reason = self.core.configure()
         if reason:
             return self._done(reason)
-        effort = self.create_publisher(Float64, EFFORT.name, EFFORT.depth)
+        effort = self.effort_pub = self.create_publisher(Float64, EFFORT.name, EFFORT.depth)
         self.state_pub = self.create_publisher(JointState, CONTROLLER_STATE.name,
                                                CONTROLLER_STATE.depth)
         self._pubs = [effort, self.state_pub]
@@ -142,6 +151,7 @@ class ControllerNode(LifecycleNode):
             for pub in self._pubs:
                 self.destroy_publisher(pub)
             self._subs, self._pubs, self.input, self.fallback_input = [], [], None, None
+            self.effort_pub = None
             self._watch_efforts()
         return self._done(reason)
 
@@ -150,20 +160,56 @@ class ControllerNode(LifecycleNode):
         return self._done('' if self._following else self.core.activate())
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
-        """Become a standby: track the loop, publish no effort."""
-        return self._done('' if self._following else self.core.deactivate())
+        """Become a standby: track the loop, publish no effort (one zero first: C2)."""
+        if self._following:
+            return SUCCESS
+        reason = self.core.deactivate()
+        if not reason:
+            self._stop_zero('deactivated')
+        return self._done(reason)
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
-        """Stop answering."""
+        """Stop answering (one zero first: C2)."""
+        self._stop_zero('shut down')
         reason = self.core.shutdown()
         self._watch_efforts()
         return self._done(reason)
+
+    # --- the controller's own zero (hardware: contract.watchdog C1-C3) ---------------------
+
+    def _send_zero(self, why: str):
+        self.effort_pub.publish(Float64(data=0.0))
+        self.get_logger().warning(f'{why}: sent one zero torque')
+
+    def _stop_zero(self, why: str):
+        """Send the C2 zero if one is owed and no peer has claimed the loop."""
+        if self.zero is not None and self.effort_pub is not None and \
+                self.zero.stop(self.core.peer_claims()) is not None:
+            self._send_zero(why)
+
+    def deadline_ns(self):
+        """When the C1 zero is due (runtime.spin calls ``on_deadline`` then)."""
+        return self.zero.deadline_ns() if self.zero is not None else None
+
+    def on_deadline(self, now_ns: int):
+        """Send the C1 zero: nothing answered for input_timeout."""
+        if self.zero.tick(now_ns) is not None and self.effort_pub is not None:
+            self._send_zero(f'no sample answered for input_timeout '
+                            f'{self.params.view.input_timeout:g} s')
+
+    def on_stop(self):
+        """At SIGINT or SIGTERM (runtime.run_nodes): the C2 zero, waited for until acked."""
+        if self.effort_pub is not None:
+            self._stop_zero('stopping')
+            self.effort_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_TIMEOUT))
 
     # --- parameters, inputs ---------------------------------------------------------------
 
     def _apply(self, gains):
         """Install a validated set: the core's, the inputs' rules, the failover watch."""
         self.core.set_params(self.params.view, gains)
+        if self.zero is not None:
+            self.zero.timeout_ns = from_seconds(self.params.view.input_timeout)
         self._configure_inputs()
         self._watch_efforts()
 
@@ -232,8 +278,12 @@ class ControllerNode(LifecycleNode):
             source.drop(out.drop)
         elif out.answer is not None:
             source.answer(ns, Float64(data=out.answer))
+            if self.zero is not None:
+                self.zero.answered(time.monotonic_ns(), out.answer)
         else:
             source.skip(ns)
+        if self.zero is not None and 'deactivate' in out.requests:
+            self.zero.yielded()
         for request in out.requests:     # made by the core already: follow in rcl
             self._following = True
             try:
