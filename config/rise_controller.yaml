@@ -29,6 +29,7 @@ rise_controller:
     handback_tolerance: 0.01
     realtime_priority: 0
     cpu: -1
+    effort_output: float64
     autostart: true
     failover: false
     failover_timeout: 0.003

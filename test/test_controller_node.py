@@ -15,7 +15,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 MS = 1_000_000
 
@@ -155,5 +155,52 @@ def test_the_adaptive_rise_node_publishes_its_adapted_gains_and_takes_a_new_rate
         node._on_sample(_sample(20))        # no hold: a rate acts through beta_hat only
         after = dict(zip(states[-1].name, states[-1].position))
         assert after['beta_hat'] - adapted > 5.0 * growth       # ten times the rate
+    finally:
+        node.destroy_node()
+
+
+def test_without_sim_time_it_sends_its_own_zero_c1_and_c2(context):
+    """Wall time (hardware): one zero after input_timeout, at a deactivation, at a stop."""
+    node = _node(context)
+    try:
+        efforts, _ = _capture(node)
+        node._on_sample(_sample(0))
+        assert len(efforts) == 1 and efforts[0].data != 0.0
+        node.on_deadline(node.deadline_ns() - 1)            # not yet
+        node.on_deadline(node.deadline_ns())                 # C1: input_timeout passed
+        assert [e.data for e in efforts[1:]] == [0.0] and node.deadline_ns() is None
+        node._on_sample(_sample(1))
+        assert _change(node, label='deactivate') and _state(node) == 'inactive'
+        assert [e.data for e in efforts[2:]] == [efforts[2].data, 0.0]     # C2
+        assert _change(node, label='activate')
+        node._on_sample(_sample(2))
+        node.on_stop()                                       # C2 at SIGINT or SIGTERM
+        assert len(efforts) == 6 and efforts[-1].data == 0.0
+    finally:
+        node.destroy_node()
+
+
+def test_with_sim_time_the_plant_zeroes_a_stale_effort_not_the_controller(context):
+    node = _node(context, use_sim_time=True)
+    try:
+        efforts, _ = _capture(node)
+        node._on_sample(_sample(0))
+        assert node.deadline_ns() is None
+        assert _change(node, label='deactivate')
+        node.on_stop()
+        assert len(efforts) == 1
+    finally:
+        node.destroy_node()
+
+
+def test_effort_as_a_float64_multi_array_for_a_joint_group_effort_controller(context):
+    node = _node(context, effort_output='float64_multi_array')
+    try:
+        efforts, _ = _capture(node)
+        node._on_sample(_sample(0))
+        assert node.effort_pub.msg_type is Float64MultiArray
+        assert [type(e) for e in efforts] == [Float64MultiArray] and len(efforts[0].data) == 1
+        node.on_deadline(node.deadline_ns())
+        assert list(efforts[-1].data) == [0.0]
     finally:
         node.destroy_node()

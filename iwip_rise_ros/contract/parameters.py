@@ -394,6 +394,10 @@ CONTROLLER_MODEL = tuple(
     Spec(f'model_{name}', value, f"nominal {name} of the controller's model (eq. 28) [SI].",
          1e-9, 1e3, read_only=True) for name, value in NOMINAL_LUMPED.items())
 
+# The message of a command: std_msgs/Float64, or a Float64MultiArray of one joint (the
+# commands of ros2_control's JointGroupEffortController).
+COMMAND_OUTPUTS = ('float64', 'float64_multi_array')
+
 CONTROLLER_TIMING = (
     SAMPLE_RATE,
     Spec('input_timeout', 0.05, 'with use_sim_time: stop commanding when a sample is '
@@ -427,14 +431,22 @@ CONTROLLER_LIFECYCLE = (
          'HANDOVER_LEAD periods after the activation; contract.topics).', 0.0, 1e9),
 )
 
+CONTROLLER_OUTPUT = (
+    Spec('effort_output', 'float64', 'message of effort: std_msgs/Float64, or a '
+         "Float64MultiArray of one joint for a JointGroupEffortController's commands (-r "
+         'effort:=/effort_controller/commands); the plant and the failover watch read '
+         'Float64.', read_only=True, choices=COMMAND_OUTPUTS),
+)
+
 CONTROLLER_INPUT = (*CONTROLLER_TIMING, *JOINT_NAMES, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK,
                     *SCHEDULING)
 RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT,
-                        CONTROLLER_LIFECYCLE)
+                        CONTROLLER_OUTPUT, CONTROLLER_LIFECYCLE)
 SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT,
-                       CONTROLLER_LIFECYCLE)
+                       CONTROLLER_OUTPUT, CONTROLLER_LIFECYCLE)
 ADAPTIVE_RISE_CONTROLLER = Table('adaptive_rise_controller', ADAPTIVE_RISE_GAINS,
-                                 CONTROLLER_MODEL, CONTROLLER_INPUT, CONTROLLER_LIFECYCLE)
+                                 CONTROLLER_MODEL, CONTROLLER_INPUT, CONTROLLER_OUTPUT,
+                                 CONTROLLER_LIFECYCLE)
 GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS, 'adaptive_rise': ADAPTIVE_RISE_GAINS}
 CONTROLLER_TABLES = {'rise': RISE_CONTROLLER, 'smc': SMC_CONTROLLER,
                      'adaptive_rise': ADAPTIVE_RISE_CONTROLLER}
@@ -458,7 +470,6 @@ RECORDER = Table('bag_recorder', (
 
 # --- Command watchdog (contract.watchdog) -----------------------------------------------------
 
-WATCHDOG_OUTPUTS = ('float64', 'float64_multi_array')
 COMMAND_WATCHDOG = Table('command_watchdog', (
     Spec('command_timeout', 0.02, 'send one zero command once no command came for this long '
          '[s] (steady time, also under sim time).', 1e-3, 10.0),
@@ -466,7 +477,7 @@ COMMAND_WATCHDOG = Table('command_watchdog', (
          'as zero.', 1e-6, 1e4),
     Spec('output', 'float64', 'message of the command: std_msgs/Float64, or '
          "Float64MultiArray of one joint (a JointGroupEffortController's commands).",
-         read_only=True, choices=WATCHDOG_OUTPUTS),
+         read_only=True, choices=COMMAND_OUTPUTS),
 ))
 
 # --- Visualizer (core.scene) ------------------------------------------------------------------

@@ -15,7 +15,9 @@ Subscribes ``estimated_joint_states``, ``joint_states`` (the fallback estimator)
 ``controller_state`` for every sample handled and ``effort`` for those it answers. A
 parameter change is validated as a whole set (a gain set the nominal loop cannot survive
 is refused) and applied bumpless from the next sample. Without sim time (hardware, where
-the last command holds) it also sends its own zero (contract.watchdog, rules C1-C3).
+the last command holds) it also sends its own zero (contract.watchdog, rules C1-C3);
+``effort_output:=float64_multi_array`` publishes ``effort`` as a Float64MultiArray of one
+joint, for a JointGroupEffortController's commands.
 """
 import math
 import time
@@ -24,7 +26,7 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics
 from .messages import SampleInput, stamp_ns
@@ -124,7 +126,11 @@ class ControllerNode(LifecycleNode):
         reason = self.core.configure()
         if reason:
             return self._done(reason)
-        effort = self.effort_pub = self.create_publisher(Float64, EFFORT.name, EFFORT.depth)
+        array = self.params.view.effort_output == 'float64_multi_array'
+        self._effort = (lambda value: Float64MultiArray(data=[value])) if array else \
+            (lambda value: Float64(data=value))
+        effort = self.effort_pub = self.create_publisher(
+            Float64MultiArray if array else Float64, EFFORT.name, EFFORT.depth)
         self.state_pub = self.create_publisher(JointState, CONTROLLER_STATE.name,
                                                CONTROLLER_STATE.depth)
         self._pubs = [effort, self.state_pub]
@@ -178,7 +184,7 @@ class ControllerNode(LifecycleNode):
     # --- the controller's own zero (hardware: contract.watchdog C1-C3) ---------------------
 
     def _send_zero(self, why: str):
-        self.effort_pub.publish(Float64(data=0.0))
+        self.effort_pub.publish(self._effort(0.0))
         self.get_logger().warning(f'{why}: sent one zero torque')
 
     def _stop_zero(self, why: str):
@@ -277,7 +283,7 @@ class ControllerNode(LifecycleNode):
         if out.drop:
             source.drop(out.drop)
         elif out.answer is not None:
-            source.answer(ns, Float64(data=out.answer))
+            source.answer(ns, self._effort(out.answer))
             if self.zero is not None:
                 self.zero.answered(time.monotonic_ns(), out.answer)
         else:
