@@ -5,9 +5,8 @@ Every case runs as ``iwip experiment --composed`` (plant, differentiator and con
 nodes on one executor, lockstep, recorded by ``bag_recorder``); metrics are read back from
 the bags. With ``--offline`` every case runs in the offline simulator instead (the same core
 classes, no ROS; its rows are kept in ``run.npz`` for the figures). The sensitivity sweeps always
-use the offline simulator to stay within the time budget (with ``--quick``, as short runs as the
-cases). Writes ``docs/reproduction.md``
-and its figures, with the provenance of the code that made them and the path that made the
+run on the batch engine (the offline simulator's numbers, bit for bit, compiled; with
+``--quick``, as short runs as the cases). Writes ``docs/reproduction.md`` and its figures, with the provenance of the code that made them and the path that made the
 numbers. Earlier runs and figures are replaced only with ``--force``.
 """
 from concurrent.futures import ProcessPoolExecutor
@@ -23,12 +22,13 @@ import numpy as np
 
 from ..helpers import progress
 from ..helpers.summary import json_ready
+from ...core.batch import base_config, COLUMNS, run_batch
 from ...core.disturbances import Sum
 from ...core.metrics import improvement
 from ...core.presets import CONTROLLER_PRESETS
 from ...core.run_description import describe_run
 from ...core.scenarios import scenario
-from ...core.simulation import simulate, simulate_with_result
+from ...core.simulation import simulate_with_result
 from ...recording.provenance import describe, provenance
 
 # Table 3, 4, 6, 7 of the paper, as printed.
@@ -143,8 +143,11 @@ def run_cases(selected, runs_dir: Path, quick: bool, offline: bool) -> dict:
     return results
 
 
-def _simulate(kwargs: dict) -> dict:
-    return simulate(**kwargs)
+def batch_row(**kwargs) -> dict:
+    """Run ``describe_run(**kwargs)`` on the batch engine; its row (``batch.COLUMNS``)."""
+    config = base_config(describe_run(**kwargs))
+    out = run_batch(config, [config.values])
+    return {name: out[name][0] for name in COLUMNS}
 
 
 def pooled(function, jobs: list):
@@ -269,7 +272,7 @@ def sensitivity(quick: bool = False) -> str:
 
     def run(scenario_name: str, **kwargs) -> dict:
         duration = QUICK_DURATION[scenario_name] if quick else None
-        return {'scenario_name': scenario_name, 'duration': duration, **kwargs}
+        return batch_row(scenario_name=scenario_name, duration=duration, **kwargs)
 
     def swept(values: tuple) -> tuple:
         return (values[0], values[-1]) if quick else values
@@ -281,7 +284,7 @@ def sensitivity(quick: bool = False) -> str:
     periods = swept((0.5, 1.0, 3.0))
     estimators = ('levant', 'finite-difference')
     presets = ('smc-paper-like', 'table2-theta0', 'table2-tau-u')
-    runs = iter(pooled(_simulate, [
+    runs = iter([
         *[run('exp1', preset='table2-theta0', estimator=e, noise_std=noise, encoder_cpr=cpr)
           for noise, cpr in noise_cases for e in estimators],
         *[run('exp2', preset='table2-theta0', estimator=e,
@@ -289,7 +292,7 @@ def sensitivity(quick: bool = False) -> str:
           for mass in masses for e in estimators],
         *[run('sim2', preset=p, estimator='true',
               disturbance=Sum((replace(saw, period=period), sine)))
-          for period in periods for p in presets]]))
+          for period in periods for p in presets]])
     lines += ['', '**Sensor noise and encoder** (exp1, `table2-theta0`): E_tau and torque TV of '
               'RISE + Levant against RISE on the finite difference.', '',
               '| noise std [rad] | encoder [counts/rev] | E_tau Levant | E_tau FD | '
@@ -297,12 +300,11 @@ def sensitivity(quick: bool = False) -> str:
     wins = []
     for noise, cpr in noise_cases:
         lev, fd = next(runs), next(runs)
-        ml, mf = lev['metrics'], fd['metrics']
-        wins.append(not lev['fell'] and ml['e_tau'] < mf['e_tau']
-                    and ml['torque_tv'] < mf['torque_tv'])
-        row([_fmt(noise), str(cpr), 'fell' if lev['fell'] else _fmt(ml['e_tau']),
-             'fell' if fd['fell'] else _fmt(mf['e_tau']), _fmt(ml['torque_tv']),
-             _fmt(mf['torque_tv']), 'yes' if wins[-1] else 'no'])
+        wins.append(not lev['fell'] and lev['e_tau'] < fd['e_tau']
+                    and lev['torque_tv'] < fd['torque_tv'])
+        row([_fmt(noise), str(cpr), 'fell' if lev['fell'] else _fmt(lev['e_tau']),
+             'fell' if fd['fell'] else _fmt(fd['e_tau']), _fmt(lev['torque_tv']),
+             _fmt(fd['torque_tv']), 'yes' if wins[-1] else 'no'])
     verdict('Levant lowers both E_tau and the torque variation against the finite difference',
             wins)
     lines += ['', '**Added mass** (exp2, `table2-theta0`): tracking IAE.', '',
@@ -310,9 +312,9 @@ def sensitivity(quick: bool = False) -> str:
     wins = []
     for mass in masses:
         res = [next(runs) for _ in estimators]
-        vals = ['fell' if r['fell'] else _fmt(r['metrics']['tracking']['iae']) for r in res]
+        vals = ['fell' if r['fell'] else _fmt(r['tracking_iae']) for r in res]
         wins.append(not any(r['fell'] for r in res) and (
-            res[0]['metrics']['tracking']['iae'] < res[1]['metrics']['tracking']['iae']))
+            res[0]['tracking_iae'] < res[1]['tracking_iae']))
         row([_fmt(mass)] + vals + ['yes' if wins[-1] else 'no'])
     verdict('Levant tracks better than the finite difference under the added mass', wins)
     lines += ['', '**Sawtooth period** (sim2, true state): tracking IAE of RISE against the '
@@ -322,7 +324,7 @@ def sensitivity(quick: bool = False) -> str:
     wins = []
     for period in periods:
         res = [next(runs) for _ in presets]
-        iae = [math.inf if r['fell'] else r['metrics']['tracking']['iae'] for r in res]
+        iae = [math.inf if r['fell'] else r['tracking_iae'] for r in res]
         wins.append(iae[0] < math.inf and min(iae[1:]) < iae[0])
         row([_fmt(period)] + ['fell' if r['fell'] else _fmt(v) for r, v in zip(res, iae)]
             + ['yes' if wins[-1] else 'no'])
