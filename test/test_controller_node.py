@@ -7,14 +7,13 @@ transition over ``~/change_state`` (not a crash), a failover and a yield followe
 lifecycle state, answers published on ``effort``, the state on ``controller_state``.
 """
 from iwip_rise_ros.contract.handover import FAILOVER_ARMING
+from iwip_rise_ros.contract.joint_state_cdr import decode, encode
 from iwip_rise_ros.contract.topics import JOINTS
 from iwip_rise_ros.core.managed import LABELS
 from iwip_rise_ros.nodes.controller import ControllerNode
-from iwip_rise_ros.nodes.messages import to_stamp
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 MS = 1_000_000
@@ -34,18 +33,16 @@ def _change(node, transition_id=0, label='') -> bool:
     return _service(node, ChangeState).callback(request, ChangeState.Response()).success
 
 
-def _sample(k: int, applied=0.2) -> JointState:
-    msg = JointState(name=list(JOINTS), position=[0.05, 0.0], velocity=[0.0, 0.0],
-                     effort=[0.0, applied])
-    msg.header.stamp = to_stamp(k * MS)
-    return msg
+def _sample(k: int, applied=0.2) -> bytes:
+    """Sample ``k`` as the node's raw subscriptions deliver it: CDR bytes."""
+    return encode(k * MS, JOINTS, (0.05, 0.0), (0.0, 0.0), (0.0, applied))
 
 
 def _capture(node) -> tuple:
     """Record what the node publishes on effort and controller_state."""
     efforts, states = [], []
     node.input.publisher.publish = efforts.append
-    node.state_pub.publish = states.append
+    node.state_pub.publish = lambda raw: states.append(decode(raw))
     return efforts, states
 
 
@@ -84,7 +81,7 @@ def test_a_failover_is_followed_by_the_lifecycle_state(context):
         last = dict(zip(states[-1].name, states[-1].position))
         assert list(states[-1].name) == list(LABELS['rise'])
         assert last['active'] == 1.0 and last['since'] == 0.004
-        assert states[-1].header.frame_id == '/rise_controller'
+        assert states[-1].frame_id == '/rise_controller'
     finally:
         node.destroy_node()
 
@@ -94,10 +91,8 @@ def test_a_yield_is_followed_by_the_lifecycle_state(context):
     try:
         efforts, _ = _capture(node)
         node._on_sample(_sample(0))
-        peer = JointState(name=['active', 'since'], position=[1.0, 0.005])
-        peer.header.stamp = to_stamp(5 * MS)
-        peer.header.frame_id = '/smc_controller'
-        node._on_peer(peer)
+        node._on_peer(encode(5 * MS, ('active', 'since'), (1.0, 0.005), (), (),
+                             frame_id='/smc_controller'))
         node._on_sample(_sample(6))
         assert len(efforts) == 1 and _state(node) == 'inactive'
         assert _change(node, Transition.TRANSITION_ACTIVATE)    # activatable again
@@ -142,7 +137,7 @@ def test_the_adaptive_rise_node_publishes_its_adapted_gains_and_takes_a_new_rate
             node._on_sample(_sample(k))
         values = [dict(zip(s.name, s.position)) for s in states]
         assert list(states[-1].name) == list(LABELS['adaptive_rise'])
-        assert states[-1].header.frame_id == '/adaptive_rise_controller'
+        assert states[-1].frame_id == '/adaptive_rise_controller'
         assert [e.data for e in efforts] == [v['torque'] for v in values]
         assert 1.0 < values[-1]['beta_hat'] < 60.0 and 60.0 < values[-1]['ks_hat'] < 400.0
         growth = values[-1]['beta_hat'] - values[-2]['beta_hat']

@@ -19,6 +19,7 @@ import sys
 import time
 
 from conftest import shm_mapped
+from iwip_rise_ros.contract.joint_state_cdr import decode
 from iwip_rise_ros.contract.stamps import stamp_ns, to_seconds
 from iwip_rise_ros.core.controllers import RiseController, RiseGains
 from iwip_rise_ros.core.presets import controller_preset, KINDS
@@ -170,23 +171,25 @@ class Monitor:
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         subscribe = self.node.create_subscription
         if self.samples:
-            self.readers = [
-                subscribe(JointState, 'ground_truth/joint_states', self._on_truth, deep),
-                subscribe(JointState, 'joint_states', self._on_measured, deep),
+            self.readers = [     # the JointStates raw: the monitor is part of the loop's CPU
+                subscribe(JointState, 'ground_truth/joint_states', self._on_truth, deep,
+                          raw=True),
+                subscribe(JointState, 'joint_states', self._on_measured, deep, raw=True),
                 subscribe(Float64, 'effort', self._on_effort, deep)]
         else:
             self.readers = [subscribe(ClockMsg, '/clock', self._on_clock, 1)]
         self.readers.append(subscribe(Bool, 'fallen', self._on_fallen, latched))
 
-    def _on_truth(self, msg):
-        t = to_seconds(stamp_ns(msg.header.stamp))
-        self.truth.append((t, msg.position[0]))
+    def _on_truth(self, raw: bytes):
+        msg = decode(raw)
+        self.truth.append((to_seconds(msg.stamp_ns), msg.position[0]))
 
     def _on_clock(self, msg):
         self.sim_time = to_seconds(stamp_ns(msg.clock))
 
-    def _on_measured(self, msg):
-        self.measured_names.add(tuple(msg.name))
+    def _on_measured(self, raw: bytes):
+        msg = decode(raw)
+        self.measured_names.add(msg.name)
         if len(msg.effort) == 2 and list(msg.name) == JOINTS:
             self.applied.append(msg.effort[1])
 

@@ -15,6 +15,8 @@ import signal
 import time
 
 from conftest import shm_mapped
+from iwip_rise_ros.contract.joint_state_cdr import decode
+from iwip_rise_ros.nodes.messages import to_stamp
 import pytest
 import rclpy
 from sensor_msgs.msg import JointState
@@ -34,9 +36,10 @@ class LoopMonitor(Monitor):
         self.torques = []
         self.stamp = None
 
-    def _on_truth(self, msg):
-        super()._on_truth(msg)
-        self.stamp = msg.header.stamp
+    def _on_truth(self, raw: bytes):
+        super()._on_truth(raw)
+        msg = decode(raw)
+        self.stamp = to_stamp(msg.stamp_ns)
         self.torques.append((self.truth[-1][0], msg.effort[1]))
 
     def now(self) -> float:

@@ -1,10 +1,10 @@
 """SampleInput, the sample admission shared by the differentiator and the controllers."""
+from iwip_rise_ros.contract.joint_state_cdr import encode
 from iwip_rise_ros.contract.topics import JOINTS
 from iwip_rise_ros.core.admission import StampGate
 from iwip_rise_ros.nodes.messages import SampleInput
 import pytest
 import rclpy.logging
-from sensor_msgs.msg import JointState
 
 MS = 1_000_000
 
@@ -22,10 +22,9 @@ class Publisher:
         self.sent.append(msg)
 
 
-def sample(ms: int, names=JOINTS, theta1=0.1) -> JointState:
-    msg = JointState(name=list(names), position=[theta1, 0.0], velocity=[0.0, 0.0])
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ms * MS, 1_000_000_000)
-    return msg
+def sample(ms: int, names=JOINTS, theta1=0.1) -> bytes:
+    """Return sample ``ms`` as a raw subscription delivers it: CDR bytes."""
+    return encode(ms * MS, names, (theta1, 0.0), (0.0, 0.0))
 
 
 def make():
@@ -36,7 +35,7 @@ def make():
 
 def test_new_samples_are_admitted_with_their_dt_and_repeats_get_the_last_answer():
     gate, pub, _ = make()
-    ns, pos, vel, dt = gate.admit(sample(5))
+    ns, pos, vel, dt, _ = gate.admit(sample(5))
     assert ns == 5 * MS and pos['pendulum_joint'] == 0.1 and dt is None
     gate.answer(ns, 'answer 5')
     assert gate.admit(sample(5)) is None and pub.sent == ['answer 5', 'answer 5']
@@ -48,11 +47,12 @@ def test_malformed_implausible_and_backwards_samples_are_dropped_and_counted_by_
     gate.answer(gate.admit(sample(5))[0], 'answer 5')
     assert gate.admit(sample(6, names=['a', 'b'])) is None
     assert gate.admit(sample(6, names=[f'j{i}' for i in range(10_000)])) is None
+    assert gate.admit(sample(6)[:40]) is None       # truncated bytes
     assert gate.admit(sample(6, theta1=1e308)) is None
     assert gate.admit(sample(4)) is None
-    assert gate.drops.total == 4 and not restarts and pub.sent == ['answer 5']
-    assert gate.drops.counts == {'joint names': 2, 'implausible angle': 1,
-                                 'stamp went backwards': 1}
+    assert gate.drops.total == 5 and not restarts and pub.sent == ['answer 5']
+    assert gate.drops.counts == {'joint names': 1, 'malformed JointState': 2,
+                                 'implausible angle': 1, 'stamp went backwards': 1}
 
 
 def test_a_run_of_backwards_samples_is_a_restart_of_the_source():
@@ -93,7 +93,7 @@ def test_going_back_below_junk_ahead_resumes_the_stream_without_a_crash():
         node.now_ms = 1001 + k
         admitted.append(gate.admit(sample(1001 + k)))
     assert admitted[:-1] == [None] * (StampGate.RUN - 1)
-    ns, _, _, dt = admitted[-1]
+    ns, _, _, dt, _ = admitted[-1]
     assert ns == (1000 + StampGate.RUN) * MS and dt is None
     assert gate.drops.counts == {'resync': 2, 'stamp went backwards': StampGate.RUN - 1}
 

@@ -29,9 +29,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics
-from .messages import SampleInput, stamp_ns
+from .messages import DropCounter, SampleInput
 from .parameters import ParameterTable
 from .runtime import log, run_nodes
+from ..contract.joint_state_cdr import decode, encode, JointStateFields
 from ..contract.parameters import check_joint_names, CONTROLLER_TABLES
 from ..contract.stamps import from_seconds
 from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
@@ -46,9 +47,9 @@ SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FA
 STOP_ACK_TIMEOUT = 0.5   # s: the zero of a stop is waited for, so that it is not lost at exit
 
 
-def _applied(msg: JointState, actuated: str) -> float:
+def _applied(msg: JointStateFields, actuated: str) -> float:
     """Return the wheel torque a sample reports applied (NaN if it reports none)."""
-    return msg.effort[list(msg.name).index(actuated)] if msg.effort else math.nan
+    return msg.effort[msg.name.index(actuated)] if msg.effort else math.nan
 
 
 class ControllerNode(LifecycleNode):
@@ -83,7 +84,8 @@ class ControllerNode(LifecycleNode):
         self.input = self.fallback_input = None
         self._subs, self._pubs, self._effort_sub = [], [], None
         self._following = False     # a transition the core made of itself
-        self._labels = list(LABELS[kind])
+        self._labels = LABELS[kind]
+        self.peer_drops = DropCounter(self)     # malformed controller_state messages
         self.diagnostics = Diagnostics(self, self.core.report,
                                        lambda: self.input.drops if self.input else None)
         self._guard_change_state()
@@ -141,7 +143,7 @@ class ControllerNode(LifecycleNode):
                                           velocity_required=('wheel_joint',))
         self._configure_inputs()
         self._subs = [self.create_subscription(JointState, topic.name, callback,
-                                               SUBSCRIPTION_DEPTH)
+                                               SUBSCRIPTION_DEPTH, raw=True)
                       for topic, callback in ((ESTIMATED_JOINT_STATES, self._on_sample),
                                               (JOINT_STATES, self._on_joint_states),
                                               (CONTROLLER_STATE, self._on_peer))]
@@ -246,40 +248,43 @@ class ControllerNode(LifecycleNode):
 
     # --- samples --------------------------------------------------------------------------
 
-    def _on_peer(self, msg: JointState):
-        name = msg.header.frame_id
+    def _on_peer(self, raw: bytes):
+        try:
+            msg = decode(raw)
+        except ValueError as exc:
+            self.peer_drops.drop(CONTROLLER_STATE.name, str(exc))
+            return
+        name = msg.frame_id
         if name != self.core.name:
-            for level, text in self.core.peer(name, stamp_ns(msg.header.stamp),
+            for level, text in self.core.peer(name, msg.stamp_ns,
                                               dict(zip(msg.name, msg.position))):
                 log(self.get_logger(), level, text)
 
-    def _on_sample(self, msg: JointState):
-        sample = self.input.admit(msg)
+    def _on_sample(self, raw: bytes):
+        sample = self.input.admit(raw)
         if sample is not None:
-            ns, pos, vel, _ = sample
+            ns, pos, vel, _, msg = sample
             estimate = (pos['pendulum_joint'], vel['pendulum_joint'], vel['wheel_joint'])
-            self._follow(ns, self.input, msg, self.core.estimate(
+            self._follow(ns, self.input, self.core.estimate(
                 ns, estimate, _applied(msg, self.input.joints[1])))
 
-    def _on_joint_states(self, msg: JointState):
-        sample = self.fallback_input.admit(msg)
+    def _on_joint_states(self, raw: bytes):
+        sample = self.fallback_input.admit(raw)
         if sample is not None:
-            ns, pos, vel, dt = sample
+            ns, pos, vel, dt, msg = sample
             out = self.core.joint_states(ns, pos['pendulum_joint'], vel['wheel_joint'], dt,
                                          _applied(msg, self.fallback_input.joints[1]))
-            self._follow(ns, self.fallback_input, msg, out)
+            self._follow(ns, self.fallback_input, out)
 
-    def _follow(self, ns: int, source: SampleInput, msg: JointState, out):
+    def _follow(self, ns: int, source: SampleInput, out):
         """Carry out the core's output for sample ``ns`` of ``source``."""
         for level, text in out.logs:
             log(self.get_logger(), level, text)
         if out.counted:
             self.diagnostics.sample()
         if out.state is not None:
-            state = JointState(name=self._labels, position=list(out.state))
-            state.header.stamp = msg.header.stamp
-            state.header.frame_id = self.core.name
-            self.state_pub.publish(state)
+            self.state_pub.publish(encode(ns, self._labels, out.state, (), (),
+                                          frame_id=self.core.name))
         if out.drop:
             source.drop(out.drop)
         elif out.answer is not None:

@@ -13,6 +13,7 @@ from .diagnostics import Diagnostics
 from .messages import SampleInput
 from .parameters import ParameterTable
 from .runtime import run_nodes
+from ..contract.joint_state_cdr import encode, JointStateFields
 from ..contract.parameters import check_joint_names, LEVANT
 from ..contract.topics import ESTIMATED_JOINT_STATES, JOINT_STATES, JOINTS, SUBSCRIPTION_DEPTH
 from ..core.checks import finite_output
@@ -48,7 +49,7 @@ class DifferentiatorNode(Node):
             values={**v, 'use_sim_time': self.get_parameter('use_sim_time').value})
         self.first_dt = 1.0 / v['rate']
         self.create_subscription(JointState, JOINT_STATES.name, self._on_sample,
-                                 SUBSCRIPTION_DEPTH)
+                                 SUBSCRIPTION_DEPTH, raw=True)
         what = 'measured theta1_dot' if self.measured else v['method']
         self.diagnostics = Diagnostics(self, lambda: ('ok', what, {}), self.input.drops)
         self.get_logger().info(f"{v['method']} with L = {v['lipschitz']:g}, lambdas = "
@@ -64,11 +65,11 @@ class DifferentiatorNode(Node):
             self.estimator.lipschitz, self.estimator.lambdas = settings
         self.input.configure(self.params.values)
 
-    def _on_sample(self, msg: JointState):
-        sample = self.input.admit(msg)
+    def _on_sample(self, raw: bytes):
+        sample = self.input.admit(raw)
         if sample is None:
             return
-        ns, pos, vel, dt = sample
+        ns, pos, vel, dt, msg = sample
         self.diagnostics.sample()
         if self.measured:
             self._answer(ns, msg, pos['pendulum_joint'], vel['pendulum_joint'], pos, vel)
@@ -85,16 +86,13 @@ class DifferentiatorNode(Node):
             return
         self._answer(ns, msg, theta1, theta1_dot, pos, vel)
 
-    def _answer(self, ns: int, msg: JointState, theta1: float, theta1_dot: float, pos: dict,
-                vel: dict):
+    def _answer(self, ns: int, msg: JointStateFields, theta1: float, theta1_dot: float,
+                pos: dict, vel: dict):
         """Publish the estimate of sample ``ns``, the wheel and effort as they came."""
         joints = self.input.joints
-        out = JointState(name=list(joints), position=[theta1, pos['wheel_joint']],
-                         velocity=[theta1_dot, vel['wheel_joint']],
-                         effort=[msg.effort[msg.name.index(j)] for j in joints]
-                         if msg.effort else [])
-        out.header.stamp = msg.header.stamp
-        self.input.answer(ns, out)
+        self.input.answer(ns, encode(
+            ns, joints, (theta1, pos['wheel_joint']), (theta1_dot, vel['wheel_joint']),
+            [msg.effort[msg.name.index(j)] for j in joints] if msg.effort else ()))
 
 
 def main(args=None) -> int:

@@ -10,8 +10,9 @@ import time
 
 from builtin_interfaces.msg import Time
 
+from ..contract.joint_state_cdr import decode, JointStateFields
 from ..contract.parameters import check_joint_names
-from ..contract.stamps import split_ns, stamp_ns
+from ..contract.stamps import split_ns
 from ..contract.topics import JOINTS
 from ..core.admission import Bounds, quote, RateMeter, StampGate
 
@@ -22,9 +23,9 @@ def to_stamp(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def parse_joint_state(msg, velocity_required=JOINTS, joints=JOINTS) -> tuple:
+def parse_joint_state(msg: JointStateFields, velocity_required=JOINTS, joints=JOINTS) -> tuple:
     """
-    Check a JointState of the contract; return (stamp_ns, positions, velocities).
+    Check a decoded JointState of the contract; return (stamp_ns, positions, velocities).
 
     ``joints`` are the (unactuated, actuated) names the message must have, exactly, in any
     order (a URDF's: parameters unactuated_joint, actuated_joint); positions and velocities
@@ -51,7 +52,7 @@ def parse_joint_state(msg, velocity_required=JOINTS, joints=JOINTS) -> tuple:
         raise ValueError('non-finite velocity')
     if not all(math.isfinite(v) for v in msg.effort):
         raise ValueError('non-finite effort')
-    return stamp_ns(msg.header.stamp), positions, velocities
+    return msg.stamp_ns, positions, velocities
 
 
 def reason_kind(reason: str) -> str:
@@ -180,9 +181,15 @@ class SampleInput:
             self._clock = (now, wall)
         return now, wall - self._clock[1]
 
-    def admit(self, msg):
-        """Return (stamp_ns, positions, velocities, dt) of a new sample, else None."""
+    def admit(self, raw: bytes):
+        """
+        Return (stamp_ns, positions, velocities, dt, fields) of a new sample, else None.
+
+        ``raw`` is a JointState's CDR bytes (a ``raw=True`` subscription's message);
+        ``fields`` is what :func:`contract.joint_state_cdr.decode` read from it.
+        """
         try:
+            msg = decode(raw)
             ns, pos, vel = parse_joint_state(msg, self.velocity_required, self.joints)
         except ValueError as exc:
             return self.drop(str(exc))
@@ -211,7 +218,7 @@ class SampleInput:
             if self.last_out is not None:
                 self.publisher.publish(self.last_out)
             return None
-        return ns, pos, vel, value if kind in ('new', 'resync') else None
+        return ns, pos, vel, value if kind in ('new', 'resync') else None, msg
 
     def _count(self, junk: bool):
         if self.meter.count(time.monotonic(), junk) and self.meter.junk_rate > self.JUNK_WARN:

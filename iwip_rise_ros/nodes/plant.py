@@ -27,6 +27,7 @@ from .diagnostics import Diagnostics
 from .messages import DropCounter, to_stamp
 from .parameters import ParameterTable
 from .runtime import run_nodes
+from ..contract.joint_state_cdr import encode
 from ..contract.lockstep import (ADVANCE, Handshake, LAGGING, OFFER, RECORDED, REPEAT, START,
                                  TIMEOUT)
 from ..contract.parameters import check_joint_names, PLANT
@@ -228,25 +229,21 @@ class PlantNode(Node):
                 self._finish()
 
     def _measured(self, k: int) -> tuple:
-        """Return (joint_states, clock) of sample ``k``: the sensor model's reading."""
+        """Return (joint_states as CDR bytes, clock) of sample ``k``: the sensor's reading."""
         plant = self.plant
-        stamp = to_stamp(k * self.period_ns)
+        ns = k * self.period_ns
         theta1_m, theta2_m, wheel_speed_m = plant.measure()
-        js = JointState(name=list(self.joints), position=[theta1_m, theta2_m],
-                        velocity=[float(plant.x[1]) if self.rate_sensor else math.nan,
-                                  wheel_speed_m],
-                        effort=[0.0, plant.applied_torque])
-        js.header.stamp = stamp
-        return js, ClockMsg(clock=stamp)
+        js = encode(ns, self.joints, (theta1_m, theta2_m),
+                    (float(plant.x[1]) if self.rate_sensor else math.nan, wheel_speed_m),
+                    (0.0, plant.applied_torque))
+        return js, ClockMsg(clock=to_stamp(ns))
 
     def _truth(self, k: int) -> tuple:
-        """Return (ground truth, disturbance) of sample ``k``."""
+        """Return (ground truth as CDR bytes, disturbance) of sample ``k``."""
         plant = self.plant
         x = plant.x
-        truth = JointState(name=list(JOINTS), position=[float(x[0]), float(x[2])],
-                           velocity=[float(x[1]), float(x[3])],
-                           effort=[0.0, plant.applied_torque])
-        truth.header.stamp = to_stamp(k * self.period_ns)
+        truth = encode(k * self.period_ns, JOINTS, (float(x[0]), float(x[2])),
+                       (float(x[1]), float(x[3])), (0.0, plant.applied_torque))
         return truth, Float64(data=float(plant.disturbance(plant.t)))
 
     def _publish_sample(self):

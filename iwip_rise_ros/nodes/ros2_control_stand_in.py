@@ -41,14 +41,15 @@ class Ros2ControlStandIn(Node):
         self.broadcast = self.create_publisher(JointState, BROADCAST,
                                                qos_profile_system_default)
         self.write = self.create_publisher(Float64, PLANT_EFFORT, DATA_DEPTH)
-        self.create_subscription(JointState, PLANT_STATES, self._on_sample, SUBSCRIPTION_DEPTH)
+        self.create_subscription(JointState, PLANT_STATES, self._on_sample, SUBSCRIPTION_DEPTH,
+                                 raw=True)     # passed on as it came: CDR bytes
         self.create_subscription(Float64MultiArray, COMMANDS, self._on_command,
                                  qos_profile_system_default)
         self.get_logger().info(f'{PLANT_STATES} -> {BROADCAST}; {COMMANDS} -> {PLANT_EFFORT}, '
                                'holding the last command')
 
-    def _on_sample(self, msg: JointState):
-        self.broadcast.publish(msg)
+    def _on_sample(self, raw: bytes):
+        self.broadcast.publish(raw)
         if self.held is not None:
             self.write.publish(Float64(data=self.held))
 

@@ -4,9 +4,10 @@
 Every case runs as ``iwip experiment --composed`` (plant, differentiator and controller as
 nodes on one executor, lockstep, recorded by ``bag_recorder``); metrics are read back from
 the bags. With ``--offline`` every case runs in the offline simulator instead (the same core
-classes, no ROS; its rows are kept in ``run.npz`` for the figures). The sensitivity sweeps always
-run on the batch engine (the offline simulator's numbers, bit for bit, compiled; with
-``--quick``, as short runs as the cases). Writes ``docs/reproduction.md`` and its figures, with the provenance of the code that made them and the path that made the
+classes, no ROS; its rows are kept in ``run.npz`` for the figures). The sensitivity sweeps
+always run on the batch engine (the offline simulator's numbers, bit for bit, compiled;
+with ``--quick``, as short runs as the cases). Writes ``docs/reproduction.md`` and its
+figures, with the provenance of the code that made them and the path that made the
 numbers. Earlier runs and figures are replaced only with ``--force``.
 """
 from concurrent.futures import ProcessPoolExecutor
