@@ -14,6 +14,8 @@ Prints, from one run on this machine:
   without deferring the plant's non-critical outputs (``defer_outputs:=false``),
   ``composed``, and under load (one CPU-bound background process that the benchmark
   starts and stops), normal and SCHED_FIFO;
+- with every run, the CPU (user + system) of each process per sample, from the plant's start
+  line to its exit (issue 22);
 - the issue 12 targets, met or not.
 
 Usage: ``PYTHONPATH=. python benchmarks/bench_lockstep.py [--cycles N] [--realtime S]``.
@@ -28,12 +30,15 @@ import sys
 import tempfile
 import time
 
+from cpu_budget import cpu_seconds, reaped_cpu_seconds
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DONE = re.compile(r'done: (\d+) cycles in ([\d.]+) s wall = ([\d.]+) cycles/s; latency p50 '
                   r'([\d.na]+) ms p99 ([\d.na]+) ms; missed periods (\d+)')
 TIMING = re.compile(r'realtime: lateness p50 ([\d.na]+) ms p99 ([\d.na]+) ms max ([\d.na]+) ms; '
                     r'(\d+) steps more than one period late; ([\d.na]+)x real time')
 FIFO = ['-p', 'realtime_priority:=50']
+STARTED = ' Hz from theta1 = '    # the plant's start line, after its set-up
 LOAD = 'while True:\n    pass\n'     # one CPU-bound background process
 
 RING = """
@@ -120,26 +125,44 @@ def ring(cycles: int, fifo: bool = False) -> float:
     return float(match.group(1))
 
 
+def _started(path: str, proc) -> bool:
+    """Wait until the plant has logged its start line (its loop begins); False if it exited."""
+    while proc.poll() is None:
+        with open(path) as text:
+            if STARTED in text.read():
+                return True
+        time.sleep(0.01)
+    return False
+
+
 def _loop(plant_args, cycles, composed=False, realtime=None, node_args=()):
-    """Run the loop until the plant is done; return the plant's figures."""
+    """Run the loop until the plant is done; return the plant's figures and CPU per sample."""
     sim = ['-p', 'use_sim_time:=true', *node_args]
     mode = ['-p', 'mode:=realtime', '-p', f'duration:={float(realtime)}'] if realtime else \
         ['-p', 'mode:=lockstep', '-p', f'duration:={cycles / 1000.0}']
     tail = ['-p', 'exit_when_done:=true'] + mode + list(plant_args)
-    with tempfile.TemporaryFile('w+') as log:
+    with tempfile.NamedTemporaryFile('w+') as log:
         if composed:
-            procs = []
+            procs = {}
             plant = _start(['-m', 'iwip_rise_ros.nodes.composed', '--ros-args'] + sim + tail,
                            log)
         else:
-            procs = [_start(['-m', 'iwip_rise_ros.nodes.differentiator', '--ros-args'] + sim,
-                            log),
-                     _start(['-m', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args']
-                            + sim, log)]
+            procs = {'levant_differentiator': _start(
+                ['-m', 'iwip_rise_ros.nodes.differentiator', '--ros-args'] + sim, log),
+                'rise_controller': _start(
+                ['-m', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args'] + sim, log)}
             time.sleep(2.0)   # let the others come up first
             plant = _start(['-m', 'iwip_rise_ros.nodes.plant', '--ros-args'] + tail, log)
+        # CPU from the plant's start line to its exit: not the imports and set-up of any.
+        started = _started(log.name, plant)
+        first = {label: cpu_seconds(proc.pid) for label, proc in
+                 [('plant', plant)] + list(procs.items()) if started}
+        reaped = reaped_cpu_seconds()
         plant.wait(600)
-        _stop(procs)
+        used = {label: cpu_seconds(proc.pid) - first[label] for label, proc in procs.items()
+                if started}
+        used['plant'] = reaped_cpu_seconds() - reaped - first.get('plant', 0.0)
+        _stop(procs.values())
         log.seek(0)
         text = log.read()
     match = DONE.search(text)
@@ -149,7 +172,9 @@ def _loop(plant_args, cycles, composed=False, realtime=None, node_args=()):
     out = {'cycles': int(cycles_done), 'wall': float(wall), 'rate': float(rate),
            'p50_ms': float(p50), 'p99_ms': float(p99), 'missed': int(missed),
            'fallen': 'fallen True' in text, 'refused': 'refused' in text,
-           'warnings': text.count('periods missed (')}
+           'warnings': text.count('periods missed ('),
+           'cpu_ms': {label: 1e3 * seconds / max(int(cycles_done), 1)
+                      for label, seconds in used.items()}}
     timing = TIMING.search(text)
     if timing:
         late50, late99, late_max, late_steps, factor = timing.groups()
@@ -157,6 +182,12 @@ def _loop(plant_args, cycles, composed=False, realtime=None, node_args=()):
                    late_max_ms=float(late_max), late_steps=int(late_steps),
                    factor=float(factor))
     return out
+
+
+def _cpu(figures: dict) -> str:
+    """Return the CPU per sample of each process of a run and of the whole loop [core-ms]."""
+    cells = ', '.join(f'{label} {ms:.3f}' for label, ms in figures['cpu_ms'].items())
+    return f"cpu per sample [core-ms] {cells}; loop {sum(figures['cpu_ms'].values()):.3f}"
 
 
 def _realtime_row(label: str, seconds: float, real: dict) -> str:
@@ -168,7 +199,7 @@ def _realtime_row(label: str, seconds: float, real: dict) -> str:
             f"{real['late_p99_ms']:.3f} ms max {real['late_max_ms']:.3f} ms, "
             f"{real['late_steps']} steps > 1 period late ({real['warnings']} warnings "
             f"logged), fallen {real['fallen']}" + (', SCHED_FIFO REFUSED' if real['refused']
-                                                   else ''))
+                                                   else '') + f'; {_cpu(real)}')
 
 
 def _verdict(name: str, ok: bool, figure: str) -> str:
@@ -198,7 +229,8 @@ def main() -> int:
         print(f"lockstep, 3 processes, {label}: {three['rate']:.0f} cycles/s "
               f"({100 * three['rate'] / bare[fifo]:.0f} % of the ring"
               f"{' with SCHED_FIFO' if fifo else ''}); composed: "
-              f"{composed['rate']:.0f} cycles/s", flush=True)
+              f"{composed['rate']:.0f} cycles/s; 3 processes {_cpu(three)}; composed "
+              f'{_cpu(composed)}', flush=True)
     rows = {}
     if args.realtime > 0:
         runs = (('3 processes', {}),

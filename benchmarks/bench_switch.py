@@ -11,7 +11,7 @@ process from the settled loop to the kill (``cpu_budget``; the ``iwip switch`` p
 are not in it).
 
 Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N]``. Runs on a
-private ROS_DOMAIN_ID, localhost only.
+private ROS_DOMAIN_ID, Fast DDS on UDP over loopback only.
 """
 import argparse
 import os
@@ -40,8 +40,11 @@ def main() -> int:
                         help="the standby's failover_timeout [s] (the default 3 ms fires on "
                         'every stall of a loaded machine)')
     args = parser.parse_args()
+    # UDP over loopback, as the tests (config/fastdds_udp_loopback.xml): with shared memory
+    # the SIGKILLed controller stalled the plant's writers for 1 s, which was the failover.
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_AUTOMATIC_DISCOVERY_RANGE='SYSTEM_DEFAULT',
+               FASTRTPS_DEFAULT_PROFILES_FILE=str(REPO / 'config' / 'fastdds_udp_loopback.xml'),
                PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
     work = Path(tempfile.mkdtemp(prefix='bench_switch_'))
     procs = {}

@@ -8,6 +8,7 @@ import math
 import os
 from pathlib import Path
 import re
+import resource
 import time
 
 TICK = os.sysconf('SC_CLK_TCK')
@@ -18,6 +19,12 @@ def cpu_seconds(pid: int) -> float:
     """Return the user + system CPU seconds of process ``pid`` so far."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / TICK     # fields 14 and 15 of stat(5)
+
+
+def reaped_cpu_seconds() -> float:
+    """Return the user + system CPU seconds of this process's children waited for so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def sample_rate(plant_log: str, start: float, end: float) -> float:

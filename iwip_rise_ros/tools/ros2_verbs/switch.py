@@ -81,9 +81,9 @@ def run(args) -> int:
                 states[other] = session.state(other, left())
             if all(s != 'active' for s in states.values()):
                 break
-            if not left():
+            if left() < 5 * POLL:     # not a last query with no time left: the true reason
                 raise UsageError(f'{", ".join(n for n, s in states.items() if s == "active")}'
-                                 ' still active')
+                                 f' still active after {args.timeout:g} s')
             time.sleep(POLL)
         print(f'{full} active; ' + ', '.join(f'{n} {s}' for n, s in states.items()))
         return 0
