@@ -13,6 +13,7 @@ import pytest
 
 MS = 1_000_000
 ME, OTHER = '/rise_controller', '/smc_controller'   # OTHER > ME: it wins a tie
+THIRD = '/adaptive_rise_controller'
 
 
 def summary(decision) -> str:
@@ -62,8 +63,8 @@ def armed(last_effort=10, failover_timeout=0.003):
 
 L = HANDOVER_LEAD
 
-# Rule 1: a claim. An activation with no claim in sight answers at once, holding the applied
-# torque; with a peer's claim in sight it claims k + LEAD (announced) and tracks until then;
+# Rule 1: a claim. An activation with no answering peer in sight answers at once, holding the
+# applied torque; with one it claims k + LEAD (announced) and tracks until then;
 # handover_at later than k claims that stamp, whoever answers meanwhile.
 CLAIMS = {
     'alone: answers at once': (
@@ -74,6 +75,10 @@ CLAIMS = {
         {}, [f'claim@{5 + L}! track', 'track', 'track', 'take', 'answer']),
     'inactive peer: no claim in sight': (
         [('peer', OTHER, 4, False, None), ('activate',), *samples(5)], {}, ['claim@5 take']),
+    'a claim ahead, nobody answering: answers at once, yields at it': (
+        [('peer', OTHER, 0, False, 2000), ('activate',), *samples(0),
+         ('peer', OTHER, 1999, False, 2000), *samples(1999, 2000)], {},
+        ['claim@0 take', 'answer', f'yield:{OTHER} track']),
     'peer older than PEER_WINDOW: not in sight': (
         [('peer', OTHER, 0, True, 0), ('activate',), *samples(PEER_WINDOW + 1)], {},
         [f'claim@{PEER_WINDOW + 1} take']),
@@ -101,8 +106,8 @@ YIELDS = {
         [('activate',), *samples(1), ('peer', OTHER, 10, False, 110), *samples(11, 109, 110)],
         {}, ['claim@1 take', 'answer', 'answer', f'yield:{OTHER} track']),
     'an older claim is not followed': (
-        [('peer', OTHER, 1, False, 50), ('activate',), *samples(2, 2 + L)], {},
-        [f'claim@{2 + L}! track', 'take']),
+        [('peer', THIRD, 1, True, 0), ('peer', OTHER, 1, False, 50), ('activate',),
+         *samples(2, 50, 2 + L)], {}, [f'claim@{2 + L}! track', 'track', 'take']),
     'after the yield: a standby': (
         [('activate',), *samples(1), ('peer', OTHER, 10, False, 20), *samples(20, 21)],
         {}, ['claim@1 take', f'yield:{OTHER} track', 'track']),
@@ -213,6 +218,18 @@ class NoLead(Handover):
         return (at, True) if at > ns else (ns, False)
 
 
+class LeadForAnyClaim(Handover):
+    """Rule 1 broken: the lead for any claim in sight, also one that nobody answers yet."""
+
+    def _claim(self, ns, period_ns):
+        at = from_seconds(self.handover_at)
+        if at > ns:
+            return at, True
+        if all(peer.since is None for peer in self.current_peers(ns, period_ns).values()):
+            return ns, False
+        return ns + self.lead * period_ns, True
+
+
 class NoWindow(Handover):
     """Rules 1 and 3 broken: every peer ever seen counts as current."""
 
@@ -318,11 +335,11 @@ class ActiveFailsOver(Handover):
             self.active = saved
 
 
-BROKEN = [(NoLead, 'claims'), (NoWindow, 'claims'), (NoWindow, 'conflicts'),
-          (NoHandoverAt, 'claims'), (EarlyYield, 'yields'), (TrustEveryClaim, 'conflicts'),
-          (OldestWins, 'conflicts'), (SinceOnly, 'conflicts'), (NoArming, 'not armed'),
-          (FailoverAtTimeout, 'failovers'), (FailoverWithLead, 'failovers'),
-          (ActiveFailsOver, 'not armed')]
+BROKEN = [(NoLead, 'claims'), (LeadForAnyClaim, 'claims'), (NoWindow, 'claims'),
+          (NoWindow, 'conflicts'), (NoHandoverAt, 'claims'), (EarlyYield, 'yields'),
+          (TrustEveryClaim, 'conflicts'), (OldestWins, 'conflicts'), (SinceOnly, 'conflicts'),
+          (NoArming, 'not armed'), (FailoverAtTimeout, 'failovers'),
+          (FailoverWithLead, 'failovers'), (ActiveFailsOver, 'not armed')]
 
 
 @pytest.mark.parametrize('cls, table', BROKEN, ids=[f'{c.__name__}-{t}' for c, t in BROKEN])

@@ -128,12 +128,18 @@ class Handover:
         return ns - self.last_effort > from_seconds(self.failover_timeout)
 
     def _claim(self, ns: int, period_ns: int) -> tuple:
-        """Return (claim, announced) of a controller just activated, at sample ``ns``."""
+        """
+        Return (claim, announced) of a controller just activated, at sample ``ns``.
+
+        The lead is for a peer that answers (rule 1). With none answering in sight, it
+        claims ``ns``: a peer's claim ahead that nobody answers until then would otherwise
+        leave the samples before it unanswered (and hold a lockstep loop at sample 0).
+        """
         at = from_seconds(self.handover_at)
         if at > ns and not self.failing_over:
             return at, True
-        if self.failing_over or all(peer.since is None for peer in
-                                    self.current_peers(ns, period_ns).values()):
+        if self.failing_over or not any(peer.since is not None and peer.answered for peer in
+                                        self.current_peers(ns, period_ns).values()):
             return ns, False
         return ns + self.lead * period_ns, True
 
