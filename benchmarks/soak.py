@@ -1,10 +1,12 @@
 """
-Realtime soak: RSS growth of each node of the 1 kHz loop over N minutes (issue 13).
+Realtime soak: RSS growth of each node of the 1 kHz swap loop over N minutes (issues 13, 22).
 
-Starts plant (realtime), levant_differentiator and rise_controller as processes on a
-private ROS_DOMAIN_ID, samples each one's VmRSS every 10 s, and prints the growth from
-the end of the first minute (start-up allocations excluded) to the end, and that growth
-scaled to 60 minutes. A benchmark, not a test.
+Starts the swap loop of ``bench_switch`` as processes on a private ROS_DOMAIN_ID: plant
+(realtime), levant_differentiator, rise_controller (active), smc_controller (standby,
+``failover:=true``, ``failover_timeout`` 0.02 s) and bag_recorder (its default topics,
+into a temporary bag); samples each one's VmRSS every 10 s, and prints the growth from
+the end of the first minute (start-up allocations excluded) to the end, that growth scaled
+to 60 minutes, and the recorder's closing line. A benchmark, not a test.
 
     scripts/with-ros python benchmarks/soak.py --minutes 60
 """
@@ -42,10 +44,15 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='iwip-soak-') as tmp:
         kids = Children(Path(tmp))
         try:
+            kids.start('bag_recorder', 'bag_recorder', *SIM, '-p', f'bag_path:={tmp}/bag')
             kids.start('levant_differentiator', 'levant_differentiator', *SIM)
             kids.start('rise', 'rise_controller', *SIM)
-            kids.wait_log('rise', 'rise:')
-            kids.start('plant', 'plant', '-p', 'theta0:=0.02')
+            kids.start('smc', 'smc_controller', *SIM, '-p', 'autostart:=false',
+                       '-p', 'failover:=true', '-p', 'failover_timeout:=0.02')
+            for label, line in (('rise', 'rise:'), ('smc', 'smc:'),
+                                ('bag_recorder', 'recording')):
+                kids.wait_log(label, line)
+            kids.start('plant', 'plant', '-p', 'theta0:=0.02', '-p', 'clock_decimation:=10')
             start = time.monotonic()
             samples = {label: [] for label in kids.procs}
             while time.monotonic() - start < args.minutes * 60.0:
@@ -57,8 +64,11 @@ def main() -> int:
             fell = 'fell' in kids.log('plant')
         finally:
             kids.stop_all()
+        closed = [line for line in kids.log('bag_recorder').splitlines() if 'closed' in line]
+        failovers = kids.log('smc').count('failing over')
     minutes = args.minutes
-    print(f'soak: {minutes:g} min realtime at 1 kHz; pendulum fell: {fell}')
+    print(f'soak: {minutes:g} min realtime at 1 kHz; pendulum fell: {fell}; failovers of '
+          f'the standby: {failovers}; {closed[-1] if closed else "the recorder did not close"}')
     print(f'{"node":<24}{"RSS at 1 min":>14}{"RSS at end":>12}{"growth":>10}{"per 60 min":>12}')
     for label, rows in samples.items():
         base = next(r for t, r in rows if t >= WARMUP)
