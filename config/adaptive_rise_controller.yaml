@@ -3,6 +3,7 @@
 adaptive_rise_controller:
   ros__parameters:
     use_sim_time: true
+    system: iwip
     alpha1: 15.3
     alpha2: 1.5
     beta: 1.0

@@ -3,6 +3,7 @@
 levant_differentiator:
   ros__parameters:
     use_sim_time: true
+    system: iwip
     method: levant
     lipschitz: 10000.0
     lambda0: 1.1

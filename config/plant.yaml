@@ -2,6 +2,7 @@
 # with --ros-args --params-file.
 plant:
   ros__parameters:
+    system: iwip
     i1: 0.031468
     i2: 0.0004176
     l: 0.06

@@ -2,6 +2,7 @@
 rise_controller:
   ros__parameters:
     use_sim_time: true
+    system: iwip
     alpha1: 15.3
     alpha2: 1.5
     beta: 14.05

@@ -2,6 +2,7 @@
 smc_controller:
   ros__parameters:
     use_sim_time: true
+    system: iwip
     surface_slope: 2.0
     switching_gain: 1.2
     boundary_layer: 0.2

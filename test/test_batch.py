@@ -186,6 +186,7 @@ def test_every_plant_row_is_a_batch_parameter_or_node_only():
     node_only = {'mode', 'exit_when_done', 'clock_decimation', 'pendulum_rate_sensor',
                  'ground_truth_subscribers', 'lockstep_timeout', 'command_timeout',
                  'max_torque', 'timing_report_period', 'defer_outputs', 'realtime_priority',
-                 'cpu', 'unactuated_joint', 'actuated_joint'}
+                 'cpu', 'unactuated_joint', 'actuated_joint',
+                 'system'}      # the batch engine runs the IWIP only so far
     assert set(batch.PLANT_DEFAULTS) == set(PLANT.specs) - node_only
     assert batch.PLANT_DEFAULTS == {n: PLANT[n].default for n in batch.PLANT_DEFAULTS}

@@ -13,10 +13,10 @@ The defaults are the package's default reading of the paper: Table 1 plant, Tabl
 gains with tau = Theta0 u and the e2(0) term (preset ``table2-theta0``), the paper-like SMC
 (``smc-paper-like``) and the standard Levant gains (``standard``).
 """
-from dataclasses import dataclass, field, make_dataclass
+from dataclasses import dataclass, field, make_dataclass, replace
 import math
 
-from .topics import FAILOVER_TIMEOUT, JOINTS, RECORDED
+from .topics import FAILOVER_TIMEOUT, JOINTS, RECORDED, SYSTEM_JOINTS
 
 _KIND_NAMES = {bool: 'a bool', int: 'an integer', float: 'a double', str: 'a string'}
 
@@ -127,6 +127,22 @@ class Table:
         """Return {name: default} of every row."""
         return {spec.name: spec.default for spec in self}
 
+    def derive(self, changes: dict = None, removed=(), added=(), after: str = None) -> 'Table':
+        """
+        Return this node's table with rows changed, removed and added (another system's).
+
+        ``changes``: name -> {Spec field: value}; ``removed``: names; ``added``: Specs put
+        after the row ``after`` (default: at the end).
+        """
+        changes = changes or {}
+        rows = []
+        for spec in self:
+            if spec.name not in removed:
+                rows.append(replace(spec, **changes.get(spec.name, {})))
+            if spec.name == after:
+                rows.extend(added)
+        return Table(self.node, rows if after else (*rows, *added))
+
     def check(self, values: dict) -> dict:
         """Return ``values`` checked row by row; ValueError on an unknown or invalid one."""
         unknown = sorted(set(values) - set(self.specs))
@@ -218,6 +234,12 @@ SCHEDULING = (
 )
 
 # --- Plant ---------------------------------------------------------------------------------
+
+SYSTEM = Spec('system', 'iwip', 'the class-I plant (docs/class-one.md): iwip, tora or acrobot. '
+              "It sets the model, the joint names and the defaults of this node's other "
+              'parameters (core.systems.node_table); the same on every node of a loop.',
+              read_only=True, choices=tuple(SYSTEM_JOINTS))
+
 
 PHYSICAL = (
     Spec('i1', 0.031468, 'body inertia [kg m^2], Table 1.', 0.0, 100.0, read_only=True),
@@ -322,7 +344,7 @@ STAMP_RULES = (
 SAMPLE_RATE = Spec('rate', 1000.0, 'nominal sample rate [Hz]; gives dt of the first sample '
                    'and the period of max_stamp_jump.', 1.0, 1e5, read_only=True)
 
-PLANT = Table('plant', PHYSICAL, (
+PLANT = Table('plant', (SYSTEM,), PHYSICAL, (
     Spec('theta0', 0.2, 'initial pendulum angle [rad] (paper: 0.2).', -math.pi, math.pi,
          read_only=True),
     Spec('theta1_dot0', 0.0, 'initial pendulum rate [rad/s] (paper: 0).', -100.0, 100.0,
@@ -398,6 +420,7 @@ PLANT = Table('plant', PHYSICAL, (
 ESTIMATORS = ('levant', 'levant-euler', 'levant-taylor', 'levant-implicit', 'finite-difference')
 
 LEVANT = Table('levant_differentiator', (
+    SYSTEM,
     Spec('method', 'levant', 'estimator: Levant discretisation (levant = implicit) or the '
          "finite difference of the 'original RISE'.", read_only=True, choices=ESTIMATORS),
     Spec('lipschitz', 1e4, "Levant L, the bound on |theta1'''| [rad/s^3] (eqs. 22-26).",
@@ -470,13 +493,16 @@ CONTROLLER_OUTPUT = (
 
 CONTROLLER_INPUT = (*CONTROLLER_TIMING, *JOINT_NAMES, *PLAUSIBILITY, *STAMP_RULES, *FALLBACK,
                     *SCHEDULING)
-RISE_CONTROLLER = Table('rise_controller', RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT,
-                        CONTROLLER_OUTPUT, CONTROLLER_LIFECYCLE)
-SMC_CONTROLLER = Table('smc_controller', SMC_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT,
-                       CONTROLLER_OUTPUT, CONTROLLER_LIFECYCLE)
-ADAPTIVE_RISE_CONTROLLER = Table('adaptive_rise_controller', ADAPTIVE_RISE_GAINS,
-                                 CONTROLLER_MODEL, CONTROLLER_INPUT, CONTROLLER_OUTPUT,
-                                 CONTROLLER_LIFECYCLE)
+RISE_CONTROLLER = Table('rise_controller', (SYSTEM,), RISE_GAINS, CONTROLLER_MODEL,
+                        CONTROLLER_INPUT, CONTROLLER_OUTPUT, CONTROLLER_LIFECYCLE)
+SMC_CONTROLLER = Table('smc_controller', (SYSTEM,), SMC_GAINS, CONTROLLER_MODEL,
+                       CONTROLLER_INPUT, CONTROLLER_OUTPUT, CONTROLLER_LIFECYCLE)
+ADAPTIVE_RISE_CONTROLLER = Table(
+    'adaptive_rise_controller',
+    (replace(SYSTEM, choices=('iwip',), description='the class-I plant: the adaptive RISE '
+             'is derived for the IWIP only (docs/adaptive-rise.md).'),),
+    ADAPTIVE_RISE_GAINS, CONTROLLER_MODEL, CONTROLLER_INPUT, CONTROLLER_OUTPUT,
+    CONTROLLER_LIFECYCLE)
 GAINS = {'rise': RISE_GAINS, 'smc': SMC_GAINS, 'adaptive_rise': ADAPTIVE_RISE_GAINS}
 CONTROLLER_TABLES = {'rise': RISE_CONTROLLER, 'smc': SMC_CONTROLLER,
                      'adaptive_rise': ADAPTIVE_RISE_CONTROLLER}

@@ -37,6 +37,7 @@ from .checks import finite_output
 from .differentiators import make_estimator
 from .model import LumpedParams
 from .presets import KINDS
+from .systems import node_table, route_a_of
 from ..contract.estimate_source import EstimateSource, FALLBACK, PRIMARY
 from ..contract.handover import Handover
 from ..contract.parameters import GAINS, LEVANT
@@ -57,9 +58,16 @@ TRANSITIONS = {
 
 
 def model_of(params) -> LumpedParams:
-    """Return the controller's nominal model (eq. 28) from its ``model_*`` parameters."""
+    """Return an IWIP controller's nominal model (eq. 28) from its ``model_*`` parameters."""
     return LumpedParams(I0=params.model_I0, m0=params.model_m0, i2=params.model_i2,
                         g=params.model_g)
+
+
+def law_of(kind: str, params, gains):
+    """Return the law of ``kind`` on the system of ``params``: eqs. 31-38, or route A."""
+    if params.system == 'iwip':
+        return KINDS[kind].controller(gains, model_of(params))
+    return KINDS[kind].controller(gains, outer=route_a_of(params))
 
 
 def gains_for(kind: str, params):
@@ -70,7 +78,7 @@ def gains_for(kind: str, params):
 def survival_problem(kind: str, params, gains=None):
     """Return why the nominal loop cannot survive the gains of ``params``, or None."""
     check = KINDS[kind].survival
-    if check is None:
+    if check is None or params.system != 'iwip':     # its bounds are eq. 28's
         return None
     gains = gains or gains_for(kind, params)
     problem = check(gains, model_of(params), 1.0 / params.rate)
@@ -102,10 +110,10 @@ class ManagedController:
         """Unconfigured, with the gains of ``params`` (or ``gains``, already built)."""
         self.kind = kind
         self.name = name
-        self.controller = KINDS[kind].controller(gains or gains_for(kind, params),
-                                                 model_of(params))
-        self.fallback = make_estimator('levant', LEVANT['lipschitz'].default,
-                                       tuple(LEVANT[f'lambda{i}'].default for i in range(3)))
+        self.controller = law_of(kind, params, gains or gains_for(kind, params))
+        levant = node_table(LEVANT.node, params.system)
+        self.fallback = make_estimator('levant', levant['lipschitz'].default,
+                                       tuple(levant[f'lambda{i}'].default for i in range(3)))
         self.handover = Handover(name)
         self.source = EstimateSource()
         self.lifecycle = 'unconfigured'
@@ -340,11 +348,17 @@ class ManagedController:
                 self.controller.hold(applied)
 
     def _state(self, applied: float, answered: bool) -> tuple:
-        """Return the controller_state values of the last step (LABELS[kind])."""
+        """
+        Return the controller_state values of the last step (LABELS[kind]).
+
+        Its theta1d is the reference the law tracks: eq. 38's theta1d on the IWIP, q2d on
+        route A (the TORA, the acrobot).
+        """
         last = self.controller.last
         since = self.handover.since
         return tuple(float(x) for x in (
-            last['theta1d'], last['e1'], *(last[s] for s in KINDS[self.kind].signals),
+            last['theta1d'] if self.controller.outer is None else last['q2d'], last['e1'],
+            *(last[s] for s in KINDS[self.kind].signals),
             last['raw_torque'], last['torque'], float(last['saturated']), applied,
             float(answered), since * 1e-9 if since is not None else math.nan))
 

@@ -111,8 +111,13 @@ class Plant:
 
 
 def plant_from_parameters(v: dict) -> Plant:
-    """Build a Plant from a full set of the plant node's parameters (contract.parameters.PLANT)."""
-    flat = v['added_mass_intervals']
+    """
+    Build a Plant from a full set of the plant node's parameters.
+
+    The table is core.systems.node_table('plant', system): contract.parameters.PLANT for the
+    IWIP; the TORA's or the acrobot's physical rows and start for those.
+    """
+    flat = v.get('added_mass_intervals', ())
     if len(flat) % 2:
         raise ValueError('added_mass_intervals needs [start, end] pairs')
     disturbance = Sum((
@@ -120,13 +125,21 @@ def plant_from_parameters(v: dict) -> Plant:
                  v['sawtooth_period']),
         BiasedSine(v['sine_offset'], v['sine_amplitude'], v['sine_omega'], v['sine_start'],
                    v['sine_end'])))
+    common = {'disturbance': disturbance,
+              'sensor': SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
+              **{name: v[name] for name in ('torque_limit', 'fall_limit', 'substeps',
+                                            'actuation_delay')}}
+    if v.get('system', 'iwip') != 'iwip':
+        from .systems import SYSTEMS      # core.systems builds on this module
+        system = SYSTEMS[v['system']]
+        params = system.params({spec.name: v[spec.name] for spec in system.physical})
+        return Plant(code=system.code, params=params,
+                     initial=(v['theta0'], v['theta1_dot0'], 0.0, 0.0), **common)
     physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
     return Plant(
         theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),
         uncertainty=(v['uncertainty'] + v['uncertainty_I0'],
-                     v['uncertainty'] + v['uncertainty_m0']), disturbance=disturbance,
+                     v['uncertainty'] + v['uncertainty_m0']),
         added_mass=AddedMass(v['added_mass'], v['added_mass_arm'],
                              tuple(zip(flat[0::2], flat[1::2]))),
-        sensor=SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
-        torque_limit=v['torque_limit'], fall_limit=v['fall_limit'], substeps=v['substeps'],
-        actuation_delay=v['actuation_delay'], theta1_dot0=v['theta1_dot0'])
+        theta1_dot0=v['theta1_dot0'], **common)

@@ -7,7 +7,8 @@ test, and builds the ``params`` of core.equations' class-I functions (eqs. 2, 7,
 :func:`unforced_run` integrates a plant with no torque: ``iwip sim --controller none``, a
 check anyone can make of a model (docs/class-one.md).
 """
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
+import functools
 import math
 
 import numpy as np
@@ -20,7 +21,9 @@ from .model import IwipParams, LumpedParams
 from .plant import Plant
 from .presets import controller_preset, KINDS
 from .sensor import SensorModel
-from ..contract.parameters import ACROBOT_PHYSICAL, PHYSICAL, PLANT, TORA_PHYSICAL
+from ..contract.parameters import (ACROBOT_PHYSICAL, CONTROLLER_MODEL, CONTROLLER_TABLES,
+                                   LEVANT, NODE_TABLES, PHYSICAL, PLANT, PLAUSIBILITY, Spec,
+                                   SYSTEM, TORA_PHYSICAL)
 from ..contract.topics import SYSTEM_JOINTS
 
 
@@ -45,16 +48,20 @@ class Regulation:
     """
     The stated closed loop of a route-A system (docs/class-one.md): RISE or SMC + Levant.
 
-    ``outer_gains``: (gain1, gain2) of equations.class_one_reference; ``start``: x(0);
-    ``lipschitz``: the Levant L on q1; ``presets``: controller kind -> its preset
-    (core.presets); ``noise_std``: the sensor noise it is stated with [q1's, q2's units].
+    ``outer_gains``: (gain1, gain2) of equations.class_one_reference, ``outer_text`` what
+    each is; ``start``: x(0); ``lipschitz``: the Levant L on q1; ``presets``: controller
+    kind -> its preset (core.presets); ``noise_std``: the sensor noise it is stated with
+    [q1's, q2's units]; ``plausible``: the nodes' max_angle, max_velocity and
+    max_wheel_speed, the |q1|, |q1'| and |q2'| of an input sample beyond which it is dropped.
     """
 
     outer_gains: tuple
+    outer_text: tuple
     start: tuple
     lipschitz: float
     presets: dict
     noise_std: float
+    plausible: tuple
 
 
 @dataclass(frozen=True)
@@ -147,17 +154,29 @@ SYSTEMS = {system.name: system for system in (
     ClassOneSystem('tora', equations.TORA,
                    ("cart position from the spring's rest [m]", 'rotor angle [rad]'),
                    TORA_PHYSICAL, _tora_params, (0.02, 0.0, 0.0, 0.0), 0.1,   # m of travel
-                   Regulation((4.0, 0.0), (0.02, 0.0, 0.0, 0.0), 100.0,
-                              {'rise': 'tora-rise', 'smc': 'tora-smc'}, 1e-5)),
+                   Regulation((4.0, 0.0), (
+                       'c of theta_d = -atan(c z2) (docs/class-one.md 3.3) [s/(kg m)]',
+                       'unused by the TORA (0)'), (0.02, 0.0, 0.0, 0.0), 100.0,
+                       {'rise': 'tora-rise', 'smc': 'tora-smc'}, 1e-5,
+                       # 2 x the travel; 10 x a 0.1 m swing at the cart's 11.3 rad/s; about
+                       # what 0.1 N m gives the rotor (I + m e^2) in 1 s.
+                       (0.2, 10.0, 200.0))),
     ClassOneSystem('acrobot', equations.ACROBOT,
                    ('shoulder angle from the upward vertical [rad]', 'elbow angle [rad]'),
                    ACROBOT_PHYSICAL, _acrobot_params, (0.05, 0.0, 0.0, 0.0), 1.0,
-                   Regulation((27.22, 2.457), (0.02, 0.0, 0.0, 0.0), 1e5,
-                              {'rise': 'acrobot-rise', 'smc': 'acrobot-smc'}, 1e-6)),
+                   Regulation((27.22, 2.457), (
+                       'K1 of q2d = K1 z1 + K2 z2 (docs/class-one.md 4.3) [1/rad]',
+                       'K2 of q2d = K1 z1 + K2 z2 [s/(kg m^2)]'), (0.02, 0.0, 0.0, 0.0), 1e5,
+                       {'rise': 'acrobot-rise', 'smc': 'acrobot-smc'}, 1e-6,
+                       # the links horizontal; 10 x a fall's speed; 10 x what 20 N m gives the
+                       # elbow (m22 = 1.33 kg m^2) in 1 s.
+                       (math.pi / 2, 50.0, 150.0))),
 )}
 """The systems by name, in core.equations' code order (iwip, tora, acrobot)."""
 
 
+STATE = {'q1': 'theta1', 'q1_dot': 'theta1_dot', 'q2': 'theta2', 'q2_dot': 'theta2_dot'}
+"""The class-I state in the columns of core.simulation (named for the IWIP)."""
 UNFORCED_COLUMNS = ('t', 'q1', 'q1_dot', 'q2', 'q2_dot', 'energy')
 
 
@@ -226,3 +245,132 @@ def regulation_loop(system_: ClassOneSystem, kind: str = 'rise', estimator: str 
     controller = KINDS[kind].controller(
         gains, outer=RouteA(system_.code, nominal, regulation.outer_gains))
     return plant, est, controller
+
+
+_IWIP_ONLY_PLANT = ('uncertainty', 'uncertainty_I0', 'uncertainty_m0', 'added_mass',
+                    'added_mass_arm', 'added_mass_intervals')
+"""Plant rows of the IWIP's lumped model (eqs. 29-30) only: another system's plant rows
+against the controller's model_* rows give its model error."""
+
+
+@functools.lru_cache(maxsize=None)
+def node_table(node: str, system: str):
+    """
+    Return the parameter table of ``node`` on ``system`` (contract.parameters.NODE_TABLES).
+
+    The IWIP's are the contract's tables. The TORA's and the acrobot's: the plant has the
+    system's physical rows instead of Table 1's (no uncertainty or added mass rows), starts
+    at its stated q1 (theta0) and falls at its fall_limit; the controllers have the
+    ``model_*`` rows of those physical rows, the route-A gains ``outer_gain1`` and
+    ``outer_gain2`` and their system's presets as gain defaults; every node has the
+    system's joint names, torque limit, Levant L and plausibility bounds.
+    """
+    table = NODE_TABLES[node]
+    SYSTEM.check(system)
+    if system == 'iwip' or 'system' not in table:
+        return table
+    table['system'].check(system)      # the adaptive RISE: the IWIP only
+    system_ = SYSTEMS[system]
+    regulation = system_.regulation
+    limit = controller_preset(regulation.presets['rise']).gains.torque_limit
+    changes = {'system': {'default': system},
+               'unactuated_joint': {'default': system_.joints[0]},
+               'actuated_joint': {'default': system_.joints[1]},
+               'max_torque': {'default': 2.0 * limit}, 'torque_limit': {'default': limit}}
+    changes.update((spec.name, {'default': value}) for spec, value in zip(
+        PLAUSIBILITY, regulation.plausible))
+    removed, added = (), ()
+    if node == PLANT.node:
+        changes.update(theta0={'default': regulation.start[0], 'description':
+                               f'initial q1, the {system_.coordinates[0]}.'},
+                       theta1_dot0={'default': regulation.start[1],
+                                    'description': 'initial rate of q1 [its unit/s].'},
+                       fall_limit={'default': system_.fall_limit,
+                                   'description': '|q1| beyond which the run has fallen.'})
+        removed = tuple(spec.name for spec in PHYSICAL) + _IWIP_ONLY_PLANT
+        added = system_.physical
+    elif node == LEVANT.node:
+        changes['lipschitz'] = {'default': regulation.lipschitz}
+    else:
+        kind = next(name for name, t in CONTROLLER_TABLES.items() if t is table)
+        gains = asdict(controller_preset(regulation.presets[kind]).gains)
+        changes.update((name, {'default': value}) for name, value in gains.items())
+        removed = tuple(spec.name for spec in CONTROLLER_MODEL)
+        added = (*(replace(spec, name=f'model_{spec.name}', description="the controller's "
+                           f'model (eq. 2): {spec.description}') for spec in system_.physical),
+                 *(Spec(f'outer_gain{i + 1}', value, text, -1e6, 1e6, read_only=True)
+                   for i, (value, text) in enumerate(zip(regulation.outer_gains,
+                                                         regulation.outer_text))))
+    return table.derive(changes, removed, added, after='system')
+
+
+def route_a_of(values) -> RouteA:
+    """Return the route-A outer loop of a controller's parameter view on a TORA or acrobot."""
+    system_ = SYSTEMS[values.system]
+    model = system_.params({spec.name: getattr(values, f'model_{spec.name}')
+                            for spec in system_.physical})
+    return RouteA(system_.code, model, (values.outer_gain1, values.outer_gain2))
+
+
+def loop_parameters(system_: ClassOneSystem, kind: str = 'rise', estimator: str = 'levant',
+                    duration: float = 10.0, period: float = 1e-3, noise_std: float = None,
+                    seed: int = 0, initial=None, actuation_delay: int = 0, preset: str = None,
+                    overrides=()) -> dict:
+    """
+    Return {node: values} of the route-A loop of ``system_`` over the nodes, each checked.
+
+    The nodes are the plant, the levant_differentiator (unless ``estimator`` is 'true')
+    and the ``kind`` controller, with :func:`node_table`'s defaults for the system; the
+    sensor noise defaults to the system's; ``preset`` (one of the system's) sets the
+    gains; ``overrides`` are (node or '', name, value) triples (``-p``), a node left out
+    when one node of the loop has the name.
+    """
+    regulation = system_.regulation
+    require(regulation is not None, f"the {system_.name}'s runs are run_description's")
+    require(kind in regulation.presets, f'the {system_.name} has the '
+            f'{" and ".join(regulation.presets)} controllers so far; got {kind!r}')
+    start = regulation.start if initial is None else tuple(initial)
+    require(len(start) == 4 and start[2:] == (0.0, 0.0), 'a loop over the nodes starts with '
+            f'q2 and its rate at 0 (the plant node has theta0 and theta1_dot0); got {start}')
+    rate = 1.0 / positive('period', period)
+    controller = KINDS[kind].node
+    values = {PLANT.node: {'system': system_.name, 'theta0': start[0], 'theta1_dot0': start[1],
+                           'noise_std': regulation.noise_std if noise_std is None
+                           else noise_std, 'seed': seed, 'rate': rate,
+                           'duration': positive('duration', duration),
+                           'actuation_delay': actuation_delay},
+              controller: {'system': system_.name, 'rate': rate}}
+    if estimator != 'true':
+        values[LEVANT.node] = {'system': system_.name, 'method': estimator, 'rate': rate}
+    if preset is not None:
+        chosen = controller_preset(preset)
+        require(chosen.system == system_.name and chosen.kind == kind,
+                f'preset {preset!r} is for the {chosen.system} {chosen.kind} controller')
+        values[controller].update(asdict(chosen.gains))
+    for node, name, value in overrides:
+        owners = [n for n in values if name in node_table(n, system_.name)]
+        if not node:
+            require(len(owners) == 1, f'-p {name}: give the node; '
+                    f'{"none" if not owners else "several: " + ", ".join(owners)} of '
+                    f'{", ".join(values)} has it')
+            node = owners[0]
+        require(node in values, f'-p {node}.{name}: no node {node} in this loop; it has '
+                f'{", ".join(values)}')
+        values[node][name] = value
+    return {node: node_table(node, system_.name).check(v) for node, v in values.items()}
+
+
+def regulation_summary(columns: dict, period: float, fell: bool) -> dict:
+    """
+    Return the figures of a route-A run from its columns (core.simulation's names).
+
+    Whether and when it fell, the initial and final state (q1, q1_dot, q2, q2_dot), the
+    IAE of q1, its largest magnitude over the last second, and the peak torque.
+    """
+    t, q1 = columns['t'], np.abs(columns['theta1'])
+    last = t >= t[-1] - 1.0
+    return {'fell': bool(fell), 'fall_time': float(t[-1]) if fell else None,
+            'initial': {name: float(columns[c][0]) for name, c in STATE.items()},
+            'final': {name: float(columns[c][-1]) for name, c in STATE.items()},
+            'q1_iae': float(np.sum(q1) * period), 'q1_max_last_second': float(q1[last].max()),
+            'peak_torque': float(np.max(np.abs(columns['torque'])))}

@@ -30,7 +30,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics
 from .messages import DropCounter, SampleInput
-from .parameters import ParameterTable
+from .parameters import for_system, ParameterTable
 from .runtime import log, run_nodes
 from ..contract.joint_state_cdr import decode, encode, JointStateFields
 from ..contract.parameters import check_joint_names, CONTROLLER_TABLES
@@ -71,8 +71,8 @@ class ControllerNode(LifecycleNode):
                 self.get_logger().warning(problem)
             return gains
 
-        self.params = ParameterTable(self, CONTROLLER_TABLES[kind], build, self._apply,
-                                     typed=True)
+        self.params = ParameterTable(self, for_system(self, CONTROLLER_TABLES[kind]), build,
+                                     self._apply, typed=True)
         started.append(True)
         self.sim_time = self.get_parameter('use_sim_time').value
         # Where the command holds (no sim time: hardware), the controller's own zero.

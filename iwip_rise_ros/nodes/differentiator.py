@@ -11,7 +11,7 @@ from sensor_msgs.msg import JointState
 
 from .diagnostics import Diagnostics
 from .messages import SampleInput
-from .parameters import ParameterTable
+from .parameters import for_system, ParameterTable
 from .runtime import run_nodes
 from ..contract.joint_state_cdr import encode, JointStateFields
 from ..contract.parameters import check_joint_names, LEVANT
@@ -34,7 +34,8 @@ class DifferentiatorNode(Node):
     def __init__(self, name: str = 'levant_differentiator', **kwargs):
         """Declare the parameters, build the estimator, subscribe."""
         super().__init__(name, **kwargs)
-        self.params = ParameterTable(self, LEVANT, _levant_settings, self._apply)
+        self.params = ParameterTable(self, for_system(self, LEVANT), _levant_settings,
+                                     self._apply)
         v = self.params.values
         self.estimator = make_estimator(v['method'], *self.params.current)
         self.initial = v['initial_estimate'] if v['use_initial_estimate'] else None

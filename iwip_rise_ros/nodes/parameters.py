@@ -29,6 +29,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
 from ..contract.parameters import Spec, Table
+from ..core.systems import node_table
 
 
 def descriptor(spec: Spec) -> ParameterDescriptor:
@@ -46,6 +47,18 @@ def descriptor(spec: Spec) -> ParameterDescriptor:
         desc.integer_range = [IntegerRange(
             from_value=int(spec.low), to_value=int(spec.high), step=1)]
     return desc
+
+
+def for_system(node, table: Table) -> Table:
+    """
+    Declare ``node``'s ``system`` parameter first; return ``table`` for that system.
+
+    Every other row's default can depend on it (core.systems.node_table); an unknown
+    system raises ValueError naming the known ones.
+    """
+    spec = table['system']
+    value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+    return node_table(table.node, spec.check(value))
 
 
 class ParameterTable:
@@ -72,7 +85,8 @@ class ParameterTable:
         for spec in table:
             default = list(spec.default) if spec.kind is tuple else spec.default
             try:
-                value = node.declare_parameter(spec.name, default, descriptor(spec)).value
+                value = node.get_parameter(spec.name).value if node.has_parameter(spec.name) \
+                    else node.declare_parameter(spec.name, default, descriptor(spec)).value
             except ParameterException as exc:
                 allowed = spec.range_text()
                 raise ValueError(f'parameter {spec.name!r} ({spec.kind_name}'

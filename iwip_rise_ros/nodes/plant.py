@@ -25,7 +25,7 @@ from std_msgs.msg import Bool, Float64, Header
 
 from .diagnostics import Diagnostics
 from .messages import DropCounter, to_stamp
-from .parameters import ParameterTable
+from .parameters import for_system, ParameterTable
 from .runtime import run_nodes
 from ..contract.joint_state_cdr import encode
 from ..contract.lockstep import (ADVANCE, Handshake, LAGGING, OFFER, RECORDED, REPEAT, START,
@@ -47,7 +47,7 @@ class PlantNode(Node):
     def __init__(self, name: str = 'plant', **kwargs):
         """Declare the parameters, build the plant, offer sample 0 on a wait timer."""
         super().__init__(name, **kwargs)
-        self.params = ParameterTable(self, PLANT, self._build, self._apply)
+        self.params = ParameterTable(self, for_system(self, PLANT), self._build, self._apply)
         v = self.params.values
         self.plant = plant_from_parameters(v)
         self.period_ns = int(round(1e9 / v['rate']))
@@ -86,7 +86,7 @@ class PlantNode(Node):
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diagnostics = Diagnostics(self, self._report, self.drops)
         self.get_logger().info(
-            f"{v['mode']} at {v['rate']:g} Hz from theta1 = {v['theta0']:g} rad")
+            f"{v['system']}: {v['mode']} at {v['rate']:g} Hz from q1 = {v['theta0']:g}")
 
     @staticmethod
     def _build(v: dict) -> dict:

@@ -90,6 +90,20 @@ def add_run_arguments(parser, scenario: str = 'nominal', plant: bool = True,
     parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
 
 
+IWIP_FLAGS = ('encoder_cpr', 'uncertainty', 'uncertainty_I0', 'uncertainty_m0', 'theta0')
+"""The run flags (None unless given) of the IWIP only: not (yet) for the TORA and the
+acrobot."""
+
+
+def refuse_flags(args, names, defaults: dict, what: str):
+    """Raise ValueError ``what``, naming the flags of ``names`` given or off ``defaults``."""
+    given = [name for name in names if getattr(args, name) is not None]
+    given += [name for name, value in defaults.items() if getattr(args, name) != value]
+    if given:
+        flags = ', '.join('--' + name.replace('_', '-') for name in given)
+        raise ValueError(f'{what}; not with {flags}')
+
+
 def describe_from_args(args, **changes):
     """Return the RunDescription of the flags of :func:`add_run_arguments` (``changes`` win)."""
     from ..core.run_description import describe_run, SCENARIO_FIELDS

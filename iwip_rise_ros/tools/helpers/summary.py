@@ -20,6 +20,15 @@ def format_table(summary_: dict) -> str:
     return '\n'.join(lines)
 
 
+def regulation_text(out: dict) -> str:
+    """Two lines of a route-A run's summary (``iwip sim`` and ``iwip experiment``)."""
+    fall = f"fell at {out['fall_time']:.3f} s" if out['fell'] else 'did not fall'
+    return (f"{out['system']}, {out['controller']} ({out['preset']}), estimator "
+            f"{out['estimator']}, {out['duration']:g} s at {out['period'] * 1e3:g} ms: "
+            f"{fall}\nmax |q1| over the last second {out['q1_max_last_second']:.3g}, IAE of "
+            f"q1 {out['q1_iae']:.3g}, peak torque {out['peak_torque']:.3g} N m")
+
+
 def json_ready(value):
     """Return ``value`` with NaN and infinities as None, so that it dumps as valid JSON."""
     if isinstance(value, dict):

@@ -18,16 +18,17 @@ import subprocess
 import sys
 import time
 
-from ..cli import add_run_arguments, describe_from_args
+from ..cli import add_run_arguments, describe_from_args, IWIP_FLAGS, refuse_flags
 from ..helpers import progress
 from ..helpers.config_files import ros_parameters
-from ..helpers.summary import format_table, json_ready
+from ..helpers.summary import format_table, json_ready, regulation_text
 from ...contract.parameters import plausibility_for
 from ...contract.stamps import stamp_ns, to_seconds
 from ...contract.topics import DIAGNOSTICS, MARKERS
-from ...core.presets import KINDS
-from ...core.run_description import describe_run, LEVANT_NODE, PLANT_NODE
+from ...core.presets import controller_preset, KINDS
+from ...core.run_description import describe_run, LEVANT_NODE, parse_override, PLANT_NODE
 from ...core.simulation import run_summary
+from ...core.systems import loop_parameters, regulation_summary, SYSTEMS
 from ...recording.bag_format import DEFAULT_TOPICS
 from ...recording.bag_read import read_bag
 from ...recording.provenance import provenance
@@ -62,6 +63,9 @@ def add_arguments(parser):
     parser.add_argument('--visualize', action='store_true',
                         help='also run the visualizer (markers for Foxglove or RViz) and '
                         'record its markers')
+    parser.add_argument('--system', default='iwip', choices=tuple(SYSTEMS),
+                        help='the class-I plant (default iwip; tora and acrobot: their RISE or '
+                             'SMC + Levant loop, docs/class-one.md)')
     parser.add_argument('--out', help='output directory (default: a new one under runs/)')
     parser.add_argument('--json', action='store_true', help='print metrics.json')
 
@@ -75,20 +79,15 @@ def node_parameters(run, bag_path, visualize: bool = False) -> dict:
     values = run.values(overrides=False)
     bounds = plausibility_for(float(values[PLANT_NODE]['torque_limit']))
     rate = 1.0 / run.period
-    params = {PLANT_NODE: {
-        **values[PLANT_NODE], 'mode': 'lockstep', 'exit_when_done': True,
-        # Sample 0 waits for the recorder's ground truth reader (and the visualizer's).
-        'clock_decimation': CLOCK_DECIMATION, 'ground_truth_subscribers': 1 + visualize,
-        'pendulum_rate_sensor': run.estimator == 'true', 'max_torque': bounds['max_torque']}}
+    params = {PLANT_NODE: {**values[PLANT_NODE], **_plant_run(1 + visualize, run.estimator),
+                           'max_torque': bounds['max_torque']}}
     # With "true" the differentiator runs only in --composed, unread: the Levant defaults.
     levant = run if run.estimator != 'true' else replace(run, estimator='levant')
     params[LEVANT_NODE] = {'use_sim_time': True, 'method': levant.estimator, **bounds,
                            'rate': rate, **levant.values(overrides=False)[LEVANT_NODE]}
     params[run.controller_node] = {'use_sim_time': True, 'rate': rate,
                                    **values[run.controller_node], **bounds}
-    markers = [f'{MARKERS.name}:{MARKERS.msg_type}'] if visualize else []
-    params['bag_recorder'] = {'use_sim_time': True, 'bag_path': str(bag_path),
-                              'topics': list(DEFAULT_TOPICS) + markers}
+    params['bag_recorder'] = _recorder(bag_path, visualize)
     return run.apply_overrides(params)
 
 
@@ -263,14 +262,90 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
     """
     if run is None:
         run = describe_run(**{'scenario_name': 'noisy', **flags})
+    out = _prepare(out, params_file)
+    params = node_parameters(run, out / 'bag', visualize)
+    data, fell, diagnostics = _run_loop(out, params, run.kind, run.estimator,
+                                        run.scene.duration, composed, params_file, visualize,
+                                        show_progress)
+    summary = run_summary(ground_truth_columns(data), bag_metrics(data), fell, run.kind,
+                          run.estimator, run.scene.duration, run.period)
+    summary.update(preset=run.preset, scenario=run.scenario, messages=data.counts,
+                   provenance=provenance(), diagnostics=diagnostics)
+    return _finish(out, data, summary, f'{run.preset}, {run.estimator}')
+
+
+def run_class_one_experiment(out, system: str, kind: str = 'rise', estimator: str = 'levant',
+                             duration: float = 10.0, period: float = 1e-3, noise_std=None,
+                             seed: int = 0, actuation_delay: int = 0, preset: str = None,
+                             overrides=(), composed=False, params_file=None,
+                             show_progress=True) -> dict:
+    """
+    Run the route-A loop of the TORA or the acrobot over the nodes into ``out``.
+
+    The nodes' parameters are core.systems.loop_parameters' (``overrides``: (node or '',
+    name, value) triples); the summary holds core.systems.regulation_summary's figures.
+    """
+    system_ = SYSTEMS[system]
+    values = loop_parameters(system_, kind, estimator, duration, period, noise_std, seed,
+                             None, actuation_delay, preset, overrides)
+    out = _prepare(out, params_file)
+    controller = KINDS[kind].node
+    params = {PLANT_NODE: {**values[PLANT_NODE], **_plant_run(1, estimator)},
+              controller: {'use_sim_time': True, **values[controller]},
+              'bag_recorder': _recorder(out / 'bag', False)}
+    if LEVANT_NODE in values:
+        params[LEVANT_NODE] = {'use_sim_time': True, **values[LEVANT_NODE]}
+    data, fell, diagnostics = _run_loop(out, params, kind, estimator, duration, composed,
+                                        params_file, False, show_progress)
+    preset = preset or system_.regulation.presets[kind]
+    summary = {'system': system, 'controller': kind, 'preset': preset, 'estimator': estimator,
+               'joints': list(system_.joints), 'duration': duration, 'period': period,
+               **regulation_summary(ground_truth_columns(data), period, fell),
+               'messages': data.counts, 'provenance': provenance(), 'diagnostics': diagnostics}
+    return _finish(out, data, summary, f'{system} {preset}, {estimator}')
+
+
+def _prepare(out, params_file) -> Path:
+    """Check the params file and the output directory; make its logs/; return it."""
     if params_file:
         check_params_file(params_file)
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'{out} exists and is not empty; choose a new --out')
     (out / 'logs').mkdir(parents=True, exist_ok=True)
-    params = node_parameters(run, out / 'bag', visualize)
-    kind, estimator, scen = run.kind, run.estimator, run.scene
+    return out
+
+
+def _plant_run(readers: int, estimator: str) -> dict:
+    """Return the plant parameters of a recorded lockstep run that ends by itself."""
+    # Sample 0 waits for the recorder's ground truth reader (and the visualizer's).
+    return {'mode': 'lockstep', 'exit_when_done': True, 'clock_decimation': CLOCK_DECIMATION,
+            'ground_truth_subscribers': readers, 'pendulum_rate_sensor': estimator == 'true'}
+
+
+def _recorder(bag_path, visualize: bool) -> dict:
+    """Return the recorder's parameters: the default topics, the markers with ``visualize``."""
+    markers = [f'{MARKERS.name}:{MARKERS.msg_type}'] if visualize else []
+    return {'use_sim_time': True, 'bag_path': str(bag_path),
+            'topics': list(DEFAULT_TOPICS) + markers}
+
+
+def _finish(out: Path, data, summary: dict, label: str) -> dict:
+    """Write metrics.json and the figures of a run; return ``summary``."""
+    (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
+    from ...recording.figures import write_figures
+    write_figures(data, out / 'figures', labels=[label])
+    return summary
+
+
+def _run_loop(out: Path, params: dict, kind: str, estimator: str, duration: float,
+              composed: bool, params_file, visualize: bool, show_progress: bool) -> tuple:
+    """
+    Start the nodes of ``params``, run the loop to its end, stop them: (bag, fell, diagnostics).
+
+    ``params`` ({node: values}) is written to ``out/params.yaml`` and given to every node,
+    then ``params_file``; the bag is read from ``out/bag``.
+    """
     params_path = out / 'params.yaml'
     write_params(params_path, params)
     ros_args = ['--ros-args', '--params-file', str(params_path)]
@@ -282,13 +357,12 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
     launch = Launch(env, out / 'logs')
     monitor = Monitor(int(env['ROS_DOMAIN_ID']))
-    controller_node = run.controller_node
+    controller_node = KINDS[kind].node
     remap = []
     if estimator == 'true':
         remap = ['-r', f'{controller_node}:estimated_joint_states:=joint_states']
-    wall_limit = 120.0 + 20.0 * scen.duration
-    bar = progress.bar(scen.duration, 'experiment', fmt=progress.SIM_SECONDS,
-                       show=show_progress)
+    wall_limit = 120.0 + 20.0 * duration
+    bar = progress.bar(duration, 'experiment', fmt=progress.SIM_SECONDS, show=show_progress)
     try:
         launch.start('bag_recorder', NODE_MODULES['bag_recorder'], ros_args)
         time.sleep(1.0)
@@ -320,25 +394,17 @@ def run_experiment(out, run=None, composed=False, params_file=None, show_progres
             launch.check(ignore=(label,))
             if time.monotonic() - start > wall_limit:
                 raise ExperimentError(f'the run did not finish within {wall_limit:.0f} s')
-            bar.update(min(monitor.sim_time, scen.duration) - bar.n)
+            bar.update(min(monitor.sim_time, duration) - bar.n)
             monitor.spin(0.2)
         if plant.returncode != 0:
             launch.check()
-        bar.update(scen.duration - bar.n)
+        bar.update(duration - bar.n)
         monitor.spin(0.5)
     finally:
         bar.close()
         launch.stop()
         monitor.close()
-    data = read_bag(out / 'bag')
-    summary = run_summary(ground_truth_columns(data), bag_metrics(data), monitor.fell, kind,
-                          estimator, scen.duration, run.period)
-    summary.update(preset=run.preset, scenario=run.scenario, messages=data.counts,
-                   provenance=provenance(), diagnostics=monitor.diagnostics)
-    (out / 'metrics.json').write_text(json.dumps(json_ready(summary), indent=2))
-    from ...recording.figures import write_figures
-    write_figures(data, out / 'figures', labels=[f'{run.preset}, {estimator}'])
-    return summary
+    return read_bag(out / 'bag'), monitor.fell, monitor.diagnostics
 
 
 def format_diagnostics(diagnostics: dict) -> str:
@@ -356,13 +422,27 @@ def _terminate(signum, frame):
     raise SystemExit(128 + signum)
 
 
+def _class_one(args, out) -> dict:
+    """``iwip experiment --system tora|acrobot``: its route-A loop over the nodes."""
+    refuse_flags(args, IWIP_FLAGS, {'levant_preset': 'standard', 'scenario': 'noisy',
+                                    'visualize': False},
+                 f'the {args.system} runs its stated loop (docs/class-one.md)')
+    kind = args.controller or (controller_preset(args.preset).kind if args.preset else 'rise')
+    return run_class_one_experiment(
+        out, args.system, kind, args.estimator, 10.0 if args.duration is None else args.duration,
+        1e-3 if args.period is None else args.period, args.noise_std, args.seed,
+        args.actuation_delay or 0, args.preset, [parse_override(t) for t in args.overrides],
+        args.composed, args.params_file)
+
+
 def run(args) -> int:
     """Run ``iwip experiment``: 0 on success, 1 on a fall or a failed node."""
     signal.signal(signal.SIGTERM, _terminate)
     out = args.out or Path('runs') / datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     try:
-        summary = run_experiment(out, describe_from_args(args), args.composed,
-                                 args.params_file, visualize=args.visualize)
+        summary = _class_one(args, out) if args.system != 'iwip' else run_experiment(
+            out, describe_from_args(args), args.composed, args.params_file,
+            visualize=args.visualize)
     except ExperimentError as exc:
         print(f'iwip experiment: {exc}', file=sys.stderr)
         return 1
@@ -372,11 +452,16 @@ def run(args) -> int:
         return 2
     if args.json:
         print(json.dumps(json_ready(summary)))
+    elif args.system != 'iwip':
+        print(regulation_text(summary))
+        print(format_diagnostics(summary['diagnostics']))
+        print(f'written: {out}/bag, {out}/metrics.json, {out}/figures/')
     else:
         print(format_table(summary))
         print(format_diagnostics(summary['diagnostics']))
         print(f'written: {out}/bag, {out}/metrics.json, {out}/figures/')
     if summary['fell']:
-        print('iwip experiment: the pendulum fell', file=sys.stderr)
+        print(f"iwip experiment: the {'pendulum' if args.system == 'iwip' else args.system} "
+              'fell', file=sys.stderr)
         return 1
     return 0

@@ -9,24 +9,18 @@ import csv
 import json
 import sys
 
-import numpy as np
-
-from ..cli import add_run_arguments, describe_from_args
-from ..helpers.summary import format_table, json_ready
+from ..cli import add_run_arguments, describe_from_args, IWIP_FLAGS, refuse_flags
+from ..helpers.summary import format_table, json_ready, regulation_text
 from ...core.presets import controller_preset
 from ...core.run_description import parse_override
 from ...core.simulation import CSV_COLUMNS, run_closed_loop, simulate_with_result
-from ...core.systems import regulation_loop, SYSTEMS, UNFORCED_COLUMNS, unforced_run
+from ...core.systems import (regulation_loop, regulation_summary, STATE, SYSTEMS,
+                             UNFORCED_COLUMNS, unforced_run)
 from ...recording.provenance import provenance
 
-STATE = {'q1': 'theta1', 'q1_dot': 'theta1_dot', 'q2': 'theta2', 'q2_dot': 'theta2_dot'}
-"""The class-I state in the columns of core.simulation (named for the IWIP)."""
-_IWIP_FLAGS = ('encoder_cpr', 'uncertainty', 'uncertainty_I0', 'uncertainty_m0', 'theta0')
-_IWIP_DEFAULTS = {'levant_preset': 'standard', 'scenario': 'nominal'}
-"""Flags (None unless given) and flag defaults of a controlled IWIP run only: not (yet)
-for the TORA and the acrobot."""
-_CONTROLLED_FLAGS = ('preset', 'noise_std', 'actuation_delay') + _IWIP_FLAGS
-_CONTROLLED_DEFAULTS = {'estimator': 'levant', 'seed': 0, **_IWIP_DEFAULTS}
+_CONTROLLED_FLAGS = ('preset', 'noise_std', 'actuation_delay') + IWIP_FLAGS
+_CONTROLLED_DEFAULTS = {'estimator': 'levant', 'seed': 0, 'levant_preset': 'standard',
+                        'scenario': 'nominal'}
 """Those of any controlled run: not for --controller none."""
 
 
@@ -91,20 +85,11 @@ def _write_csv(handle, names, columns):
         writer.writerows([f'{v:.10g}' for v in row] for row in rows)
 
 
-def _not_given(args, names, defaults, what):
-    """Raise ValueError naming the flags of ``names`` given, or off ``defaults``."""
-    given = [name for name in names if getattr(args, name) is not None]
-    given += [name for name, value in defaults.items() if getattr(args, name) != value]
-    if given:
-        flags = ', '.join('--' + name.replace('_', '-') for name in given)
-        raise ValueError(f'{what}; not with {flags}')
-
-
 def _run_regulation(args, csv_file) -> int:
     """``iwip sim --system tora|acrobot``: its route-A loop; exit code 1 if it fell."""
     plant_system = SYSTEMS[args.system]
-    _not_given(args, _IWIP_FLAGS, _IWIP_DEFAULTS,
-               f'the {plant_system.name} runs its stated loop (docs/class-one.md)')
+    refuse_flags(args, IWIP_FLAGS, {'levant_preset': 'standard', 'scenario': 'nominal'},
+                 f'the {plant_system.name} runs its stated loop (docs/class-one.md)')
     kind = args.controller or (controller_preset(args.preset).kind if args.preset else 'rise')
     rows = {spec.name for spec in plant_system.physical}
     physical, gains = {}, {}
@@ -126,30 +111,19 @@ def _run_regulation(args, csv_file) -> int:
     if csv_file:
         names = tuple(name.replace('theta', 'q') for name in CSV_COLUMNS)
         _write_csv(csv_file, names, {new: c[old] for new, old in zip(names, CSV_COLUMNS)})
-    last = c['t'] >= c['t'][-1] - 1.0
-    q1 = np.abs(c['theta1'])
     out = {'system': plant_system.name, 'controller': kind,
            'preset': args.preset or plant_system.regulation.presets[kind],
            'estimator': args.estimator,
            'joints': list(plant_system.joints), 'duration': duration, 'period': period,
-           'fell': bool(result.fell), 'fall_time': float(c['t'][-1]) if result.fell else None,
-           'initial': {name: float(c[column][0]) for name, column in STATE.items()},
-           'final': {name: float(c[column][-1]) for name, column in STATE.items()},
-           'q1_iae': float(np.sum(q1) * period), 'q1_max_last_second': float(q1[last].max()),
-           'peak_torque': float(np.max(np.abs(c['torque'])))}
-    fall = f"fell at {out['fall_time']:.3f} s" if result.fell else 'did not fall'
-    _emit(args, out, lambda: (
-        f"{plant_system.name}, {kind} ({out['preset']}), estimator {args.estimator}, "
-        f'{duration:g} s at {period * 1e3:g} ms: {fall}\n'
-        f"max |q1| over the last second {out['q1_max_last_second']:.3g}, IAE of q1 "
-        f"{out['q1_iae']:.3g}, peak torque {out['peak_torque']:.3g} N m"))
+           **regulation_summary(c, period, result.fell)}
+    _emit(args, out, lambda: regulation_text(out))
     return 1 if result.fell else 0
 
 
 def _run_unforced(args, csv_file) -> int:
     """``iwip sim --controller none``: the drop test of ``--system``; exit code 0."""
-    _not_given(args, _CONTROLLED_FLAGS, _CONTROLLED_DEFAULTS,
-               '--controller none integrates the bare plant')
+    refuse_flags(args, _CONTROLLED_FLAGS, _CONTROLLED_DEFAULTS,
+                 '--controller none integrates the bare plant')
     plant = SYSTEMS[args.system]
     overrides = {}
     for text in args.overrides:
