@@ -5,6 +5,8 @@
 # Not tuned.
 adaptive_rise_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     alpha1: 15.3
     alpha2: 1.5
     beta: 1.0
@@ -22,5 +24,3 @@ adaptive_rise_controller:
     ks_rate: 100.0
     ks_leakage: 0.5
     dead_zone: 0.5
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

@@ -6,6 +6,8 @@
 # ks_rate 0.01): only beta_hat adapts.
 adaptive_rise_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     alpha1: 3.47195
     alpha2: 95.2581
     beta: 1.0
@@ -23,5 +25,3 @@ adaptive_rise_controller:
     ks_rate: 0.0100863
     ks_leakage: 0.5
     dead_zone: 1.95446
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

@@ -6,6 +6,8 @@
 # fall.
 rise_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     alpha1: 9.24928
     alpha2: 0.0590232
     beta: 52.2611
@@ -14,5 +16,3 @@ rise_controller:
     use_initial_e2: false
     torque_limit: 5.0
     anti_windup: false
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

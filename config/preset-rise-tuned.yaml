@@ -4,6 +4,8 @@
 # tuning, the paper's future work), 5 N m limit.
 rise_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     alpha1: 19.6166
     alpha2: 0.0100107
     beta: 3.90756
@@ -12,5 +14,3 @@ rise_controller:
     use_initial_e2: false
     torque_limit: 5.0
     anti_windup: false
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

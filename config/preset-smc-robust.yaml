@@ -4,11 +4,11 @@
 # them); the wide boundary layer makes it a saturated PD with equivalent control.
 smc_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     surface_slope: 24.4051
     switching_gain: 5.89413
     boundary_layer: 8.30777
     equivalent_control: true
     torque_limit: 5.0
     blend_time: 0.02
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

@@ -5,11 +5,11 @@
 # sensor noise.
 smc_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     surface_slope: 29.3584
     switching_gain: 10.6743
     boundary_layer: 0.170353
     equivalent_control: true
     torque_limit: 5.0
     blend_time: 0.02
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

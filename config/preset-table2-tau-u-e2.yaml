@@ -3,6 +3,8 @@
 # period.
 rise_controller:
   ros__parameters:
+    max_torque: 2000.0
+    max_wheel_speed: 2394640.0
     alpha1: 15.3
     alpha2: 1.5
     beta: 14.05
@@ -11,5 +13,3 @@ rise_controller:
     use_initial_e2: true
     torque_limit: 1000.0
     anti_windup: false
-    max_torque: 2000.0
-    max_wheel_speed: 2394640.0

@@ -4,6 +4,8 @@
 # ms; meant for 0.2 ms. The 1000 N m limit is effectively none.
 rise_controller:
   ros__parameters:
+    max_torque: 2000.0
+    max_wheel_speed: 2394640.0
     alpha1: 15.3
     alpha2: 1.5
     beta: 14.05
@@ -12,5 +14,3 @@ rise_controller:
     use_initial_e2: false
     torque_limit: 1000.0
     anti_windup: false
-    max_torque: 2000.0
-    max_wheel_speed: 2394640.0

@@ -3,6 +3,8 @@
 # initial error acts proportionally, about 4 N m peak; close to Table 3 at 1 kHz.
 rise_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     alpha1: 15.3
     alpha2: 1.5
     beta: 14.05
@@ -11,5 +13,3 @@ rise_controller:
     use_initial_e2: false
     torque_limit: 5.0
     anti_windup: false
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

@@ -4,6 +4,8 @@
 # than Table 3. The package default.
 rise_controller:
   ros__parameters:
+    max_torque: 10.0
+    max_wheel_speed: 11970.0
     alpha1: 15.3
     alpha2: 1.5
     beta: 14.05
@@ -12,5 +14,3 @@ rise_controller:
     use_initial_e2: true
     torque_limit: 5.0
     anti_windup: false
-    max_torque: 10.0
-    max_wheel_speed: 11970.0

@@ -3,6 +3,8 @@
 # rather than converging (paper-notes.md); the real command was scaled or saturated.
 rise_controller:
   ros__parameters:
+    max_torque: 4.0
+    max_wheel_speed: 4790.0
     alpha1: 7.3
     alpha2: 3.2
     beta: 14.05
@@ -11,5 +13,3 @@ rise_controller:
     use_initial_e2: true
     torque_limit: 2.0
     anti_windup: false
-    max_torque: 4.0
-    max_wheel_speed: 4790.0

@@ -14,9 +14,12 @@ import sys
 
 from iwip_rise_ros.core import equations, simulation
 from iwip_rise_ros.core.controllers import RouteA
+from iwip_rise_ros.core.managed import gains_for, law_of
 from iwip_rise_ros.core.model import NOMINAL
-from iwip_rise_ros.core.plant import Plant
-from iwip_rise_ros.core.systems import regulation_loop, SYSTEMS, unforced_run
+from iwip_rise_ros.core.plant import Plant, plant_from_parameters
+from iwip_rise_ros.core.presets import KINDS
+from iwip_rise_ros.core.systems import (loop_parameters, node_table, regulation_loop, SYSTEMS,
+                                        unforced_run)
 from lagrange import accelerations
 import numpy as np
 import pytest
@@ -446,3 +449,103 @@ def test_iwip_sim_system_tora_takes_its_smc_preset():
     out = json.loads(out)
     assert out['controller'] == 'smc' and out['preset'] == 'tora-smc'
     assert out['fell'] is False and out['q1_max_last_second'] < 1e-4
+
+
+# --- The nodes' parameters on each system (core.systems.node_table) -------------------------
+
+@pytest.mark.parametrize('node,system,name,default', [
+    ('plant', 'tora', 'M', 1.3608),                 # the TORA's rows replace Table 1's
+    ('plant', 'tora', 'theta0', 0.02),              # its stated start, q1 in m
+    ('plant', 'tora', 'fall_limit', 0.1),
+    ('plant', 'tora', 'torque_limit', 0.1),
+    ('plant', 'tora', 'max_torque', 0.2),
+    ('plant', 'tora', 'unactuated_joint', 'cart_joint'),
+    ('plant', 'acrobot', 'lc2', 1.0),
+    ('plant', 'acrobot', 'torque_limit', 20.0),
+    ('plant', 'iwip', 'M', 0.86422),                # the IWIP's: the contract's table
+    ('levant_differentiator', 'tora', 'lipschitz', 100.0),
+    ('levant_differentiator', 'acrobot', 'lipschitz', 1e5),
+    ('levant_differentiator', 'tora', 'max_angle', 0.2),
+    ('levant_differentiator', 'acrobot', 'actuated_joint', 'elbow_joint'),
+    ('rise_controller', 'tora', 'model_k', 186.3),
+    ('rise_controller', 'tora', 'outer_gain1', 4.0),
+    ('rise_controller', 'tora', 'ks', 19.0),        # the tora-rise preset
+    ('smc_controller', 'acrobot', 'outer_gain2', 2.457),
+    ('smc_controller', 'acrobot', 'switching_gain', 1.0),   # acrobot-smc
+    ('smc_controller', 'acrobot', 'system', 'acrobot'),
+])
+def test_each_node_has_its_systems_defaults(node, system, name, default):
+    assert node_table(node, system)[name].default == default
+
+
+@pytest.mark.parametrize('node,system,name', [
+    ('plant', 'tora', 'i1'), ('plant', 'tora', 'uncertainty'), ('plant', 'acrobot', 'added_mass'),
+    ('rise_controller', 'tora', 'model_I0'), ('smc_controller', 'acrobot', 'model_m0'),
+    ('rise_controller', 'iwip', 'outer_gain1'), ('plant', 'iwip', 'k'),
+])
+def test_rows_of_another_system_are_not_declared(node, system, name):
+    assert name not in node_table(node, system)
+
+
+def test_every_rows_value_is_checked_on_each_system():
+    table = node_table('plant', 'tora')
+    with pytest.raises(ValueError, match=r'k must be in \[1e-06, 100000\]'):
+        table.check({'k': -1.0})
+    assert [spec.name for spec in table][:6] == ['system', 'M', 'm', 'e', 'I', 'k']
+    assert all(spec.read_only for spec in table if spec.name.startswith(('model_', 'outer_')))
+
+
+@pytest.mark.parametrize('node,system,message', [
+    ('plant', 'cartpole', 'system must be one of iwip, tora, acrobot'),
+    ('adaptive_rise_controller', 'tora', 'system must be one of iwip'),
+])
+def test_an_unknown_or_unsupported_system_is_refused(node, system, message):
+    with pytest.raises(ValueError, match=message):
+        node_table(node, system)
+
+
+@pytest.mark.parametrize('name,kind', [('tora', 'rise'), ('acrobot', 'smc')])
+def test_the_nodes_objects_on_a_system_are_its_offline_loop(name, kind):
+    """
+    The nodes' Plant and law from the node tables step as regulation_loop's, bit for bit.
+
+    plant_from_parameters and managed.law_of on loop_parameters' values: the same states
+    and torques as core.systems.regulation_loop's objects.
+    """
+    system = SYSTEMS[name]
+    values = loop_parameters(system, kind, seed=3)
+    node_plant = plant_from_parameters({**node_table('plant', name).defaults(),
+                                        **values['plant']})
+    view = node_table(KINDS[kind].node, name).view(values[KINDS[kind].node])
+    node_law = law_of(kind, view, gains_for(kind, view))
+    plant, _, law = regulation_loop(system, kind, estimator='true', seed=3)
+    for k in range(2000):
+        torques = [c.step(tuple(float(v) for v in p.x), 1e-3)
+                   for p, c in ((node_plant, node_law), (plant, law))]
+        node_plant.step(torques[0], 1e-3)
+        plant.step(torques[1], 1e-3)
+        assert torques[0] == torques[1], k
+        assert tuple(node_plant.x) == tuple(plant.x), k
+    assert abs(plant.x[0]) < 0.5 * system.regulation.start[0]
+
+
+@pytest.mark.parametrize('overrides,message', [
+    ((('', 'k', 200.0),), None),
+    ((('', 'torque_limit', 0.2),), 'give the node; several'),
+    ((('', 'i1', 0.1),), 'give the node; none'),
+    ((('composed', 'ks', 1.0),), 'no node composed in this loop'),
+    ((('plant', 'k', -1.0),), r'k must be in'),
+])
+def test_loop_parameters_resolve_overrides_or_say_why_not(overrides, message):
+    if message is None:
+        assert loop_parameters(SYSTEMS['tora'], overrides=overrides)['plant']['k'] == 200.0
+    else:
+        with pytest.raises(ValueError, match=message):
+            loop_parameters(SYSTEMS['tora'], overrides=overrides)
+
+
+def test_loop_parameters_refuse_a_start_the_plant_node_cannot_take():
+    with pytest.raises(ValueError, match='starts with q2 and its rate at 0'):
+        loop_parameters(SYSTEMS['tora'], initial=(0.02, 0.0, 0.1, 0.0))
+    with pytest.raises(ValueError, match="preset 'rise-tuned' is for the iwip rise"):
+        loop_parameters(SYSTEMS['tora'], preset='rise-tuned')

@@ -137,6 +137,41 @@ def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
     assert 0.0 < offline['settling_time'] < 1.2
 
 
+@pytest.mark.parametrize('system,joints,args', [
+    ('tora', ['cart_joint', 'rotor_joint'], ['--duration', '3']),
+    ('acrobot', ['shoulder_joint', 'elbow_joint'],
+     ['--duration', '5', '--controller', 'smc', '--composed']),
+])
+def test_a_class_one_system_runs_over_the_nodes_as_offline(tmp_path, system, joints, args):
+    """
+    ``iwip experiment --system``: the TORA (RISE, processes) and the acrobot (SMC, composed).
+
+    Regulated from q1 = 0.02 (m, rad) with the system's sensor noise, every sample recorded
+    under the system's joint names, and the figures of ``iwip sim --system`` on the same
+    samples: the same core objects; the last second is counted in samples (the nodes' t
+    is whole-nanosecond stamps, the simulator's a sum of periods).
+    """
+    proc, out = experiment(tmp_path, '--system', system, '--json', *args)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary == json.loads((out / 'metrics.json').read_text())
+    n = int(float(args[1]) * 1000) + 1
+    assert summary['system'] == system and summary['fell'] is False
+    assert summary['initial']['q1'] == 0.02 and summary['q1_max_last_second'] < 5e-3
+    assert summary['messages']['ground_truth/joint_states'] == n, summary['messages']
+    measured = read_bag(out / 'bag').get('joint_states')
+    assert len(set(measured.t.tolist())) == n and set(measured.names) == set(joints)
+    sim = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'sim', '--system', system,
+                          '--json', *(a for a in args if a != '--composed')],
+                         capture_output=True, text=True, timeout=300)
+    assert sim.returncode == 0, sim.stderr
+    offline = json.loads(sim.stdout)
+    for key in ('q1_iae', 'q1_max_last_second', 'peak_torque'):
+        assert summary[key] == pytest.approx(offline[key], rel=1e-9), key
+    assert summary['final'] == pytest.approx(offline['final'], rel=1e-9)
+    assert sorted(p.name for p in (out / 'figures').glob('*.png'))
+
+
 def test_a_fall_exits_nonzero_with_a_message(tmp_path):
     proc, _ = experiment(tmp_path, '--preset', 'table5-theta0', '--estimator', 'true',
                          '--duration', '3')

@@ -417,6 +417,46 @@ def test_realtime_1khz_holds_its_deadlines_and_reports_lateness(children, monito
         assert granted == (scheduler == 'fifo' and os.geteuid() == 0), children.log(label)
 
 
+@pytest.mark.parametrize('system,controller,joints', [
+    ('tora', 'rise', ('cart_joint', 'rotor_joint')),
+    ('acrobot', 'smc', ('shoulder_joint', 'elbow_joint')),
+])
+def test_realtime_1khz_regulates_another_class_one_system(children, monitor, tmp_path,
+                                                          system, controller, joints):
+    """
+    ``system:=tora`` (RISE) and ``system:=acrobot`` (SMC) on every node, realtime at 1 kHz.
+
+    Each node takes its system's defaults (core.systems.node_table): the plant its model,
+    start (q1 = 0.02 m or rad) and noise (1e-5, 1e-6), the differentiator its L, the
+    controller its route-A law and preset. q1 is brought within 5e-3 (m, rad) after 4 s
+    (offline: 1.2e-3 m and 1.4e-4 rad), and joint_states names the system's joints.
+    """
+    bag = tmp_path / 'truth'
+    every = ['-p', f'system:={system}']
+    children.start('recorder', 'bag_recorder', '-p', f'bag_path:={bag}',
+                   '-p', 'topics:=["ground_truth/joint_states", "joint_states"]')
+    children.start('levant_differentiator', 'levant_differentiator', *SIM, *every)
+    children.start(controller, f'{controller}_controller', *SIM, *every)
+    children.wait_log(controller, f'{controller}:')
+    noise = {'tora': 1e-5, 'acrobot': 1e-6}[system]
+    children.start('plant', 'plant', '-p', 'mode:=realtime', '-p', 'duration:=5.0',
+                   '-p', 'ground_truth_subscribers:=2', '-p', f'noise_std:={noise}', *every)
+    children.wait_log('plant', 'done:', monitor, timeout=60.0)
+    monitor.spin(1.0)
+    assert children.stop('plant') == 0 and children.stop('recorder') == 0
+    children.stop_all()
+    monitor.reset()
+    log = children.log('plant')
+    assert f'{system}: realtime at 1000 Hz from q1 = 0.02' in log, log
+    assert 'done: 5000 cycles' in log and 'fallen False' in log, log
+    data = read_bag(bag)
+    truth = data.get('ground_truth/joint_states')
+    q1 = np.abs(truth.joint('position', 'pendulum_joint'))
+    assert truth.t[0] == 0.0 and truth.t[-1] == 5.0 and len(truth.t) > 4000, len(truth.t)
+    assert q1[0] == 0.02 and np.max(q1[truth.t >= 4.0]) < 5e-3, np.max(q1[truth.t >= 4.0])
+    assert set(data.get('joint_states').names) == set(joints)
+
+
 def test_swap_rise_for_smc_mid_run_keeps_the_pendulum_up(children, monitor):
     """rise_controller is stopped at 2 s of sim time and smc_controller started."""
     plant = _start_loop(children, monitor, 'rise', '-p', 'duration:=8.0',
@@ -557,6 +597,33 @@ def test_params_files_load(children, monitor, tmp_path):
     assert proc.wait(30) == 2
     log = children.log('bad')
     assert "'ks'" in log and 'a double' in log, log
+
+
+def test_a_systems_params_file_loads_and_an_unknown_system_is_refused(children, monitor):
+    """
+    config/system-tora.yaml gives each node the TORA's rows; ``system`` is read-only.
+
+    A node on an unknown system, and the adaptive RISE on the TORA, exit 2 with the reason.
+    """
+    tora = str(REPO / 'config' / 'system-tora.yaml')
+    children.start('plant', 'plant', '--params-file', tora, '-p', 'mode:=lockstep')
+    children.start('rise', 'rise_controller', '--params-file', tora)
+    assert monitor.get_params('plant', ['system', 'k', 'theta0', 'unactuated_joint']) == \
+        {'system': 'tora', 'k': 186.3, 'theta0': 0.02, 'unactuated_joint': 'cart_joint'}
+    assert monitor.get_params('rise_controller', ['model_k', 'outer_gain1', 'ks']) == \
+        {'model_k': 186.3, 'outer_gain1': 4.0, 'ks': 19.0}
+    result = monitor.set_params('plant', [Parameter('system', value='acrobot')])
+    assert not result[0].successful and 'read-only' in result[0].reason, result
+    result = monitor.set_params('rise_controller', [Parameter('ks', value=30.0)])
+    assert result[0].successful, result       # a live gain, bumpless as on the IWIP
+    for label, node, args, reason in (
+            ('bad_plant', 'plant', ['-p', 'system:=cartpole'],
+             "system must be one of iwip, tora, acrobot; got 'cartpole'"),
+            ('bad_adaptive', 'adaptive_rise_controller', ['-p', 'system:=tora'],
+             "system must be one of iwip; got 'tora'")):
+        proc = children.start(label, node, *args)
+        assert proc.wait(30) == 2, children.log(label)
+        assert reason in children.log(label), children.log(label)
 
 
 def _malformed() -> list:

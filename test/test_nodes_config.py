@@ -22,13 +22,14 @@ def test_config_files_match_declared_defaults_and_presets():
 
 def test_config_files_are_ros_params_files():
     """
-    Each file is one node section (the hardware profile one a node) of valid plain values.
+    Each file is one node section (the hardware and system profiles one a node) of values.
 
     ``check_params_file`` is what ``iwip experiment --params-file`` checks a file with.
     """
     for path in (REPO / 'config').glob('*.yaml'):
         doc = yaml.safe_load(path.read_text())
-        assert len(doc) == 1 or path.name == 'hardware.yaml', path
+        assert len(doc) == 1 or path.name in ('hardware.yaml', 'system-tora.yaml',
+                                              'system-acrobot.yaml'), path
         for node, section in doc.items():
             assert node in NODE_TABLES, path
             assert set(section) == {'ros__parameters'}, path

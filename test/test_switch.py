@@ -37,6 +37,7 @@ children = test_nodes.children
 RECORD = [t.name for t in (JOINT_STATES, GROUND_TRUTH, CONTROLLER_STATE, *TRANSITION_EVENTS)]
 CLOCK_DECIMATION = 10
 UP = 1e-2               # rad: |theta1| bound while swapping (issue 8)
+TORA_UP = 5e-3          # m: the TORA's cart while swapping (a quarter of its 0.02 m start)
 FAULT_UP = 0.05         # rad: |theta1| bound through a fault (up, as docs/reliability.md)
 JUMP = 0.01             # N m: documented bound of a torque step at a switch or a live gain
 #                         change on a settled realtime loop (0.2 % of the 5 N m limit)
@@ -85,23 +86,27 @@ def _wait_sim(monitor, t: float, timeout: float = 120.0):
 
 
 def _loop(children, tmp_path, mode='realtime', plant=(), standby='smc', standby_args=(),
-          composed=False, active='rise', record=RECORD, active_args=()):
-    """Start recorder, differentiator, the active controller (rise), the standby, the plant."""
+          composed=False, active='rise', record=RECORD, active_args=(), every=()):
+    """
+    Start recorder, differentiator, the active controller (rise), the standby, the plant.
+
+    ``every``: ROS arguments of every loop node (not the recorder).
+    """
     bag = tmp_path / 'bag'
     children.start('recorder', 'bag_recorder', *SIM, '-p', f'bag_path:={bag}',
                    '-p', f'topics:={record}')
     children.wait_log('recorder', 'recording')
     common = ['-p', f'mode:={mode}', '-p', 'ground_truth_subscribers:=1',
-              '-p', f'clock_decimation:={CLOCK_DECIMATION}', *plant]
+              '-p', f'clock_decimation:={CLOCK_DECIMATION}', *plant, *every]
     if composed:
         children.start('composed', 'composed', *SIM, *common, *standby_args,
                        extra=['--controller', active, '--standby', standby])
     else:
-        children.start('levant_differentiator', 'levant_differentiator', *SIM)
-        children.start(active, f'{active}_controller', *SIM, *active_args)
+        children.start('levant_differentiator', 'levant_differentiator', *SIM, *every)
+        children.start(active, f'{active}_controller', *SIM, *active_args, *every)
         if standby:
             children.start(standby, f'{standby}_controller', *SIM, '-p', 'autostart:=false',
-                           *standby_args)
+                           *standby_args, *every)
             children.wait_log(standby, f'{standby}:')
         children.wait_log(active, f'{active}:')
         children.start('plant', 'plant', *common)
@@ -246,6 +251,33 @@ def test_realtime_swap_twice_without_a_gap_or_a_double_answer(children, monitor,
     print(f'realtime: {SWAPS} switches, {result.samples} samples, max jump '
           f'{max(jumps):.2e} N m, delays after --at [periods]: '
           f'{[round((s.t - at) * 1e3) for s, at in zip(result.switches, planned)]}')
+
+
+def test_realtime_swap_on_the_tora(children, monitor, tmp_path):
+    """
+    RISE -> SMC -> RISE on the TORA (``system:=tora`` on every node) at 1 kHz, noise 1e-5 m.
+
+    The hand-over is the IWIP's (contract.handover): no gap, no double answer, each new
+    controller starts from the torque applied; the cart stays within TORA_UP of rest
+    through both switches (settled: 1.2e-3 m offline, and the SMC's 1.4e-3 m).
+    """
+    monitor.reset()
+    bag = _loop(children, tmp_path, plant=['-p', 'noise_std:=1e-05'],
+                every=['-p', 'system:=tora'])
+    _wait_sim(monitor, 3.0)
+    first = _sim_time(monitor)
+    for k in range(2):
+        at = first + 2.0 * k + 1.0
+        _iwip('switch', '--to', 'smc' if k % 2 == 0 else 'rise', '--at', f'{at:.3f}',
+              '--controllers', LOOP_CONTROLLERS)
+        _wait_sim(monitor, first + 2.0 * (k + 1), 60.0)
+    _wait_sim(monitor, _sim_time(monitor) + 0.5)
+    data = _close(children, monitor, bag)
+    result = answers(data, start=first - 0.5)
+    _assert_clean_swaps(result, 2, realtime=True)
+    _assert_bumpless(data, result)
+    assert _theta1(data, first).max() < TORA_UP, _theta1(data, first).max()
+    assert set(data.get('joint_states').names) == {'cart_joint', 'rotor_joint'}
 
 
 def _lockstep_swap(children, monitor, tmp_path, composed=False):

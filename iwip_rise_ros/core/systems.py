@@ -277,8 +277,13 @@ def node_table(node: str, system: str):
                'unactuated_joint': {'default': system_.joints[0]},
                'actuated_joint': {'default': system_.joints[1]},
                'max_torque': {'default': 2.0 * limit}, 'torque_limit': {'default': limit}}
-    changes.update((spec.name, {'default': value}) for spec, value in zip(
-        PLAUSIBILITY, regulation.plausible))
+    changes.update((spec.name, {'default': value, 'description': f'plausible {what} of an '
+                                'input sample; beyond it the sample is dropped, counted and '
+                                'logged (core.systems.Regulation).'})
+                   for spec, value, what in zip(PLAUSIBILITY, regulation.plausible,
+                                                ('|q1|', "|q1'|", "|q2'|")))
+    changes['max_torque']['description'] = ('plausible |torque| of an input effort [N m] (2 x '
+                                            'the torque limit).')
     removed, added = (), ()
     if node == PLANT.node:
         changes.update(theta0={'default': regulation.start[0], 'description':
@@ -368,9 +373,9 @@ def regulation_summary(columns: dict, period: float, fell: bool) -> dict:
     IAE of q1, its largest magnitude over the last second, and the peak torque.
     """
     t, q1 = columns['t'], np.abs(columns['theta1'])
-    last = t >= t[-1] - 1.0
+    last = q1[-int(round(1.0 / period)):]      # by count: the stamps' t and a sum of periods
     return {'fell': bool(fell), 'fall_time': float(t[-1]) if fell else None,
             'initial': {name: float(columns[c][0]) for name, c in STATE.items()},
             'final': {name: float(columns[c][-1]) for name, c in STATE.items()},
-            'q1_iae': float(np.sum(q1) * period), 'q1_max_last_second': float(q1[last].max()),
+            'q1_iae': float(np.sum(q1) * period), 'q1_max_last_second': float(last.max()),
             'peak_torque': float(np.max(np.abs(columns['torque'])))}

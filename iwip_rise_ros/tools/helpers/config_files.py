@@ -17,9 +17,12 @@ import yaml
 from ...contract.parameters import NODE_TABLES, plausibility_for
 from ...core.presets import CONTROLLER_PRESETS, KINDS, LEVANT_PRESETS
 from ...core.scenarios import scenario_parameters, SCENARIOS
+from ...core.systems import node_table, SYSTEMS
 from ...recording.provenance import ROOT
 
 CONFIG_DIR = ROOT / 'config'
+CLASS_ONE_NODES = ('plant', 'levant_differentiator', 'rise_controller', 'smc_controller')
+"""The nodes that take another system than the IWIP (the adaptive RISE does not)."""
 PARAMETERS_DOC = ROOT / 'docs' / 'parameters.md'
 
 
@@ -80,12 +83,17 @@ def expected_config_files() -> dict:
         values = {'use_sim_time': True} if sim_time else {}
         values.update(NODE_TABLES[node].defaults())
         files[f'{node}.yaml'] = _file(node, values, comment)
+    for name, system in SYSTEMS.items():
+        if system.regulation is not None:
+            files[f'system-{name}.yaml'] = _sections(
+                {node: node_table(node, name).defaults() for node in CLASS_ONE_NODES},
+                f'The {name} (docs/class-one.md) on every node of its loop: the defaults '
+                f'each node takes with system:={name} (core.systems.node_table).')
     for name, preset in CONTROLLER_PRESETS.items():
-        if preset.system != 'iwip':
-            continue        # the nodes run the IWIP only so far (docs/class-one.md)
+        bounds = plausibility_for(preset.gains.torque_limit) if preset.system == 'iwip' \
+            else {'system': preset.system}      # its node_table's bounds
         files[f'preset-{name}.yaml'] = _file(
-            f'{preset.kind}_controller',
-            {**gain_parameters(preset.gains), **plausibility_for(preset.gains.torque_limit)},
+            f'{preset.kind}_controller', {**bounds, **gain_parameters(preset.gains)},
             f'Controller preset {name} (presets.py), for a {preset.period * 1e3:g} ms '
             f'period (plant and controller rate {1.0 / preset.period:g} Hz): {preset.doc}')
     for name, scen in SCENARIOS.items():
@@ -108,6 +116,13 @@ def _cell(value) -> str:
     return '`' + (str(value).lower() if isinstance(value, bool) else repr(value)) + '`'
 
 
+def _row(spec) -> str:
+    """Return the table row of ``spec`` (a | in its description escaped)."""
+    return (f'| `{spec.name}` | {spec.kind_name.split(" ", 1)[1]} | {_cell(spec.default)} | '
+            f'{spec.range_text()} | {"yes" if spec.read_only else ""} | '
+            f'{spec.description.replace("|", chr(92) + "|")} |')
+
+
 def parameters_doc() -> str:
     """Return docs/parameters.md: one table per node, from contract.parameters."""
     lines = ['# Node parameters', '',
@@ -119,11 +134,24 @@ def parameters_doc() -> str:
     for node, table in NODE_TABLES.items():
         lines += [f'## {node}', '', '| name | type | default | range | read-only | description |',
                   '|---|---|---|---|---|---|']
-        for spec in table:
-            lines.append(f'| `{spec.name}` | {spec.kind_name.split(" ", 1)[1]} | '
-                         f'{_cell(spec.default)} | {spec.range_text()} | '
-                         f'{"yes" if spec.read_only else ""} | {spec.description} |')
+        lines += [_row(spec) for spec in table]
         lines.append('')
+    for name, system in SYSTEMS.items():
+        if system.regulation is None:
+            continue
+        lines += [f'## The {name}: what differs with `system:={name}`', '',
+                  f'Each node of the loop with `system:={name}` (core.systems.node_table; all '
+                  f'its defaults: `config/system-{name}.yaml`): the rows added or with another '
+                  'default than above; the IWIP rows it has not are listed last.', '']
+        for node in CLASS_ONE_NODES:
+            base, table = NODE_TABLES[node], node_table(node, name)
+            lines += [f'### {node} ({name})', '',
+                      '| name | type | default | range | read-only | description |',
+                      '|---|---|---|---|---|---|']
+            lines += [_row(spec) for spec in table
+                      if spec.name not in base or base[spec.name] != spec]
+            gone = [f'`{spec.name}`' for spec in base if spec.name not in table]
+            lines += ['', f'Not declared: {", ".join(gone)}.' if gone else '', '']
     return '\n'.join(lines)
 
 

@@ -28,7 +28,7 @@ from ...contract.topics import DIAGNOSTICS, MARKERS
 from ...core.presets import controller_preset, KINDS
 from ...core.run_description import describe_run, LEVANT_NODE, parse_override, PLANT_NODE
 from ...core.simulation import run_summary
-from ...core.systems import loop_parameters, regulation_summary, SYSTEMS
+from ...core.systems import loop_parameters, node_table, regulation_summary, SYSTEMS
 from ...recording.bag_format import DEFAULT_TOPICS
 from ...recording.bag_read import read_bag
 from ...recording.provenance import provenance
@@ -91,14 +91,15 @@ def node_parameters(run, bag_path, visualize: bool = False) -> dict:
     return run.apply_overrides(params)
 
 
-def check_params_file(path) -> dict:
+def check_params_file(path, system: str = 'iwip') -> dict:
     """
     Load a ROS params file safely and check it against the nodes' tables; return it.
 
     Raises ValueError with one line: a missing file, malformed YAML, an unsafe tag (no
     Python objects: ``yaml.safe_load``), a layout other than ``node: {ros__parameters:
-    {...}}``, or a value a node would refuse. Checked before any node starts, so that a
-    bad file is not first found out by the nodes (or ignored).
+    {...}}``, or a value a node would refuse (on its ``system``, else ``system``). Checked
+    before any node starts, so that a bad file is not first found out by the nodes (or
+    ignored).
     """
     import yaml
     from ...contract.parameters import NODE_TABLES
@@ -116,12 +117,12 @@ def check_params_file(path) -> dict:
             for v in doc.values()):
         raise ValueError(f'--params-file {path}: expected node: {{ros__parameters: {{...}}}}')
     for node, body in doc.items():
-        table = NODE_TABLES.get(str(node).strip('/'))
-        if table is not None:
+        node = str(node).strip('/')
+        if node in NODE_TABLES:
             values = dict(body['ros__parameters'])
             values.pop('use_sim_time', None)
             try:
-                table.check(values)
+                node_table(node, values.get('system', system)).check(values)
             except ValueError as exc:
                 raise ValueError(f'--params-file {path}: {exc}') from None
     return doc
@@ -288,7 +289,7 @@ def run_class_one_experiment(out, system: str, kind: str = 'rise', estimator: st
     system_ = SYSTEMS[system]
     values = loop_parameters(system_, kind, estimator, duration, period, noise_std, seed,
                              None, actuation_delay, preset, overrides)
-    out = _prepare(out, params_file)
+    out = _prepare(out, params_file, system)
     controller = KINDS[kind].node
     params = {PLANT_NODE: {**values[PLANT_NODE], **_plant_run(1, estimator)},
               controller: {'use_sim_time': True, **values[controller]},
@@ -305,10 +306,10 @@ def run_class_one_experiment(out, system: str, kind: str = 'rise', estimator: st
     return _finish(out, data, summary, f'{system} {preset}, {estimator}')
 
 
-def _prepare(out, params_file) -> Path:
+def _prepare(out, params_file, system: str = 'iwip') -> Path:
     """Check the params file and the output directory; make its logs/; return it."""
     if params_file:
-        check_params_file(params_file)
+        check_params_file(params_file, system)
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'{out} exists and is not empty; choose a new --out')
