@@ -47,6 +47,7 @@ plant:
     cpu: -1
 levant_differentiator:
   ros__parameters:
+    use_sim_time: true
     system: acrobot
     method: levant
     lipschitz: 100000.0
@@ -69,6 +70,7 @@ levant_differentiator:
     cpu: -1
 rise_controller:
   ros__parameters:
+    use_sim_time: true
     system: acrobot
     model_m1: 1.0
     model_m2: 1.0
@@ -110,6 +112,7 @@ rise_controller:
     handover_at: 0.0
 smc_controller:
   ros__parameters:
+    use_sim_time: true
     system: acrobot
     model_m1: 1.0
     model_m2: 1.0

@@ -44,6 +44,7 @@ plant:
     cpu: -1
 levant_differentiator:
   ros__parameters:
+    use_sim_time: true
     system: tora
     method: levant
     lipschitz: 100.0
@@ -66,6 +67,7 @@ levant_differentiator:
     cpu: -1
 rise_controller:
   ros__parameters:
+    use_sim_time: true
     system: tora
     model_M: 1.3608
     model_m: 0.096
@@ -104,6 +106,7 @@ rise_controller:
     handover_at: 0.0
 smc_controller:
   ros__parameters:
+    use_sim_time: true
     system: tora
     model_M: 1.3608
     model_m: 0.096

@@ -2,7 +2,8 @@
 Start the IWIP loop: plant, levant_differentiator and a controller (``ros2 launch``).
 
     ros2 launch iwip_rise_ros loop.launch.py controller:=rise preset:=table2-theta0 \
-        scenario:=nominal mode:=realtime record:=false standby:=false duration:=0
+        scenario:=nominal mode:=realtime record:=false standby:=false duration:=0 \
+        system:=iwip
 
 Every node loads its defaults from ``config/<node>.yaml``; ``preset:=NAME`` adds
 ``config/preset-NAME.yaml`` to the controller (a preset is for one kind: give the
@@ -12,7 +13,9 @@ default 0 runs until Ctrl-C; a scenario file's own length is not used). ``record
 starts ``bag_recorder`` (default topics, bag ``rosbag2_<date>`` in the working directory).
 ``standby:=true`` starts another controller (``STANDBY``: SMC for RISE, RISE for SMC and
 adaptive RISE) as a hot standby: it computes on the same estimates, its output remapped to
-``standby/effort`` so it does not drive the plant.
+``standby/effort`` so it does not drive the plant. ``system:=tora`` or ``system:=acrobot``
+loads ``config/system-NAME.yaml`` instead of the IWIP's node files (docs/class-one.md): RISE
+or SMC, the scenario nominal, a preset of that system (``preset:=tora-smc``).
 """
 import os
 
@@ -33,9 +36,11 @@ ARGUMENTS = {
     'standby': ('false', 'true: also start the standby controller (STANDBY), output on '
                 'standby/effort'),
     'duration': ('0', 'plant: stop after this many s of sim time (0: run until Ctrl-C)'),
+    'system': ('iwip', 'the class-I plant: iwip, tora or acrobot (config/system-NAME.yaml)'),
 }
 CHOICES = {'controller': ('rise', 'smc', 'adaptive_rise'), 'mode': ('realtime', 'lockstep'),
-           'record': ('true', 'false'), 'standby': ('true', 'false')}
+           'record': ('true', 'false'), 'standby': ('true', 'false'),
+           'system': ('iwip', 'tora', 'acrobot')}
 STANDBY = {'rise': 'smc', 'smc': 'rise', 'adaptive_rise': 'rise'}   # the standby of each
 
 
@@ -60,25 +65,39 @@ def _nodes(context):
         if values[name] not in allowed:
             raise RuntimeError(f'{name}:={values[name]}: choose one of {", ".join(allowed)}')
     length = duration(values['duration'])
-    kind = values['controller']
+    kind, system = values['controller'], values['system']
     other = STANDBY[kind]
-    controller_files = [config(f'{kind}_controller.yaml')]
+    if system == 'iwip':
+        def base(node):
+            return config(f'{node}.yaml')
+        plant_files = [base('plant'), config(f'scenario-{values["scenario"]}.yaml')]
+    else:
+        if kind == 'adaptive_rise':         # and no standby is: STANDBY
+            raise RuntimeError(f'system:={system}: controller rise or smc (the adaptive RISE '
+                               'is the IWIP\'s)')
+        if values['scenario'] != 'nominal':
+            raise RuntimeError(f'scenario:={values["scenario"]}: the IWIP\'s; not with '
+                               f'system:={system}')
+
+        def base(node):
+            return config(f'system-{system}.yaml')
+        plant_files = [base('plant')]
+    controller_files = [base(f'{kind}_controller')]
     if values['preset']:
         controller_files.append(config(f'preset-{values["preset"]}.yaml'))
     nodes = [
         Node(package=PACKAGE, executable='plant', name='plant', output='screen',
-             parameters=[config('plant.yaml'), config(f'scenario-{values["scenario"]}.yaml'),
-                         {'mode': values['mode'], 'duration': length}]),
+             parameters=[*plant_files, {'mode': values['mode'], 'duration': length}]),
         Node(package=PACKAGE, executable='levant_differentiator',
              name='levant_differentiator', output='screen',
-             parameters=[config('levant_differentiator.yaml')]),
+             parameters=[base('levant_differentiator')]),
         Node(package=PACKAGE, executable=f'{kind}_controller', name=f'{kind}_controller',
              output='screen', parameters=controller_files),
     ]
     if values['standby'] == 'true':
         nodes.append(Node(package=PACKAGE, executable=f'{other}_controller',
                           name=f'{other}_controller', output='screen',
-                          parameters=[config(f'{other}_controller.yaml')],
+                          parameters=[base(f'{other}_controller')],
                           remappings=[('effort', 'standby/effort')]))
     if values['record'] == 'true':
         nodes.append(Node(package=PACKAGE, executable='bag_recorder', name='bag_recorder',

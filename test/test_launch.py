@@ -61,7 +61,7 @@ def test_arguments_are_the_documented_ones():
     tree = _tree()
     arguments = _literal(tree, 'ARGUMENTS')
     assert set(arguments) == {'controller', 'preset', 'scenario', 'mode', 'record', 'standby',
-                              'duration'}
+                              'duration', 'system'}
     choices = _literal(tree, 'CHOICES')
     assert choices['controller'] == tuple(KINDS)
     standby = _literal(tree, 'STANDBY')
@@ -91,16 +91,19 @@ def test_every_executable_is_a_console_script(launch, count):
 
 
 @pytest.mark.parametrize('launch, files', [
-    (LAUNCH, {'plant.yaml', 'levant_differentiator.yaml', 'scenario-{}.yaml'}),
-    (HARDWARE, {'levant_differentiator.yaml', 'hardware.yaml', 'command_watchdog.yaml'})])
+    (LAUNCH, {'{}.yaml', 'scenario-{}.yaml', 'system-{}.yaml', 'preset-{}.yaml'}),
+    (HARDWARE, {'levant_differentiator.yaml', 'hardware.yaml', 'command_watchdog.yaml',
+                '{}_controller.yaml', 'preset-{}.yaml'})])
 def test_every_params_file_exists_for_every_argument_value(launch, files):
     tree = _tree(launch)
     kinds = _literal(tree, 'CHOICES')['controller']
-    iwip_presets = tuple(n for n, p in CONTROLLER_PRESETS.items() if p.system == 'iwip')
-    values = {'{}_controller.yaml': kinds, 'preset-{}.yaml': iwip_presets,
-              'scenario-{}.yaml': tuple(SCENARIOS)}
+    presets = tuple(n for n, p in CONTROLLER_PRESETS.items()
+                    if launch == LAUNCH or p.system == 'iwip')
+    values = {'{}_controller.yaml': kinds, 'preset-{}.yaml': presets,
+              '{}.yaml': ('plant', 'levant_differentiator', *(f'{k}_controller' for k in kinds)),
+              'system-{}.yaml': ('tora', 'acrobot'), 'scenario-{}.yaml': tuple(SCENARIOS)}
     patterns = {_pattern(call.args[0]) for call in _calls(tree, 'config')}
-    assert patterns == files | {'{}_controller.yaml', 'preset-{}.yaml'}, patterns
+    assert patterns == files, patterns
     for pattern in patterns:
         for value in values.get(pattern, (None,)):
             name = pattern.format(value) if value else pattern
@@ -179,6 +182,25 @@ def test_the_loop_runs_until_ctrl_c_unless_given_a_duration(monkeypatch):
     assert _plant_parameters(nodes)['mode'] == 'lockstep'
     assert [node['name'] for node in nodes][3:] == ['smc_controller', 'bag_recorder']
     assert nodes[3]['remappings'] == [('effort', 'standby/effort')]
+
+
+def test_system_tora_loads_its_file_on_every_node_and_refuses_the_iwips_options(monkeypatch):
+    """system:=tora: config/system-tora.yaml (no IWIP rows), a TORA preset, no scenario."""
+    nodes = _launched(monkeypatch, system='tora', controller='smc', preset='tora-smc',
+                      standby='true')
+    params = {node['name']: _parameters(node) for node in nodes}
+    assert list(params) == ['plant', 'levant_differentiator', 'smc_controller',
+                            'rise_controller']
+    assert all(p['system'] == 'tora' for p in params.values()), params
+    assert all(params[name]['use_sim_time'] for name in list(params)[1:]), params
+    assert params['plant']['k'] == 186.3 and 'i1' not in params['plant']
+    assert params['smc_controller']['surface_slope'] == \
+        CONTROLLER_PRESETS['tora-smc'].gains.surface_slope
+    assert params['rise_controller']['ks'] == CONTROLLER_PRESETS['tora-rise'].gains.ks
+    for values, message in (({'scenario': 'exp2'}, "scenario:=exp2: the IWIP's"),
+                            ({'controller': 'adaptive_rise'}, 'controller rise or smc')):
+        with pytest.raises(RuntimeError, match=message):
+            _launched(monkeypatch, system='tora', **values)
 
 
 @pytest.mark.parametrize('value', ['-1', 'abc', 'nan', 'inf'])

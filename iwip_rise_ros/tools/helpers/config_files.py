@@ -86,7 +86,8 @@ def expected_config_files() -> dict:
     for name, system in SYSTEMS.items():
         if system.regulation is not None:
             files[f'system-{name}.yaml'] = _sections(
-                {node: node_table(node, name).defaults() for node in CLASS_ONE_NODES},
+                {node: {**({'use_sim_time': True} if NODE_FILES[node][1] else {}),
+                        **node_table(node, name).defaults()} for node in CLASS_ONE_NODES},
                 f'The {name} (docs/class-one.md) on every node of its loop: the defaults '
                 f'each node takes with system:={name} (core.systems.node_table).')
     for name, preset in CONTROLLER_PRESETS.items():
