@@ -21,6 +21,7 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from iwip_rise_ros.contract.parameters import PLANT
+from iwip_rise_ros.core.presets import CONTROLLER_PRESETS
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
@@ -74,9 +75,9 @@ def _nodes(context):
     else:
         if kind == 'adaptive_rise':         # and no standby is: STANDBY
             raise RuntimeError(f'system:={system}: controller rise or smc (the adaptive RISE '
-                               'is the IWIP\'s)')
+                               "is the IWIP's)")
         if values['scenario'] != 'nominal':
-            raise RuntimeError(f'scenario:={values["scenario"]}: the IWIP\'s; not with '
+            raise RuntimeError(f"scenario:={values['scenario']}: the IWIP's; not with "
                                f'system:={system}')
 
         def base(node):
@@ -84,6 +85,13 @@ def _nodes(context):
         plant_files = [base('plant')]
     controller_files = [base(f'{kind}_controller')]
     if values['preset']:
+        preset = CONTROLLER_PRESETS.get(values['preset'])
+        if preset is None or (preset.system, preset.kind) != (system, kind):
+            what = 'no preset' if preset is None else f'for the {preset.system} {preset.kind}'
+            raise RuntimeError(f'preset:={values["preset"]}: {what}; system:={system} '
+                               f'controller:={kind} takes one of '
+                               + ', '.join(n for n, p in CONTROLLER_PRESETS.items()
+                                           if (p.system, p.kind) == (system, kind)))
         controller_files.append(config(f'preset-{values["preset"]}.yaml'))
     nodes = [
         Node(package=PACKAGE, executable='plant', name='plant', output='screen',

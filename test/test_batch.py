@@ -69,6 +69,54 @@ def test_batch_and_scalar_agree_bit_for_bit_on_random_configurations(kind):
     assert fell > 0
 
 
+def class_one_overrides(rng, config) -> dict:
+    """Draw a random plant (rows and model apart), start, sensor, disturbance and gains."""
+    node = config.controller_node
+    scale = 0.02 if config.system == 'tora' else 0.05     # q1 [m] or [rad]
+    kind = rng.integers(0, 3)   # none, sawtooth, biased sine (on q1: N or N m)
+    out = {'plant.theta0': rng.uniform(-2.0, 2.0) * scale,
+           'plant.theta1_dot0': rng.uniform(-1.0, 1.0) * scale,
+           'plant.noise_std': rng.choice([0.0, 1e-6, 1e-5]),
+           'plant.encoder_cpr': int(rng.choice([0, 1 << 16])),
+           'plant.seed': int(rng.integers(0, 1000)),
+           'plant.actuation_delay': int(rng.integers(0, 3)),
+           'plant.sawtooth_amplitude': rng.uniform(0.01, 0.1) if kind == 1 else 0.0,
+           'plant.sawtooth_start': 0.3,
+           'plant.sine_offset': rng.uniform(0.0, 0.05) if kind == 2 else 0.0,
+           'plant.sine_amplitude': 0.02 if kind == 2 else 0.0, 'plant.sine_start': 0.5,
+           'plant.sine_end': 1.0, 'plant.rate': rng.choice([1000.0, 500.0])}
+    for name, value in config.values.items():
+        plant_row = name.startswith('plant.') and name[6:] in config.physical
+        if plant_row or (name.startswith(node + '.') and type(value) is float
+                         and 'outer_gain2' not in name):
+            out[name] = value * rng.uniform(0.8, 1.25)   # the model and the plant apart
+    return out
+
+
+@pytest.mark.parametrize('system', ['tora', 'acrobot'])
+@pytest.mark.parametrize('kind', ['rise', 'smc'])
+def test_route_a_batch_and_scalar_agree_bit_for_bit(system, kind):
+    """
+    The TORA and the acrobot on the batch engine (route A): 2 x 2 x 3 x 4 = 48 random runs.
+
+    Each with its own plant rows and controller model, start, noise (on both angles),
+    encoder, delay, disturbance, rate and gains, under every estimator kind; some fall.
+    """
+    rng = np.random.default_rng(11 + 2 * (system == 'tora') + (kind == 'smc'))
+    fell = 0
+    for estimator in ('true', 'levant', 'finite-difference'):
+        config = batch.class_one_config(system, kind, estimator, duration=1.5)
+        runs = [config.run_values(class_one_overrides(rng, config)) for _ in range(4)]
+        got = batch.run_batch(config, runs)
+        for i, values in enumerate(runs):
+            result, period = batch.run_scalar(config, values)
+            assert_rows_equal(got, i, batch.result_row(result, period))
+        fell += int(got['fell'].sum())
+    assert 0 < got['samples'].min()
+    assert fell > 0 or system == 'tora', 'no acrobot run fell: the falls go untested'
+    print(f'{system} {kind}: {fell} of 12 fell')
+
+
 def test_every_disturbance_kind_is_exercised_by_the_equality_test():
     rng = np.random.default_rng(7)
     config = batch.base_config(estimator='levant', scenario_name='exp2', duration=1.5)

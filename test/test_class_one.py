@@ -549,3 +549,30 @@ def test_loop_parameters_refuse_a_start_the_plant_node_cannot_take():
         loop_parameters(SYSTEMS['tora'], initial=(0.02, 0.0, 0.1, 0.0))
     with pytest.raises(ValueError, match="preset 'rise-tuned' is for the iwip rise"):
         loop_parameters(SYSTEMS['tora'], preset='rise-tuned')
+
+
+@pytest.mark.parametrize('text,run_system,message', [
+    ('plant:\n  ros__parameters:\n    system: acrobot\n', 'tora',
+     "plant is for the system 'acrobot'; this run is the tora's"),
+    ('plant:\n  ros__parameters:\n    system: [tora]\n', 'iwip', "system \\['tora'\\]"),
+    ('rise_controller:\n  ros__parameters:\n    model_I0: 0.1\n', 'tora',
+     'rise_controller has no parameter model_I0'),
+    ('plant:\n  ros__parameters:\n    k: 200.0\n', 'tora', None),
+])
+def test_a_params_file_is_checked_on_the_runs_system(tmp_path, text, run_system, message):
+    from iwip_rise_ros.tools.workflows.experiment import check_params_file
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    if message is None:
+        check_params_file(path, run_system)
+    else:
+        with pytest.raises(ValueError, match=message):
+            check_params_file(path, run_system)
+
+
+def test_the_system_is_not_an_override():
+    from iwip_rise_ros.core.run_description import describe_run
+    with pytest.raises(ValueError, match="the loop is the tora's"):
+        loop_parameters(SYSTEMS['tora'], overrides=(('plant', 'system', 'acrobot'),))
+    with pytest.raises(ValueError, match='another system is --system'):
+        describe_run(overrides=('plant.system:=tora',))

@@ -19,6 +19,7 @@ import types
 from iwip_rise_ros.contract.parameters import LEVANT
 from iwip_rise_ros.core.presets import CONTROLLER_PRESETS, KINDS
 from iwip_rise_ros.core.scenarios import SCENARIOS
+from iwip_rise_ros.core.systems import SYSTEMS
 import pytest
 import yaml
 
@@ -64,6 +65,7 @@ def test_arguments_are_the_documented_ones():
                               'duration', 'system'}
     choices = _literal(tree, 'CHOICES')
     assert choices['controller'] == tuple(KINDS)
+    assert choices['system'] == tuple(SYSTEMS)
     standby = _literal(tree, 'STANDBY')
     assert set(standby) == set(KINDS) and all(standby[k] in KINDS and standby[k] != k
                                               for k in KINDS), standby
@@ -198,9 +200,13 @@ def test_system_tora_loads_its_file_on_every_node_and_refuses_the_iwips_options(
         CONTROLLER_PRESETS['tora-smc'].gains.surface_slope
     assert params['rise_controller']['ks'] == CONTROLLER_PRESETS['tora-rise'].gains.ks
     for values, message in (({'scenario': 'exp2'}, "scenario:=exp2: the IWIP's"),
-                            ({'controller': 'adaptive_rise'}, 'controller rise or smc')):
+                            ({'controller': 'adaptive_rise'}, 'controller rise or smc'),
+                            ({'preset': 'rise-tuned'}, 'rise-tuned: for the iwip rise'),
+                            ({'preset': 'tora-smc'}, 'tora-smc: for the tora smc; system:=tora '
+                             'controller:=rise takes one of tora-rise'),
+                            ({'system': 'iwip', 'preset': 'tora-rise'}, 'for the tora rise')):
         with pytest.raises(RuntimeError, match=message):
-            _launched(monkeypatch, system='tora', **values)
+            _launched(monkeypatch, **{'system': 'tora', **values})
 
 
 @pytest.mark.parametrize('value', ['-1', 'abc', 'nan', 'inf'])

@@ -35,4 +35,6 @@ def test_config_files_are_ros_params_files():
             assert set(section) == {'ros__parameters'}, path
             assert all(isinstance(v, (bool, int, float, str, list))
                        for v in section['ros__parameters'].values()), path
-        check_params_file(path)
+        systems = {section['ros__parameters'].get('system', 'iwip') for section in doc.values()}
+        assert len(systems) == 1, path
+        check_params_file(path, systems.pop())

@@ -10,7 +10,7 @@ import sys
 import time
 
 from iwip_rise_ros.core import sweep as core_sweep
-from iwip_rise_ros.core.batch import base_config, COLUMNS, UNITS
+from iwip_rise_ros.core.batch import base_config, class_one_config, COLUMNS, run_batch, UNITS
 from iwip_rise_ros.core.simulation import simulate
 from iwip_rise_ros.tools.cli import describe_from_args, main
 from iwip_rise_ros.tools.workflows import sweep
@@ -50,6 +50,26 @@ def test_grid_sweep_writes_one_row_per_run_as_iwip_sim_computes_it(tmp_path, cap
     assert rows['torque_tv'][i] == pytest.approx(m['torque_tv'], rel=1e-9)
     assert rows['final_wheel_speed'][i] == pytest.approx(want['final']['wheel_speed'],
                                                          rel=1e-9)
+
+
+def test_a_tora_sweep_runs_its_loop_on_the_batch_engine(tmp_path, capsys):
+    """``--system tora``: the plant's spring against the RISE ks, each run the batch's."""
+    out = tmp_path / 'tora'
+    assert main(['sweep', '--system', 'tora', '--grid', 'plant.k=150,250', '--grid',
+                 'rise_controller.ks=10,40', '--duration', '2', '--no-progress',
+                 '--no-figures', '--out', str(out), '--json']) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary['base']['system'] == 'tora' and summary['base']['preset'] == 'tora-rise'
+    assert summary['base']['noise_std'] == 1e-5 and summary['runs'] == 4
+    rows = read(out)
+    config = class_one_config('tora', duration=2.0)
+    want = run_batch(config, [config.run_values({'plant.k': 250.0,
+                                                 'rise_controller.ks': 40.0})])
+    assert (rows['plant.k'][3], rows['rise_controller.ks'][3]) == (250.0, 40.0)
+    assert rows['theta1_iae'][3] == want['theta1_iae'][0] and not any(rows['fell'])
+    assert max(rows['theta1_rmse']) < 0.02      # m: regulated from 0.02 m, each of them
+    assert main(['sweep', '--system', 'tora', '--theta0', '0.1', '--out', str(out)]) == 2
+    assert '--theta0' in capsys.readouterr().err
 
 
 def test_monte_carlo_sweep_draws_within_its_distributions(tmp_path):

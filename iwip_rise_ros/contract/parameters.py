@@ -135,6 +135,10 @@ class Table:
         after the row ``after`` (default: at the end).
         """
         changes = changes or {}
+        unknown = sorted((set(changes) | set(removed) | ({after} if after else set()))
+                         - set(self.specs))
+        if unknown:
+            raise ValueError(f'{self.node}: no row {", ".join(unknown)} to derive from')
         rows = []
         for spec in self:
             if spec.name not in removed:

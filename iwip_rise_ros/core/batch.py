@@ -32,9 +32,11 @@ from . import equations
 from .controllers import AdaptiveRiseController, RiseController, SmcController
 from .differentiators import FiniteDifference, LevantDifferentiator
 from .model import NOMINAL
-from .run_description import build_loop, describe_run, PLANT_NODE as PLANT
-from .run_description import PLANT_DEFAULTS  # noqa: F401 (the plant names a batch sweeps)
+from .run_description import build_loop, describe_run, LEVANT_NODE, PLANT_NODE as PLANT
+from .run_description import PLANT_DEFAULTS  # the plant names a batch sweeps
 from .simulation import run_closed_loop
+from .systems import loop_parameters, node_table, settling_band, SYSTEMS
+from ..contract.parameters import GAINS
 
 SHARED = ('plant.added_mass_intervals', 'plant.substeps')
 """Settings common to all runs of a batch: they cannot be swept."""
@@ -65,6 +67,12 @@ class BatchConfig:
     duration: float
     period: float
     values: dict
+    system: str = 'iwip'
+
+    @property
+    def physical(self) -> tuple:
+        """Return the names of the plant's physical rows (core.systems)."""
+        return tuple(spec.name for spec in SYSTEMS[self.system].physical)
 
     @property
     def controller_node(self) -> str:
@@ -109,6 +117,35 @@ def base_config(run=None, **flags) -> BatchConfig:
     return BatchConfig(run.kind, run.estimator, float(run.duration), run.period, values)
 
 
+def class_one_config(system: str, kind: str = 'rise', estimator: str = 'levant',
+                     duration: float = 10.0, period: float = 1e-3, noise_std: float = None,
+                     seed: int = 0, preset: str = None, actuation_delay: int = 0,
+                     overrides=()) -> BatchConfig:
+    """
+    Return the runs of ``iwip sim --system tora|acrobot`` as per-run parameter values.
+
+    The loop of core.systems.loop_parameters (``overrides``: (node or '', name, value)
+    triples), each node's values named as its table (core.systems.node_table) names them.
+    """
+    given = loop_parameters(SYSTEMS[system], kind, estimator, duration, period, noise_std,
+                            seed, None, actuation_delay, preset, overrides)
+    values = {}
+    for node, node_values in given.items():
+        table = node_table(node, system)
+        full = {**table.defaults(), **node_values}
+        if node == PLANT:
+            names = [n for n in PLANT_DEFAULTS if n in table] + [
+                spec.name for spec in SYSTEMS[system].physical]
+        elif node == LEVANT_NODE:
+            names = ('lipschitz', 'lambda0', 'lambda1', 'lambda2', 'use_initial_estimate',
+                     'initial_estimate')
+        else:
+            names = [n for n in table.specs if n != 'system' and (
+                n in GAINS[kind] or n.startswith(('model_', 'outer_gain')))]
+        values.update({f'{node}.{n}': full[n] for n in names})
+    return BatchConfig(kind, estimator, float(duration), float(period), values, system)
+
+
 def _nodes(values: dict) -> dict:
     """Split ``node.name`` values by node, in one pass: node -> {name: value}."""
     nodes = {}
@@ -139,7 +176,8 @@ def run_duration(values: dict) -> float:
 
 def build_scalar(config: BatchConfig, values: dict) -> tuple:
     """Build one run as the scalar core objects: (plant, estimator or None, controller, period)."""
-    plant, est, controller = build_loop(config.kind, config.estimator, _nodes(values))
+    plant, est, controller = build_loop(config.kind, config.estimator, _nodes(values),
+                                        config.system)
     return plant, est, controller, run_period(config, values)
 
 
@@ -182,14 +220,25 @@ def describe(built: list) -> dict:
     terms = [[r for r in p.disturbance_terms if not equations.vanishes(r)] for p in plants]
     width = max(len(t) for t in terms)
     table = np.zeros((n, max(width, 1), equations.TERM_WIDTH))
+    systems = {p.code for p in plants}
+    if len(systems) != 1:
+        raise ValueError('a batch runs one class-I system')
+    system = systems.pop()
     for i, (plant, est, ctrl, period) in enumerate(built):
-        p = plant.params
-        runs[i, :11] = (period, p.I0, p.m0, p.i2, p.g, plant.x[0], plant.x[1],
+        runs[i, :11] = (period, 0.0, 0.0, 0.0, 0.0, plant.x[0], plant.x[1],
                         plant.torque_limit, plant.fall_limit, plant.added_mass.mass,
                         plant.added_mass.arm)
         runs[i, 11] = plant.sensor.noise_std
-        m = ctrl.model
-        runs[i, 12:16] = (m.I0, m.m0, m.i2, m.g)
+        if system == equations.IWIP:
+            p, m = plant.params, ctrl.model
+            runs[i, 1:5] = (p.I0, p.m0, p.i2, p.g)
+            runs[i, 12:16] = (m.I0, m.m0, m.i2, m.g)
+        else:               # route A: the plant's params, the law's model and outer gains
+            width = equations.PARAMS_WIDTH
+            runs[i, 17:17 + width] = plant.system_params
+            runs[i, 17 + width:17 + 2 * width] = ctrl.outer.params
+            runs[i, 17 + 2 * width:19 + 2 * width] = ctrl.outer.gains
+        runs[i, 19 + 2 * equations.PARAMS_WIDTH] = settling_band(system)
         if est is not None:
             runs[i, 16] = 0.0 if est.initial is None else est.initial
             ints[i, 3] = est.initial is not None
@@ -207,14 +256,17 @@ def describe(built: list) -> dict:
     if len(substeps) != 1:
         raise ValueError('plant.substeps must be common to all runs of a batch')
     return {'runs': runs, 'ints': ints, 'terms': table, 'gains': gains, 'levant': levant,
-            'kind': kind, 'estimator': estimator, 'substeps': substeps.pop(),
+            'kind': kind, 'estimator': estimator, 'substeps': substeps.pop(), 'system': system,
             'intervals': np.array(intervals[0], dtype=float).reshape(-1, 2),
             'rngs': [p.sensor.rng for p in plants]}
 
 
 _P = ('period', 'I0', 'm0', 'i2', 'g', 'theta0', 'theta1_dot0', 'torque_limit', 'fall_limit',
       'added_mass', 'added_mass_arm', 'noise_std', 'model_I0', 'model_m0', 'model_i2',
-      'model_g', 'initial_estimate')
+      'model_g', 'initial_estimate',
+      *(f'params{j}' for j in range(equations.PARAMS_WIDTH)),        # route A: the plant's,
+      *(f'model_params{j}' for j in range(equations.PARAMS_WIDTH)),  # the law's model
+      'outer_gain1', 'outer_gain2', 'settling_band')
 _Q = ('actuation_delay', 'encoder_cpr', 'terms', 'use_initial_estimate')
 TRUE_STATE, FINITE_DIFFERENCE, LEVANT_STEP = 0, 1, 2
 RISE, SMC, ADAPTIVE_RISE = 0, 1, 2
@@ -271,7 +323,8 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
     with warnings.catch_warnings():  # numba's pedantic notes on the inlined functions, and
         warnings.simplefilter('ignore', NumbaIRAssumptionWarning)   # its cast of a
         warnings.simplefilter('ignore', NumbaTypeSafetyWarning)     # generator's index
-        _compiled()(d['kind'], d['estimator'][0], d['estimator'][1], d['substeps'], steps,
+        _compiled()(d['system'], d['kind'], d['estimator'][0], d['estimator'][1],
+                    d['substeps'], steps,
                     d['runs'], d['ints'], d['terms'], d['intervals'], d['gains'], d['levant'],
                     List(d['rngs']), np.array([NOMINAL.I0, NOMINAL.i2]), out)
     result = {name: out[:, i] for i, name in enumerate(COLUMNS)}
@@ -280,15 +333,24 @@ def run_batch(config: BatchConfig, runs: list) -> dict:
     return result
 
 
-def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals, gains,
-          levant, rngs, nominal, out):
+def _loop(system, kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals,
+          gains, levant, rngs, nominal, out):
     """
     Run the closed loop of simulation.run_closed_loop for every run (prange: one run a thread).
 
     Every equation is core.equations'; the order of operations is the scalar engine's.
+    ``system``: the class-I code; the TORA and the acrobot run route A (controllers.RouteA)
+    on their params, model and outer gains in ``runs``.
     """
+    width = equations.PARAMS_WIDTH
     for r in numba.prange(len(steps)):
         h = runs[r, 0]
+        plant_params = (runs[r, 17], runs[r, 18], runs[r, 19], runs[r, 20], runs[r, 21],
+                        runs[r, 22], runs[r, 23], runs[r, 24])
+        model = (runs[r, 25], runs[r, 26], runs[r, 27], runs[r, 28], runs[r, 29],
+                 runs[r, 30], runs[r, 31], runs[r, 32])
+        outer1, outer2 = runs[r, 17 + 2 * width], runs[r, 18 + 2 * width]
+        band = runs[r, 19 + 2 * width]
         x0, x1, x2, x3 = runs[r, 5], runs[r, 6], 0.0, 0.0
         ring = np.zeros(ints[r, 0] + 1)
         acc = np.zeros(equations.N_ACC)
@@ -309,13 +371,16 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
         final = 0.0
         rng = rngs[r]
         for k in range(steps[r]):
-            noise0 = 0.0
+            noise0 = noise1 = 0.0
             if runs[r, 11] > 0.0:        # SensorModel.measure: normal(0, std, 2)
                 noise0 = 0.0 + runs[r, 11] * rng.standard_normal()
-                rng.standard_normal()    # theta2's: the IWIP's laws read no theta2
-            meas = equations.measure(x0, x2, x3, noise0, 0.0, cpr)
+                noise1 = 0.0 + runs[r, 11] * rng.standard_normal()
+            if system == equations.IWIP:
+                noise1 = 0.0             # theta2's: the IWIP's laws read no theta2
+            meas = equations.measure(x0, x2, x3, noise0, noise1, cpr)
+            q2 = meas[1]
             if estimator == TRUE_STATE:
-                th, thd = x0, x1
+                th, thd, q2 = x0, x1, x2
             elif k == 0:
                 th = equations.first_estimate(meas[0], runs[r, 16], ints[r, 3] != 0)
                 thd = 0.0
@@ -326,11 +391,17 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
             else:
                 z0, z1, z2 = equations.levant_step(z0, z1, z2, meas[0], h, scheme, c)
                 th, thd = z0, z1
-            theta1d, theta1d_dot, zz = equations.reference(th, thd, meas[2], runs[r, 12],
-                                                           runs[r, 13], runs[r, 14],
-                                                           runs[r, 15])
-            e1 = th - theta1d
-            e1_dot = thd - theta1d_dot
+            if system == equations.IWIP:
+                theta1d, theta1d_dot, zz = equations.reference(th, thd, meas[2], runs[r, 12],
+                                                               runs[r, 13], runs[r, 14],
+                                                               runs[r, 15])
+                e1 = th - theta1d
+                e1_dot = thd - theta1d_dot
+            else:
+                q2d, q2d_dot, q2d_ddot, _, _ = equations.class_one_reference(
+                    system, th, thd, q2, meas[2], model, outer1, outer2)
+                e1 = q2d - q2
+                e1_dot = q2d_dot - meas[2]
             if kind == RISE:
                 raw, _, vf, e2_initial = equations.rise_law(
                     e1, e1_dot, h, vf, e2_initial, k > 0, 0.0, False, g[0], g[1], g[2], g[3],
@@ -344,26 +415,36 @@ def _loop(kind, estimator, scheme, substeps, steps, runs, ints, terms, intervals
                 limit = g[6]
             else:
                 bracket = 0.0
-                if g[3] != 0.0:
+                if g[3] != 0.0 and system == equations.IWIP:
                     d2 = equations.reference_acceleration(th, thd, zz, runs[r, 13],
                                                           runs[r, 15])
                     bracket = equations.iwip_equivalent_control(th, g[0], e1_dot, d2,
                                                                 runs[r, 12], runs[r, 13],
                                                                 runs[r, 15])
+                elif g[3] != 0.0:
+                    bracket = equations.collocated_equivalent_control(
+                        system, th, thd, q2, meas[2], model, g[0], e1_dot, q2d_ddot)
                 raw, _, _, blending, blend_from, blend_elapsed = equations.smc_law(
                     e1, e1_dot, h, blend_from, blend_elapsed, blending, 0.0, False, g[0], g[1],
                     g[2], g[3] != 0.0, bracket, g[5])
                 limit = g[4]
             command = equations.delay_line(ring, k, equations.saturate(raw, limit))
             tau = equations.clamp_torque(command, runs[r, 7])
-            reference = equations.desired_angle(x1, x3, nominal[0], nominal[1])[0]
-            equations.accumulate(acc, t, x0, x0 - reference, tau, 1e-2)
-            i0, m0 = runs[r, 1], runs[r, 2]
-            if equations.mass_on(t, runs[r, 9], intervals):
-                i0, m0 = equations.with_added_mass(i0, m0, runs[r, 9], runs[r, 10])
-            n0, n1, n2, n3 = equations.rk4_period(
-                x0, x1, x2, x3, tau, t, h, substeps, equations.IWIP,
-                (i0, m0, runs[r, 3], runs[r, 4], 0.0, 0.0, 0.0, 0.0), dist)
+            if system == equations.IWIP:
+                reference = equations.desired_angle(x1, x3, nominal[0], nominal[1])[0]
+                equations.accumulate(acc, t, x0, x0 - reference, tau, band)
+                i0, m0 = runs[r, 1], runs[r, 2]
+                if equations.mass_on(t, runs[r, 9], intervals):
+                    i0, m0 = equations.with_added_mass(i0, m0, runs[r, 9], runs[r, 10])
+                # The constant code lets LLVM drop the other systems' branches of the
+                # inlined RK4 (a runtime code costs the IWIP's kernel 10 %).
+                n0, n1, n2, n3 = equations.rk4_period(
+                    x0, x1, x2, x3, tau, t, h, substeps, equations.IWIP,
+                    (i0, m0, runs[r, 3], runs[r, 4], 0.0, 0.0, 0.0, 0.0), dist)
+            else:                   # route A regulates q1 (simulation.RunResult.regulated)
+                equations.accumulate(acc, t, x0, x0, tau, band)
+                n0, n1, n2, n3 = equations.rk4_period(x0, x1, x2, x3, tau, t, h, substeps,
+                                                      system, plant_params, dist)
             final = x3
             t += h
             if equations.has_fallen(n0, n1, n2, n3, runs[r, 8]):
@@ -418,7 +499,8 @@ JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass
            'signed_power', 'sign', 'positive_cubic_root', 'first_estimate', 'levant_step',
            'finite_difference', 'angular_momentum', 'desired_angle', 'reference',
            'reference_acceleration', 'rise_law', 'project', 'adapt_gain', 'adaptive_rise_law',
-           'iwip_equivalent_control', 'smc_law', 'accumulate', 'indices')
+           'iwip_equivalent_control', 'smc_law', 'accumulate', 'indices', 'normal_form', 'gamma',
+           'potential_curvature', 'class_one_reference', 'collocated_equivalent_control')
 """The functions of core.equations the kernel calls, compiled from their plain source."""
 INLINED = ('disturbance', 'rk4_period', 'mass_on', 'delay_line', 'accumulate')
 """Those that take arrays, inlined into the kernel (numba IR): called, each call would cost

@@ -264,8 +264,9 @@ def class_one_reference(system, x0, x1, x2, x3, params, gain1, gain2):
     dv1_rate = v11 * x1 + v12 * x3
     if system == TORA:
         q = 1.0 + gain1 * gain1 * z2 * z2
+        cube = gain1 * gain1 * gain1        # not ** 3: numba multiplies, libm's pow rounds
         return (-math.atan(gain1 * z2), gain1 * dv1 / q,
-                gain1 * dv1_rate / q + 2.0 * gain1 ** 3 * z2 * dv1 * dv1 / (q * q), z1, z2)
+                gain1 * dv1_rate / q + 2.0 * cube * z2 * dv1 * dv1 / (q * q), z1, z2)
     m11, _, _, dm11, _ = inertia(system, x2, params)
     return (gain1 * z1 + gain2 * z2, gain1 * z2 / m11 - gain2 * dv1,
             gain1 * (-dv1 / m11 - z2 * dm11 * x3 / (m11 * m11)) - gain2 * dv1_rate, z1, z2)

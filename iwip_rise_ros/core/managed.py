@@ -67,7 +67,7 @@ def law_of(kind: str, params, gains):
     """Return the law of ``kind`` on the system of ``params``: eqs. 31-38, or route A."""
     if params.system == 'iwip':
         return KINDS[kind].controller(gains, model_of(params))
-    return KINDS[kind].controller(gains, outer=route_a_of(params))
+    return KINDS[kind].controller(gains, outer=route_a_of(asdict(params)))
 
 
 def gains_for(kind: str, params):

@@ -23,6 +23,7 @@ from .model import LumpedParams, NOMINAL
 from .plant import plant_from_parameters
 from .presets import controller_preset, KINDS, levant_preset
 from .scenarios import Scenario, scenario, scenario_parameters
+from .systems import route_a_of, ROUTE_A_ROWS
 from ..contract.parameters import LEVANT, NODE_TABLES, PLANT
 
 PLANT_NODE = 'plant'
@@ -170,6 +171,9 @@ def loop_nodes(kind: str, estimator: str) -> tuple:
 
 def _resolve_override(text: str, nodes: tuple) -> tuple:
     node, name, value = parse_override(text)
+    if name == 'system':
+        raise ValueError(f"override {text!r}: the run is the IWIP's; another system is "
+                         '--system')
     if not node:
         owners = [n for n in nodes if name in NODE_TABLES[n]]
         if len(owners) != 1:
@@ -250,15 +254,28 @@ def build_estimator(method: str, values: dict):
     return est
 
 
-def build_controller(kind: str, values: dict):
-    """Return the controller of ``kind`` with the controller node's gains and model values."""
-    values = dict(values)
-    model = LumpedParams(**{n: values.pop(f'model_{n}') for n in MODEL})
-    return KINDS[kind].controller(gains_from_dict(KINDS[kind].gains, values), model)
+def build_controller(kind: str, values: dict, system: str = 'iwip'):
+    """
+    Return the controller of ``kind`` with the controller node's gains and model values.
+
+    On the TORA or the acrobot (``system``): route A on its ``model_*`` rows and outer
+    gains (core.systems.node_table).
+    """
+    gains = {name: value for name, value in values.items()
+             if not name.startswith('model_') and name not in ROUTE_A_ROWS}
+    gains = gains_from_dict(KINDS[kind].gains, gains)
+    if system != 'iwip':
+        return KINDS[kind].controller(gains, outer=route_a_of({**values, 'system': system}))
+    model = LumpedParams(**{n: values[f'model_{n}'] for n in MODEL})
+    return KINDS[kind].controller(gains, model)
 
 
-def build_loop(kind: str, estimator: str, values: dict) -> tuple:
-    """Build (plant, estimator or None, controller) of node values ({node: {name: value}})."""
+def build_loop(kind: str, estimator: str, values: dict, system: str = 'iwip') -> tuple:
+    """
+    Build (plant, estimator or None, controller) of node values ({node: {name: value}}).
+
+    ``system``: the class-I plant of the values (core.systems.node_table's rows).
+    """
     est = None if estimator == 'true' else build_estimator(estimator, values[LEVANT_NODE])
-    return (plant_from_parameters(values[PLANT_NODE]), est,
-            build_controller(kind, values[KINDS[kind].node]))
+    return (plant_from_parameters({**values[PLANT_NODE], 'system': system}), est,
+            build_controller(kind, values[KINDS[kind].node], system))

@@ -4,10 +4,12 @@ import math
 
 import numpy as np
 
+from . import equations
 from .checks import positive, require
 from .metrics import compute_metrics, tracking_reference
 from .model import NOMINAL
 from .run_description import describe_run
+from .systems import settling_band
 
 CSV_COLUMNS = ('t', 'theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'theta1_meas',
                'theta1_est', 'theta1_dot_est', 'torque', 'disturbance')
@@ -15,16 +17,25 @@ CSV_COLUMNS = ('t', 'theta1', 'theta1_dot', 'theta2', 'theta2_dot', 'theta1_meas
 
 @dataclass
 class RunResult:
-    """Arrays of one run, one row per control period (see ``CSV_COLUMNS``)."""
+    """
+    Arrays of one run, one row per control period (see ``CSV_COLUMNS``).
+
+    ``regulated``: a route-A run (the TORA, the acrobot), whose q1 is brought to 0: its
+    tracking error is q1 itself, not theta1 - theta1d of eq. 38. ``band``: the settling
+    band of |q1| (the system's, core.systems.settling_band).
+    """
 
     columns: dict
     fell: bool
+    regulated: bool = False
+    band: float = 1e-2
 
     def metrics(self, window=None) -> dict:
         """Compute the evaluation indices of the run (metrics.compute_metrics)."""
         c = self.columns
-        ref = tracking_reference(c['theta1'], c['theta1_dot'], c['theta2_dot'], NOMINAL)
-        return compute_metrics(c['t'], c['theta1'], ref, c['torque'], window)
+        ref = np.zeros_like(c['theta1']) if self.regulated else tracking_reference(
+            c['theta1'], c['theta1_dot'], c['theta2_dot'], NOMINAL)
+        return compute_metrics(c['t'], c['theta1'], ref, c['torque'], window, self.band)
 
 
 def run_closed_loop(plant, estimator, controller, duration: float, period: float) -> RunResult:
@@ -55,7 +66,8 @@ def run_closed_loop(plant, estimator, controller, duration: float, period: float
         if plant.fallen:
             rows = rows[:k + 1]
             break
-    return RunResult({name: rows[:, i] for i, name in enumerate(CSV_COLUMNS)}, plant.fallen)
+    return RunResult({name: rows[:, i] for i, name in enumerate(CSV_COLUMNS)}, plant.fallen,
+                     plant.code != equations.IWIP, settling_band(plant.code))
 
 
 def simulate_run(run) -> RunResult:

@@ -52,7 +52,8 @@ class Regulation:
     each is; ``start``: x(0); ``lipschitz``: the Levant L on q1; ``presets``: controller
     kind -> its preset (core.presets); ``noise_std``: the sensor noise it is stated with
     [q1's, q2's units]; ``plausible``: the nodes' max_angle, max_velocity and
-    max_wheel_speed, the |q1|, |q1'| and |q2'| of an input sample beyond which it is dropped.
+    max_wheel_speed, the |q1|, |q1'| and |q2'| of an input sample beyond which it is dropped;
+    ``settling_band``: |q1| within which a run has settled (the metrics' settling time).
     """
 
     outer_gains: tuple
@@ -62,6 +63,7 @@ class Regulation:
     presets: dict
     noise_std: float
     plausible: tuple
+    settling_band: float
 
 
 @dataclass(frozen=True)
@@ -160,7 +162,7 @@ SYSTEMS = {system.name: system for system in (
                        {'rise': 'tora-rise', 'smc': 'tora-smc'}, 1e-5,
                        # 2 x the travel; 10 x a 0.1 m swing at the cart's 11.3 rad/s; about
                        # what 0.1 N m gives the rotor (I + m e^2) in 1 s.
-                       (0.2, 10.0, 200.0))),
+                       (0.2, 10.0, 200.0), 1e-3)),       # 5 % of the start
     ClassOneSystem('acrobot', equations.ACROBOT,
                    ('shoulder angle from the upward vertical [rad]', 'elbow angle [rad]'),
                    ACROBOT_PHYSICAL, _acrobot_params, (0.05, 0.0, 0.0, 0.0), 1.0,
@@ -170,9 +172,15 @@ SYSTEMS = {system.name: system for system in (
                        {'rise': 'acrobot-rise', 'smc': 'acrobot-smc'}, 1e-6,
                        # the links horizontal; 10 x a fall's speed; 10 x what 20 N m gives the
                        # elbow (m22 = 1.33 kg m^2) in 1 s.
-                       (math.pi / 2, 50.0, 150.0))),
+                       (math.pi / 2, 50.0, 150.0), 1e-3)),
 )}
 """The systems by name, in core.equations' code order (iwip, tora, acrobot)."""
+
+
+def settling_band(code: int) -> float:
+    """Return |q1| within which a run of system ``code`` has settled: 1e-2 rad on the IWIP."""
+    system_ = next(s for s in SYSTEMS.values() if s.code == code)
+    return 1e-2 if system_.regulation is None else system_.regulation.settling_band
 
 
 STATE = {'q1': 'theta1', 'q1_dot': 'theta1_dot', 'q2': 'theta2', 'q2_dot': 'theta2_dot'}
@@ -284,7 +292,8 @@ def node_table(node: str, system: str):
                                                 ('|q1|', "|q1'|", "|q2'|")))
     changes['max_torque']['description'] = ('plausible |torque| of an input effort [N m] (2 x '
                                             'the torque limit).')
-    removed, added = (), ()
+    changes = {name: change for name, change in changes.items() if name in table}  # each has
+    removed, added = (), ()                                # its own of these common rows
     if node == PLANT.node:
         changes.update(theta0={'default': regulation.start[0], 'description':
                                f'initial q1, the {system_.coordinates[0]}.'},
@@ -309,12 +318,16 @@ def node_table(node: str, system: str):
     return table.derive(changes, removed, added, after='system')
 
 
-def route_a_of(values) -> RouteA:
-    """Return the route-A outer loop of a controller's parameter view on a TORA or acrobot."""
-    system_ = SYSTEMS[values.system]
-    model = system_.params({spec.name: getattr(values, f'model_{spec.name}')
+def route_a_of(values: dict) -> RouteA:
+    """Return the route-A outer loop of a TORA or acrobot controller's parameter values."""
+    system_ = SYSTEMS[values['system']]
+    model = system_.params({spec.name: values[f'model_{spec.name}']
                             for spec in system_.physical})
-    return RouteA(system_.code, model, (values.outer_gain1, values.outer_gain2))
+    return RouteA(system_.code, model, (values['outer_gain1'], values['outer_gain2']))
+
+
+ROUTE_A_ROWS = ('system', 'outer_gain1', 'outer_gain2')
+"""The rows of a route-A controller that are not gains, besides its model_* rows."""
 
 
 def loop_parameters(system_: ClassOneSystem, kind: str = 'rise', estimator: str = 'levant',
@@ -353,6 +366,7 @@ def loop_parameters(system_: ClassOneSystem, kind: str = 'rise', estimator: str 
                 f'preset {preset!r} is for the {chosen.system} {chosen.kind} controller')
         values[controller].update(asdict(chosen.gains))
     for node, name, value in overrides:
+        require(name != 'system', f"-p {name}: the loop is the {system_.name}'s (--system)")
         owners = [n for n in values if name in node_table(n, system_.name)]
         if not node:
             require(len(owners) == 1, f'-p {name}: give the node; '

@@ -1,6 +1,8 @@
 """
 The ``plant`` node: the simulated IWIP (core ``Plant``, eq. 28) as the loop's clock source.
 
+Or another class-I system (parameter ``system``: the TORA, the acrobot, eq. 2).
+
 Time starts once the loop answers sample 0 (repeated until then); the handshake, the
 answer matching and the lockstep timeout are :class:`~iwip_rise_ros.contract.lockstep.
 Handshake`. Modes (parameter ``mode``): ``realtime`` steps the plant on absolute
@@ -263,7 +265,7 @@ class PlantNode(Node):
         if plant.fallen and not self.reported_fall:
             self.reported_fall = True
             self.fallen_pub.publish(Bool(data=True))
-            self.get_logger().error(f'the pendulum fell (|theta1| > {plant.fall_limit:g} rad) '
+            self.get_logger().error(f'the pendulum fell (|q1| > {plant.fall_limit:g}) '
                                     f'at t = {plant.t:.3f} s; the state is held')
 
     def _finish(self):

@@ -104,6 +104,25 @@ def refuse_flags(args, names, defaults: dict, what: str):
         raise ValueError(f'{what}; not with {flags}')
 
 
+def class_one_flags(args, scenario: str) -> dict:
+    """
+    Return the flags of a TORA or acrobot run (``--system``) as core.systems.loop_parameters'.
+
+    The IWIP's flags are refused (ValueError); ``scenario`` is the command's default one.
+    """
+    from ..core.presets import controller_preset
+    from ..core.run_description import parse_override
+    refuse_flags(args, IWIP_FLAGS, {'levant_preset': 'standard', 'scenario': scenario},
+                 f'the {args.system} runs its stated loop (docs/class-one.md)')
+    kind = args.controller or (controller_preset(args.preset).kind if args.preset else 'rise')
+    return {'kind': kind, 'estimator': args.estimator,
+            'duration': 10.0 if args.duration is None else args.duration,
+            'period': 1e-3 if args.period is None else args.period,
+            'noise_std': args.noise_std, 'seed': args.seed, 'preset': args.preset,
+            'actuation_delay': args.actuation_delay or 0,
+            'overrides': [parse_override(text) for text in args.overrides]}
+
+
 def describe_from_args(args, **changes):
     """Return the RunDescription of the flags of :func:`add_run_arguments` (``changes`` win)."""
     from ..core.run_description import describe_run, SCENARIO_FIELDS

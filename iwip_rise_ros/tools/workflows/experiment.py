@@ -18,15 +18,15 @@ import subprocess
 import sys
 import time
 
-from ..cli import add_run_arguments, describe_from_args, IWIP_FLAGS, refuse_flags
+from ..cli import add_run_arguments, class_one_flags, describe_from_args
 from ..helpers import progress
 from ..helpers.config_files import ros_parameters
 from ..helpers.summary import format_table, json_ready, regulation_text
 from ...contract.parameters import plausibility_for
 from ...contract.stamps import stamp_ns, to_seconds
 from ...contract.topics import DIAGNOSTICS, MARKERS
-from ...core.presets import controller_preset, KINDS
-from ...core.run_description import describe_run, LEVANT_NODE, parse_override, PLANT_NODE
+from ...core.presets import KINDS
+from ...core.run_description import describe_run, LEVANT_NODE, PLANT_NODE
 from ...core.simulation import run_summary
 from ...core.systems import loop_parameters, node_table, regulation_summary, SYSTEMS
 from ...recording.bag_format import DEFAULT_TOPICS
@@ -121,8 +121,12 @@ def check_params_file(path, system: str = 'iwip') -> dict:
         if node in NODE_TABLES:
             values = dict(body['ros__parameters'])
             values.pop('use_sim_time', None)
+            if values.get('system', system) != system:
+                raise ValueError(f'--params-file {path}: {node} is for the system '
+                                 f'{values["system"]!r}; this run is the {system}\'s '
+                                 '(--system)')
             try:
-                node_table(node, values.get('system', system)).check(values)
+                node_table(node, system).check(values)
             except ValueError as exc:
                 raise ValueError(f'--params-file {path}: {exc}') from None
     return doc
@@ -294,8 +298,9 @@ def run_class_one_experiment(out, system: str, kind: str = 'rise', estimator: st
     params = {PLANT_NODE: {**values[PLANT_NODE], **_plant_run(1, estimator)},
               controller: {'use_sim_time': True, **values[controller]},
               'bag_recorder': _recorder(out / 'bag', False)}
-    if LEVANT_NODE in values:
-        params[LEVANT_NODE] = {'use_sim_time': True, **values[LEVANT_NODE]}
+    # With "true" the differentiator runs only in --composed, unread: on the same system.
+    params[LEVANT_NODE] = {'use_sim_time': True, 'system': system,
+                           **values.get(LEVANT_NODE, {})}
     data, fell, diagnostics = _run_loop(out, params, kind, estimator, duration, composed,
                                         params_file, False, show_progress)
     preset = preset or system_.regulation.presets[kind]
@@ -425,15 +430,11 @@ def _terminate(signum, frame):
 
 def _class_one(args, out) -> dict:
     """``iwip experiment --system tora|acrobot``: its route-A loop over the nodes."""
-    refuse_flags(args, IWIP_FLAGS, {'levant_preset': 'standard', 'scenario': 'noisy',
-                                    'visualize': False},
-                 f'the {args.system} runs its stated loop (docs/class-one.md)')
-    kind = args.controller or (controller_preset(args.preset).kind if args.preset else 'rise')
-    return run_class_one_experiment(
-        out, args.system, kind, args.estimator, 10.0 if args.duration is None else args.duration,
-        1e-3 if args.period is None else args.period, args.noise_std, args.seed,
-        args.actuation_delay or 0, args.preset, [parse_override(t) for t in args.overrides],
-        args.composed, args.params_file)
+    if args.visualize:
+        raise ValueError('--visualize draws the IWIP; not with --system')
+    flags = class_one_flags(args, 'noisy')
+    return run_class_one_experiment(out, args.system, composed=args.composed,
+                                    params_file=args.params_file, **flags)
 
 
 def run(args) -> int:

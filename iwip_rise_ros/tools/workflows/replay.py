@@ -68,6 +68,10 @@ def resolve_parameters(args) -> tuple:
     layers = {LEVANT_NODE: {'method': run.estimator, **values[LEVANT_NODE]},
               run.controller_node: {**values[run.controller_node], 'rate': 1.0 / run.period}}
     for node, layer in layers.items():
+        system = sections.get(node, {}).get('system', 'iwip')
+        if system != 'iwip':
+            raise UsageError(f'{args.params_file}: {node} is for the {system}; iwip replay '
+                             'replays IWIP bags only (docs/class-one.md)')
         for name, value in sections.get(node, {}).items():
             if name in layer:
                 layer[name] = value

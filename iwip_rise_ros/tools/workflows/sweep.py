@@ -16,10 +16,11 @@ import uuid
 
 import numpy as np
 
-from ..cli import add_run_arguments, describe_from_args
+from ..cli import add_run_arguments, class_one_flags, describe_from_args
 from ..helpers.summary import json_ready
 from ...core import sweep as core_sweep
-from ...core.batch import base_config, COLUMNS, UNITS
+from ...core.batch import base_config, class_one_config, COLUMNS, UNITS
+from ...core.systems import SYSTEMS
 from ...recording.provenance import provenance
 
 CONNECT_TIMEOUT = 10.0   # s to reach a --scheduler (Dask's Client timeout)
@@ -29,6 +30,9 @@ FIGURE_COLUMNS = ('tracking_iae', 'theta1_iae', 'settling_time', 'peak_torque', 
 def add_arguments(parser):
     """Declare the flags of ``iwip sweep`` (those of ``iwip sim`` set the unswept values)."""
     add_run_arguments(parser)
+    parser.add_argument('--system', default='iwip', choices=tuple(SYSTEMS),
+                        help='the class-I plant (default iwip; tora and acrobot: their RISE or '
+                             'SMC + Levant loop, docs/class-one.md)')
     parser.add_argument('--grid', action='append', default=[], metavar='NODE.PARAM=LO:HI:N',
                         help='grid of N values from LO to HI (or =v1,v2,...); repeat to cross')
     parser.add_argument('--dist', action='append', default=[],
@@ -190,8 +194,22 @@ def run(args) -> int:
         raise ValueError(f'--samples must be >= 0, got {args.samples}')
     if not args.connect_timeout > 0:
         raise ValueError(f'--connect-timeout must be > 0, got {args.connect_timeout}')
-    description = describe_from_args(args)
-    config = base_config(description)
+    if args.system == 'iwip':
+        description = describe_from_args(args)
+        config = base_config(description)
+        base = {'controller': description.kind, 'preset': description.preset,
+                'estimator': description.estimator, 'levant_preset': description.levant,
+                'scenario': description.scenario, 'duration': description.duration,
+                'period': description.period, 'seed': description.seed,
+                'overrides': [f'{n}.{k}:={v}' for n, k, v in description.overrides]}
+    else:
+        flags = class_one_flags(args, 'nominal')
+        config = class_one_config(args.system, **flags)
+        base = {'system': args.system, 'controller': flags['kind'],
+                'preset': flags['preset'] or SYSTEMS[args.system].regulation.presets[
+                    flags['kind']], 'noise_std': config.values['plant.noise_std'],
+                **{k: flags[k] for k in ('estimator', 'duration', 'period', 'seed')},
+                'overrides': list(args.overrides)}
     runs = core_sweep.plan(config, grids, dists, args.samples, args.seed)
     out = Path(args.out)
     try:
@@ -206,11 +224,7 @@ def run(args) -> int:
     table_path = write_table(out, columns, args.format)
     summary = {
         'command': 'iwip sweep', 'argv': sys.argv[1:],
-        'base': {'controller': description.kind, 'preset': description.preset,
-                 'estimator': description.estimator, 'levant_preset': description.levant,
-                 'scenario': description.scenario, 'duration': description.duration,
-                 'period': description.period, 'seed': description.seed,
-                 'overrides': [f'{n}.{k}:={v}' for n, k, v in description.overrides]},
+        'base': base,
         'swept': {**{name: {'grid': values.tolist()} for name, values in grids},
                   **{name: {'dist': f'{kind}{values}'} for name, (kind, values) in dists}},
         'samples': args.samples, 'table': table_path.name,
