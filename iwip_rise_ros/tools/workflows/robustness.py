@@ -1,6 +1,9 @@
 """
 ``iwip robustness``: robustness maps of every RISE reading against the SMC baselines.
 
+Then, for the TORA and the acrobot (``--systems``), an uncertainty map on two plant rows and
+a region of attraction, RISE against the SMC (CLASS_ONE, docs/class-one.md section 8).
+
 Writes ``docs/robustness.md`` and ``docs/figures/robustness/``. Every run is the loop of
 ``iwip sim`` (Levant estimator, scenario ``noisy``: 1e-3 rad noise, 4096 counts/rev, 8 s)
 on the batch engine, with one or two settings swept (MAPS). A run "stays up and settles"
@@ -14,8 +17,9 @@ import time
 import numpy as np
 
 from .sweep import execute
-from ...core.batch import base_config
+from ...core.batch import base_config, class_one_config
 from ...core.presets import CONTROLLER_PRESETS, KINDS
+from ...core.systems import SYSTEMS
 from ...recording.provenance import describe, provenance, ROOT
 
 CONTROLLERS = ('table2-theta0', 'table2-theta0-no-e2', 'table2-tau-u', 'table2-tau-u-e2',
@@ -60,6 +64,126 @@ def _maps(scale: float) -> dict:
                    'control period 1 to 10 ms (plant.rate = 1000/k Hz) x actuation delay '
                    '0 to 5 periods'),
     }
+
+
+CLASS_ONE = {
+    'tora': ((('plant.k', 0.5, 2.0), ('plant.m', 0.5, 2.0)),
+             (('plant.theta0', -0.09, 0.09), ('plant.theta1_dot0', -1.0, 1.0)),
+             'the spring k and the proof mass m from 0.5 to 2 x nominal',
+             'cart q1(0) [m] x q1_dot(0) [m/s]', 20.0),
+    'acrobot': ((('plant.lc2', 0.8, 1.2), ('plant.m2', 0.5, 1.5)),
+                (('plant.theta0', -0.1, 0.1), ('plant.theta1_dot0', -0.5, 0.5)),
+                "link 2's centre of mass lc2 from 0.8 to 1.2 x, its mass m2 from 0.5 to 1.5 x",
+                'shoulder q1(0) [rad] x q1_dot(0) [rad/s]', 10.0),
+}
+"""Per system: the uncertainty map's two plant rows as factors of nominal (the controllers
+keep their model_* rows), the attraction map's start box, what each sweeps, and the run
+length [s] (the TORA's lightly damped core, zeta 0.13, settles slowly)."""
+
+
+def class_one_maps(system: str, scale: float) -> dict:
+    """Return name -> (grids, fixed, description) of a TORA or acrobot section."""
+    def count(n):
+        return max(3, int(round(n * scale)))
+    uncertain, start, u_text, a_text, _ = CLASS_ONE[system]
+    nominal = class_one_config(system).values
+    return {
+        'uncertainty': ([(name, nominal[name] * np.linspace(lo, hi, count(15)))
+                         for name, lo, hi in uncertain], {}, u_text),
+        'attraction': ([(name, np.linspace(lo, hi, n))
+                        for (name, lo, hi), n in zip(start, (count(17), count(13)))], {},
+                       a_text),
+    }
+
+
+def run_class_one(systems, scale=FULL_SCALE, workers=None, scheduler=None,
+                  progress=True) -> dict:
+    """Return system -> (maps, {(kind, map): result columns}): RISE and SMC + Levant each."""
+    out = {}
+    for system in systems:
+        maps, results = class_one_maps(system, scale), {}
+        for kind in SYSTEMS[system].regulation.presets:
+            config = class_one_config(system, kind, duration=CLASS_ONE[system][4])
+            runs, labels = [], []
+            for map_name, (grids, fixed, _) in maps.items():
+                for point in _cross(grids):
+                    runs.append({**fixed, **point})
+                    labels.append(map_name)
+            columns = execute(config, runs, None, workers, scheduler, progress)
+            labels = np.array(labels)
+            for map_name in maps:
+                results[(kind, map_name)] = {n: v[labels == map_name]
+                                             for n, v in columns.items()}
+        out[system] = (maps, results)
+    return out
+
+
+def class_one_section(system: str, maps: dict, results: dict, directory: Path,
+                      doc: Path) -> list:
+    """Return the markdown lines of a system's section; write its figure into directory."""
+    kinds = tuple(SYSTEMS[system].regulation.presets)
+    presets = SYSTEMS[system].regulation.presets
+    unit = 'm' if system == 'tora' else 'rad'
+    band = SYSTEMS[system].regulation.settling_band
+    lines = [f'## The {system}', '',
+             f'Route A (docs/class-one.md), RISE (`{presets["rise"]}`) against the SMC '
+             f'(`{presets["smc"]}`), both with the Levant differentiator on q1 and the '
+             f"system's sensor noise ({class_one_config(system).values['plant.noise_std']:g}),"
+             f' {CLASS_ONE[system][4]:g} s. A run is **regulated** when it does not fall '
+             f'(|q1| <= {SYSTEMS[system].fall_limit:g} {unit}) and |q1| stays within '
+             f'{band:g} {unit} from some time on.', '',
+             '| map | what is swept | ' + ' | '.join(f'{k}: up / regulated' for k in kinds)
+             + ' | ' + ' | '.join(f'{k}: median q1 IAE of those' for k in kinds) + ' |',
+             '|---|---|' + '---|' * (2 * len(kinds))]
+    verdicts = []
+    for map_name, (grids, _, text) in maps.items():
+        ok = {k: ok_of(results[(k, map_name)]) for k in kinds}
+        iae = {k: results[(k, map_name)]['theta1_iae'][ok[k]] for k in kinds}
+        up = {k: ~results[(k, map_name)]['fell'] for k in kinds}
+        lines.append(f'| {map_name} | {text} | ' + ' | '.join(
+            f'{int(up[k].sum())} / {int(ok[k].sum())} of {ok[k].size} '
+            f'({100 * ok[k].mean():.0f} %)' for k in kinds)
+            + ' | ' + ' | '.join(_fmt(float(np.median(iae[k])) if iae[k].size else np.nan)
+                                 for k in kinds) + ' |')
+        a, b = (float(ok[k].mean()) for k in ('rise', 'smc'))
+        verdicts.append(f'- {map_name}: RISE regulates {100 * a:.0f} % of the grid, the SMC '
+                        f'{100 * b:.0f} %: {_verdict(a, b, False, "RISE", "the SMC")}.')
+    path = _class_one_figure(system, maps, results, kinds, directory, unit)
+    lines += ['', *verdicts, '', f'![{system}]({path.relative_to(doc.parent).as_posix()})',
+              '']
+    return lines
+
+
+def _class_one_figure(system, maps, results, kinds, directory: Path, unit: str) -> Path:
+    """One panel a (map, controller): log10 of q1's IAE where regulated."""
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ...recording.figures import STYLE
+    directory.mkdir(parents=True, exist_ok=True)
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(9.0, 6.0), layout='constrained')
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(len(maps), len(kinds), squeeze=False)
+        for row, (map_name, (grids, _, text)) in zip(axes, maps.items()):
+            (xn, x), (yn, y) = grids
+            for ax, kind in zip(row, kinds):
+                r = results[(kind, map_name)]
+                value = np.where(ok_of(r), np.log10(np.maximum(r['theta1_iae'], 1e-9)),
+                                 np.nan).reshape(len(x), len(y)).T
+                mesh = ax.pcolormesh(x, y, np.ma.masked_invalid(value), shading='nearest',
+                                     cmap='viridis')
+                ax.set_facecolor('0.8')
+                ax.set_title(f'{map_name}, {kind}: {int(ok_of(r).sum())}/{r["fell"].size} '
+                             'regulated', fontsize=8)
+                ax.set_xlabel(xn, fontsize=7)
+                ax.set_ylabel(yn, fontsize=7)
+                fig.colorbar(mesh, ax=ax, label=f'log10 q1 IAE [{unit} s]')
+        fig.suptitle(f'the {system}: grey = fell or not regulated', fontsize=9)
+        path = directory / f'{system}.png'
+        fig.savefig(path, dpi=100)
+    return path
 
 
 def _cross(grids):
@@ -228,8 +352,12 @@ def _verdict(a: float, b: float, low: bool, a_name: str, b_name: str) -> str:
 
 
 def document(rows, maps, controllers, wall, scale, prov, figure_paths, doc: Path,
-             load) -> str:
-    """Return the markdown of docs/robustness.md; ``load``: load averages before, after."""
+             load, class_one=()) -> str:
+    """
+    Return the markdown of docs/robustness.md; ``load``: load averages before, after.
+
+    ``class_one``: the markdown lines of the TORA's and the acrobot's sections.
+    """
     rel = [p.relative_to(doc.parent) for p in figure_paths]
     n_runs = sum(int(np.prod([len(v) for _, v in grids])) for grids, _, _ in maps.values())
     rise = [c for c in controllers if CONTROLLER_PRESETS[c].kind == 'rise']
@@ -319,6 +447,7 @@ def document(rows, maps, controllers, wall, scale, prov, figure_paths, doc: Path
                          f'({_verdict(av, bv, low, "adaptive RISE", BASELINE)}), best fixed '
                          f'RISE {rn} {_fmt(rv)} ({_verdict(av, rv, low, "adaptive", "fixed")}).')
         lines.append('')
+    lines += list(class_one)
     lines += ['## Figures', '']
     for path in rel:
         lines.append(f'![{path.stem}]({path.as_posix()})')
@@ -339,6 +468,9 @@ def add_arguments(parser):
                              '17 x 13, 13)')
     parser.add_argument('--controllers', help='comma-separated presets (default: all of '
                                               + ', '.join(CONTROLLERS) + ')')
+    parser.add_argument('--systems', default='tora,acrobot',
+                        help='comma-separated class-I systems with a section of their own '
+                             '(default tora,acrobot; empty: none)')
     parser.add_argument('--workers', type=int, help='local Dask cluster of N workers')
     parser.add_argument('--scheduler', help='Dask cluster tcp://HOST:PORT')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
@@ -358,16 +490,26 @@ def run(args) -> int:
         raise ValueError(f'unknown presets {unknown}; choose from {sorted(CONTROLLER_PRESETS)}')
     if not (0.1 <= args.scale <= 10.0):
         raise ValueError(f'--scale must be in [0.1, 10], got {args.scale}')
+    systems = tuple(name.strip() for name in args.systems.split(',') if name.strip())
+    unknown = [name for name in systems if name not in CLASS_ONE]
+    if unknown:
+        raise ValueError(f'--systems: unknown {unknown}; choose from {", ".join(CLASS_ONE)}')
     doc = Path(args.out)
     prov = provenance()          # before the figures make the tree dirty
     load = [_load_average()]
     start = time.perf_counter()
     results, maps = run_maps(controllers, args.scale, args.workers, args.scheduler,
                              not args.no_progress)
+    others = run_class_one(systems, args.scale, args.workers, args.scheduler,
+                           not args.no_progress)
     wall = time.perf_counter() - start
     load.append(_load_average())
     rows = analyse(results, maps, controllers)
-    paths = figures(results, maps, controllers, doc.parent / 'figures' / 'robustness')
-    doc.write_text(document(rows, maps, controllers, wall, args.scale, prov, paths, doc, load))
+    directory = doc.parent / 'figures' / 'robustness'
+    paths = figures(results, maps, controllers, directory)
+    sections = [line for system, (m, r) in others.items()
+                for line in class_one_section(system, m, r, directory, doc)]
+    doc.write_text(document(rows, maps, controllers, wall, args.scale, prov, paths, doc, load,
+                            sections))
     print(f'wrote {doc} and {len(paths)} figures ({wall:.0f} s)')
     return 0
