@@ -125,10 +125,12 @@ def class_one_section(system: str, maps: dict, results: dict, directory: Path,
     presets = SYSTEMS[system].regulation.presets
     unit = 'm' if system == 'tora' else 'rad'
     band = SYSTEMS[system].regulation.settling_band
+    runs = sum(r['fell'].size for r in results.values())
     lines = [f'## The {system}', '',
-             f'Route A (docs/class-one.md), RISE (`{presets["rise"]}`) against the SMC '
-             f'(`{presets["smc"]}`), both with the Levant differentiator on q1 and the '
-             f"system's sensor noise ({class_one_config(system).values['plant.noise_std']:g}),"
+             f'{runs} runs of route A (docs/class-one.md), RISE (`{presets["rise"]}`) '
+             f'against the SMC (`{presets["smc"]}`), both with the Levant differentiator on q1 '
+             "and the system's sensor noise "
+             f"({class_one_config(system).values['plant.noise_std']:g}),"
              f' {CLASS_ONE[system][4]:g} s. A run is **regulated** when it does not fall '
              f'(|q1| <= {SYSTEMS[system].fall_limit:g} {unit}) and |q1| stays within '
              f'{band:g} {unit} from some time on.', '',
@@ -383,8 +385,9 @@ def document(rows, maps, controllers, wall, scale, prov, figure_paths, doc: Path
         '|theta1| stays within 0.01 rad from some time on. Controllers keep the nominal model.',
         '',
         f'{len(controllers)} controllers x {n_runs} runs = {len(controllers) * n_runs} runs '
-        f'(grid scale {scale:g}) in {wall:.0f} s of wall time on {os.cpu_count()} cores (load '
-        f'average {load[0]} before, {load[1]} after).', '',
+        f"(grid scale {scale:g}), and the runs of the other systems' sections below, in "
+        f'{wall:.0f} s of wall time on {os.cpu_count()} cores (load average {load[0]} before, '
+        f'{load[1]} after).', '',
         '| map | what is swept | grid |', '|---|---|---|']
     for name, (grids, _, text) in maps.items():
         lines.append(f'| {name} | {text} | ' + ' x '.join(
