@@ -238,3 +238,13 @@ def test_every_plant_row_is_a_batch_parameter_or_node_only():
                  'system'}      # the batch engine runs the IWIP only so far
     assert set(batch.PLANT_DEFAULTS) == set(PLANT.specs) - node_only
     assert batch.PLANT_DEFAULTS == {n: PLANT[n].default for n in batch.PLANT_DEFAULTS}
+
+
+@pytest.mark.parametrize('system,kind', [('tora', 'rise'), ('tora', 'smc'),
+                                         ('acrobot', 'rise'), ('acrobot', 'smc')])
+def test_each_class_one_loop_is_regulated_on_the_batch_engine(system, kind):
+    """The stated loop (0.02 start, the system's noise, Levant), 10 s: within 1e-3 and up."""
+    config = batch.class_one_config(system, kind)
+    got = batch.run_batch(config, [config.run_values({'plant.seed': s}) for s in range(3)])
+    assert not got['fell'].any() and got['samples'].min() == 10000
+    assert np.isfinite(got['settling_time']).all() and got['settling_time'].max() < 10.0
