@@ -48,6 +48,7 @@ plant:
     pendulum_rate_sensor: false
     ground_truth_subscribers: 0
     lockstep_timeout: 1.0
+    recorder_timeout: 10.0
     command_timeout: 0.05
     unactuated_joint: pendulum_joint
     actuated_joint: wheel_joint

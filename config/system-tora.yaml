@@ -36,6 +36,7 @@ plant:
     pendulum_rate_sensor: false
     ground_truth_subscribers: 0
     lockstep_timeout: 1.0
+    recorder_timeout: 10.0
     command_timeout: 0.05
     unactuated_joint: cart_joint
     actuated_joint: rotor_joint

@@ -235,7 +235,7 @@ def test_every_plant_row_is_a_batch_parameter_or_node_only():
                  'ground_truth_subscribers', 'lockstep_timeout', 'command_timeout',
                  'max_torque', 'timing_report_period', 'defer_outputs', 'realtime_priority',
                  'cpu', 'unactuated_joint', 'actuated_joint',
-                 'system'}      # the batch engine runs the IWIP only so far
+                 'recorder_timeout', 'system'}   # system: BatchConfig.system, a batch's
     assert set(batch.PLANT_DEFAULTS) == set(PLANT.specs) - node_only
     assert batch.PLANT_DEFAULTS == {n: PLANT[n].default for n in batch.PLANT_DEFAULTS}
 

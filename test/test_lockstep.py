@@ -89,9 +89,10 @@ def test_the_command_goes_to_zero_once_stale_and_nothing_happens_when_done():
     assert shake.effort(1.0, 0.03, 0)[0] is None and shake.poll(10.0, 0) is None
 
 
-def _running(window=5, lockstep=True) -> Handshake:
+def _running(window=5, lockstep=True, recorder_timeout=1.0) -> Handshake:
     """Return a started run at sample 1 (published at t = 0), recorder window ``window``."""
-    shake = Handshake(0, timeout=1.0, lockstep=lockstep, window=window)
+    shake = Handshake(0, timeout=1.0, lockstep=lockstep, window=window,
+                      recorder_timeout=recorder_timeout)
     shake.poll(0.0, 0)
     shake.published(0, 0.0)
     assert shake.effort(0.0, 0.0, 0)[0] == START
@@ -119,8 +120,14 @@ def _play(shake: Handshake, events) -> list:
     return actions
 
 
-# (why, window, events, expected actions, expected last sample published)
+# (why, window, events, expected actions, expected last sample published); the answer's
+# timeout and the recorder's are 1 s, unless a case says (recorder_timeout in RECORDER_WAIT)
+RECORDER_WAIT = {'a recorder stalled longer than the answer timeout is waited for': 3.0}
 RECORDER_CASES = [
+    ('a recorder stalled longer than the answer timeout is waited for', 1,
+     [('ack', 'r', 0, 0.0), ('effort', 0.1), ('poll', 1.2), ('poll', 2.5), ('ack', 'r', 1, 2.6),
+      ('effort', 2.7), ('poll', 5.8)],
+     [None, None, None, None, ADVANCE, None, LAGGING], 3),
     ('no recorder heard of: answers advance freely', 2,
      [('effort', 0.1), ('effort', 0.2), ('effort', 0.3)], [ADVANCE] * 3, 4),
     ('a recorder within the window does not hold the plant', 2,
@@ -147,7 +154,7 @@ RECORDER_CASES = [
 def test_the_lockstep_plant_never_runs_more_than_the_window_ahead_of_a_recorder(
         why, window, events, actions, last):
     """Recorders' acknowledgements hold an answered plant (no lost messages in a bag)."""
-    shake = _running(window)
+    shake = _running(window, recorder_timeout=RECORDER_WAIT.get(why, 1.0))
     assert _play(shake, events) == actions, why
     assert shake.k == last, why
 

@@ -166,3 +166,31 @@ def test_robust_tuning_improves_its_objective_on_a_small_budget():
     assert result.best.torque_limit == 5.0
     for name, (lo, hi) in zip(problem.names, problem.bounds):
         assert lo <= getattr(result.best, name) <= hi
+
+
+def test_robust_tuning_of_the_tora_keeps_its_torque_limit_and_improves():
+    """``iwip tune --robust --system tora``: its route-A loop, its preset and 0.1 N m limit."""
+    from iwip_rise_ros.core.tuning import make_robust_problem, tune_robust
+    problem = make_robust_problem('smc', plants=4, duration=3.0, system='tora',
+                                  metric='theta1-iae', names=('surface_slope',
+                                                              'switching_gain'))
+    assert problem.preset == 'tora-smc' and problem.config.system == 'tora'
+    assert all(130.4 <= p['plant.k'] <= 260.8 for p in problem.plants)
+    result = tune_robust(problem, budget=12)
+    assert len(result.history) == 12 and result.objective_best <= result.objective_start
+    assert result.best.torque_limit == 0.1 and result.after['falls'] == 0
+
+
+@pytest.mark.parametrize('args,message', [
+    (['--system', 'tora'], '--system tunes on the batch engine: add --robust'),
+    (['--system', 'tora', '--robust', '--preset', 'rise-tuned'], "preset 'rise-tuned' is for "
+     'the iwip rise controller; the tora has tora-rise, tora-smc'),
+    (['--system', 'acrobot', '--robust', '--robust-scenario', 'exp1'],
+     'not with --robust-scenario'),
+    (['--system', 'tora', '--robust', '--set', 'torque_limit=1'], 'torque_limit is the '
+     'constraint'),
+])
+def test_cli_tune_system_refuses_what_it_cannot_do(args, message, capsys):
+    assert main(['tune', *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err

@@ -16,11 +16,13 @@ recorder r, does not advance to sample k + 1 while k + 1 - k_r > ``RECORDER_WIND
 answered loop waits for the recorder, whatever the loop's speed, so no queue holds more
 than RECORDER_WINDOW samples of a topic, far below the publishers' history (DATA_DEPTH)
 and the recorder's (``qos_depth``): nothing is lost. A recorder that acknowledges nothing
-for ``timeout`` s while the plant waits for it is dropped (LAGGING) and waited for again
-once it acknowledges; a timed-out answer (TIMEOUT) does not wait for recorders. The
-last sample of a lockstep run (``ending``) is waited for like any other (its answer or
-timeout), and its ADVANCE, TIMEOUT or LAGGING ends the run instead of stepping; its
-ADVANCE waits until every recorder has acknowledged it (window 0).
+for ``recorder_timeout`` s while the plant waits for it is dropped (LAGGING) and waited for
+again once it acknowledges (longer than the answer's ``timeout``: a recorder stalled on
+its disk for a second, as a fresh machine's writeback can, is waited out, not dropped); a
+timed-out answer (TIMEOUT) does not wait for recorders. The last sample of a lockstep
+run (``ending``) is waited for like any other (its answer or timeout), and its ADVANCE,
+TIMEOUT or LAGGING ends the run instead of stepping; its ADVANCE waits until every
+recorder has acknowledged it (window 0).
 """
 from .topics import DATA_DEPTH, Topic
 
@@ -37,6 +39,8 @@ RECORDED = Topic('recorded', 'std_msgs/msg/Header', depth=10,
                  'the recorder)')
 ACK_PERIOD = 0.01                  # s (wall): how often a recorder acknowledges
 RECORDER_WINDOW = DATA_DEPTH // 4  # samples the plant may be ahead of a recorder
+RECORDER_TIMEOUT = 10.0   # s (wall): a recorder silent this long while it holds the plant is
+#                           dropped (the plant's recorder_timeout parameter)
 
 
 class Handshake:
@@ -46,14 +50,16 @@ class Handshake:
     ``subscribers`` is the number of ``ground_truth/joint_states`` subscribers to wait
     for, ``timeout`` the lockstep timeout [s] (settable), ``lockstep`` whether answers
     (and timeouts) advance the plant; in realtime a schedule does, once started. Times
-    are seconds of one steady clock. ``window`` is RECORDER_WINDOW (see the module).
+    are seconds of one steady clock. ``window`` is RECORDER_WINDOW (see the module),
+    ``recorder_timeout`` [s] (settable) how long a silent recorder holds the plant.
     """
 
     def __init__(self, subscribers: int, timeout: float, lockstep: bool,
-                 window: int = RECORDER_WINDOW):
+                 window: int = RECORDER_WINDOW, recorder_timeout: float = RECORDER_TIMEOUT):
         """Nothing offered yet."""
         self.subscribers = subscribers
         self.timeout = timeout
+        self.recorder_timeout = recorder_timeout
         self.lockstep = lockstep
         self.k = 0                # index of the last sample published
         self.offered = False      # sample 0 has gone out
@@ -89,7 +95,7 @@ class Handshake:
             return self._start(subscribers) or REPEAT
         if self.lockstep and not self.answered and now - self.published_at >= self.timeout:
             return TIMEOUT
-        if self.held_since is not None and now - self.held_since >= self.timeout:
+        if self.held_since is not None and now - self.held_since >= self.recorder_timeout:
             self.lagging = tuple(sorted(self._behind()))
             for name in self.lagging:
                 del self.acks[name]

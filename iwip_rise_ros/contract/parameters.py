@@ -16,6 +16,7 @@ gains with tau = Theta0 u and the e2(0) term (preset ``table2-theta0``), the pap
 from dataclasses import dataclass, field, make_dataclass, replace
 import math
 
+from .lockstep import RECORDER_TIMEOUT
 from .topics import FAILOVER_TIMEOUT, JOINTS, RECORDED, SYSTEM_JOINTS
 
 _KIND_NAMES = {bool: 'a bool', int: 'an integer', float: 'a double', str: 'a string'}
@@ -415,6 +416,10 @@ PLANT = Table('plant', (SYSTEM,), PHYSICAL, (
          'they miss nothing of the run.', 0, 1000, read_only=True),
     Spec('lockstep_timeout', 1.0, 'lockstep: advance without an answer after this wall '
          'time [s], holding the last torque.', 1e-3, 3600.0),
+    Spec('recorder_timeout', RECORDER_TIMEOUT, 'lockstep: stop waiting for a recorder that '
+         'acknowledged nothing for this wall time [s] while it holds the plant (its bag then '
+         'misses samples); a disk stall shorter than this is waited out '
+         '(contract.lockstep).', 1e-3, 3600.0),
     Spec('command_timeout', 0.05, 'apply zero torque when the last effort is older than '
          'this (sim time) [s].', 0.0, 3600.0),
 ), JOINT_NAMES, PLAUSIBILITY[3:], SCHEDULING)

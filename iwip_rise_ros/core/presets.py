@@ -154,6 +154,29 @@ CONTROLLER_PRESETS = {
         "SMC on the TORA's rotor angle (route A) with the collocated equivalent control "
         'Theta (theta_d acceleration + lambda e1 rate) + Upsilon (eqs. 12-14), 0.1 N m limit; the '
         'best of a 36-point grid (lambda, K, phi), not tuned.', 'tora'),
+    'tora-rise-robust': ControllerPreset('rise', RiseGains(
+        alpha1=3.13141, alpha2=9.62314, beta=0.135608, ks=640.183, torque_scale=0.765925,
+        use_initial_e2=True, torque_limit=0.1), 1e-3,
+        '`iwip tune --robust --system tora --controller rise --budget 600 --plants 50` (k and '
+        'm 0.7-1.4 x, q1(0) within 0.04 m, 10 s): mean + worst decile of the q1 IAE 0.384 -> '
+        '0.071 on 50 fresh plants, no fall. A high gain at the 0.1 N m limit: (ks+1) '
+        'torque_scale 491 N m s/rad, so the torque is saturated most of a swing.', 'tora'),
+    'tora-smc-robust': ControllerPreset('smc', SmcGains(
+        surface_slope=64.7812, switching_gain=0.24638, boundary_layer=6.35519,
+        equivalent_control=True, torque_limit=0.1), 1e-3,
+        '`iwip tune --robust --system tora --controller smc --budget 600 --plants 50`: 0.055 '
+        '-> 0.049 on 50 fresh plants, no fall.', 'tora'),
+    'acrobot-rise-robust': ControllerPreset('rise', RiseGains(
+        alpha1=3.78838, alpha2=7.16137, beta=0.0226819, ks=164.921, torque_scale=0.0532196,
+        use_initial_e2=True, torque_limit=20.0), 1e-3,
+        '`iwip tune --robust --system acrobot --controller rise --budget 600 --plants 50` '
+        '(lc2 within 5 %, m2 within 20 %, q1(0) within 0.04 rad, 10 s): falls on 1 of 50 fresh '
+        'plants (acrobot-rise: 3), mean q1 IAE of the others 0.278 -> 0.126.', 'acrobot'),
+    'acrobot-smc-robust': ControllerPreset('smc', SmcGains(
+        surface_slope=10.2506, switching_gain=13.7759, boundary_layer=4.66779,
+        equivalent_control=True, torque_limit=20.0), 1e-3,
+        '`iwip tune --robust --system acrobot --controller smc --budget 600 --plants 50`: '
+        '0.757 -> 0.304 on 50 fresh plants, no fall.', 'acrobot'),
     'acrobot-smc': ControllerPreset('smc', SmcGains(
         surface_slope=5.0, switching_gain=1.0, boundary_layer=2.0, equivalent_control=True,
         torque_limit=20.0), 1e-3,

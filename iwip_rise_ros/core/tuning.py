@@ -18,10 +18,11 @@ import numpy as np
 from .checks import require
 from .controllers import gains_from_dict
 from .differentiators import ESTIMATORS
-from .presets import levant_preset
+from .presets import controller_preset, levant_preset
 from .run_description import describe_run, resolve_controller
 from .scenarios import scenario
 from .simulation import run_closed_loop
+from .systems import SYSTEMS
 
 METRICS = {
     'tracking-iae': ('tracking', 'iae'), 'tracking-ise': ('tracking', 'ise'),
@@ -205,6 +206,29 @@ def make_problem(kind: str = None, preset: str = None, scenarios=('sim1-20',), n
     but ``torque_limit``, which is the constraint.
     """
     kind, preset, p = resolve_controller(kind, preset)
+    start, names, box = _search_box(kind, p, names, bounds, changes)
+    require(metric in METRICS, f'unknown metric {metric!r}; choose one of {sorted(METRICS)}')
+    runs = parse_runs(scenarios, estimator)
+    require(len(runs) > 0, 'at least one scenario is needed')
+    levant_preset(levant)
+    require(math.isfinite(tv_weight) and tv_weight >= 0.0,
+            f'tv_weight must be finite and >= 0, got {tv_weight!r}')
+    for label, value in (('search duration', search_duration),
+                         ('search period', search_period)):
+        require(value is None or (math.isfinite(value) and value > 0.0),
+                f'{label} must be > 0, got {value!r}')
+    return Problem(kind, preset, start, names, box, runs, metric, levant,
+                   float(tv_weight), search_duration, search_period, p.period,
+                   tuple(dict(changes or {}).items()))
+
+
+def _search_box(kind: str, p, names, bounds, changes) -> tuple:
+    """
+    Return (start gains, tuned names, their bounds) of preset ``p``, each checked.
+
+    ``changes`` sets fields of the preset's gains before the search (its start), all but
+    ``torque_limit``, which is the constraint.
+    """
     changes = dict(changes or {})
     require('torque_limit' not in changes,
             'torque_limit is the constraint, not a choice; pick a preset with another limit')
@@ -225,19 +249,7 @@ def make_problem(kind: str = None, preset: str = None, scenarios=('sim1-20',), n
         value = getattr(start, n)
         require(lo <= value <= hi, f'start {n} = {value!r} lies outside {lo!r}:{hi!r}')
         box.append((lo, hi))
-    require(metric in METRICS, f'unknown metric {metric!r}; choose one of {sorted(METRICS)}')
-    runs = parse_runs(scenarios, estimator)
-    require(len(runs) > 0, 'at least one scenario is needed')
-    levant_preset(levant)
-    require(math.isfinite(tv_weight) and tv_weight >= 0.0,
-            f'tv_weight must be finite and >= 0, got {tv_weight!r}')
-    for label, value in (('search duration', search_duration),
-                         ('search period', search_period)):
-        require(value is None or (math.isfinite(value) and value > 0.0),
-                f'{label} must be > 0, got {value!r}')
-    return Problem(kind, preset, start, names, tuple(box), runs, metric, levant,
-                   float(tv_weight), search_duration, search_period, p.period,
-                   tuple(changes.items()))
+    return start, names, tuple(box)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -299,9 +311,14 @@ def parse_bounds(text: str) -> dict:
     return out
 
 
-def parse_changes(text: str, kind: str = None, preset: str = None) -> dict:
+def parse_changes(text: str, kind: str = None, preset: str = None,
+                  system: str = 'iwip') -> dict:
     """Parse 'name=value,...' (true/false for switches) against the preset's gain fields."""
-    gains = resolve_controller(kind, preset)[2].gains
+    if system == 'iwip':
+        gains = resolve_controller(kind, preset)[2].gains
+    else:
+        gains = controller_preset(preset or SYSTEMS[system].regulation.presets[
+            kind or 'rise']).gains
     out = {}
     for item in split_list(text or ''):
         name, sep, value = (part.strip() for part in item.partition('='))
@@ -335,6 +352,16 @@ DEFAULT_PLANT_DISTRIBUTION = ('plant.uncertainty_I0=uniform(-0.5,1.0)',
                               'plant.uncertainty_m0=uniform(-0.5,1.0)',
                               'plant.theta0=uniform(-0.3,0.3)')
 """Plants of ``iwip tune --robust`` unless --dist is given: -50 % to +100 % on I0 and m0."""
+PLANT_DISTRIBUTIONS = {
+    'iwip': DEFAULT_PLANT_DISTRIBUTION,
+    'tora': ('plant.k=uniform(130.4,260.8)', 'plant.m=uniform(0.0672,0.1344)',
+             'plant.theta0=uniform(-0.04,0.04)'),
+    'acrobot': ('plant.lc2=uniform(0.95,1.05)', 'plant.m2=uniform(0.8,1.2)',
+                'plant.theta0=uniform(-0.04,0.04)'),
+}
+"""Per system, the plants of ``iwip tune --robust --system`` unless --dist is given: the
+TORA's k and m from 0.7 to 1.4 x, the acrobot's lc2 within 5 % and m2 within 20 % (its
+robustness map: 10 % on lc2 unbalances both controllers), and the start (m or rad)."""
 ROBUST_PLANTS = 100
 ROBUST_BUDGET = 2000
 """``iwip tune --robust`` by default: 2,000 gain sets, each on 100 plants (2 x 10^5 runs of
@@ -408,24 +435,44 @@ class RobustProblem:
 
 def make_robust_problem(kind=None, preset=None, names=None, bounds=None, estimator='levant',
                         levant='standard', scenario_name='noisy', duration=5.0,
-                        plants=ROBUST_PLANTS, dists=DEFAULT_PLANT_DISTRIBUTION, seed=0,
-                        metric='tracking-iae', changes=None) -> RobustProblem:
-    """Check every input and build a :class:`RobustProblem` (ValueError if bad)."""
-    from .batch import base_config
+                        plants=ROBUST_PLANTS, dists=None, seed=0, metric='tracking-iae',
+                        changes=None, system='iwip') -> RobustProblem:
+    """
+    Check every input and build a :class:`RobustProblem` (ValueError if bad).
+
+    ``system`` 'tora' or 'acrobot': its route-A loop (core.batch.class_one_config), the
+    preset one of its own (default: the kind's), the torque limit its preset's; no scenario
+    or Levant preset (the system states them). ``dists`` default: PLANT_DISTRIBUTIONS.
+    """
+    from .batch import base_config, class_one_config
     from .sweep import parse_dist, plan
-    base = make_problem(kind, preset, (scenario_name,), names, metric, estimator, levant,
-                        bounds, changes=changes)
     require(metric in ROBUST_METRICS, f'unknown metric {metric!r}')
     require(int(plants) == plants and plants >= 1, f'plants must be >= 1, got {plants!r}')
-    config = base_config(preset=base.preset, estimator=estimator, levant=levant,
-                         scenario_name=scenario_name, duration=duration)
+    require(system in PLANT_DISTRIBUTIONS, f'unknown system {system!r}')
+    if system == 'iwip':
+        base = make_problem(kind, preset, (scenario_name,), names, metric, estimator, levant,
+                            bounds, changes=changes)
+        kind, preset, start, names, box = (base.kind, base.preset, base.start, base.names,
+                                           base.bounds)
+        config = base_config(preset=preset, estimator=estimator, levant=levant,
+                             scenario_name=scenario_name, duration=duration)
+    else:
+        regulation = SYSTEMS[system].regulation
+        preset = preset or regulation.presets[kind or 'rise']
+        p = controller_preset(preset)
+        require(p.system == system and p.kind == (kind or p.kind), f'preset {preset!r} is '
+                f'for the {p.system} {p.kind} controller; the {system} has '
+                f'{", ".join(regulation.presets.values())}')
+        kind = p.kind
+        start, names, box = _search_box(kind, p, names, bounds, changes)
+        config = class_one_config(system, kind, estimator, duration, preset=preset)
     node = config.controller_node
     config = dataclasses.replace(config, values={
-        **config.values, **{f'{node}.{k}': v for k, v in dataclasses.asdict(base.start).items()}})
-    parsed = tuple(parse_dist(d) for d in dists)
+        **config.values, **{f'{node}.{k}': v for k, v in dataclasses.asdict(start).items()}})
+    parsed = tuple(parse_dist(d) for d in (dists or PLANT_DISTRIBUTIONS[system]))
     sampled = plan(config, (), parsed, int(plants), seed)
-    return RobustProblem(base.kind, base.preset, base.start, base.names, base.bounds, config,
-                         tuple(sampled), parsed, metric)
+    return RobustProblem(kind, preset, start, names, box, config, tuple(sampled), parsed,
+                         metric)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -62,7 +62,7 @@ class PlantNode(Node):
         self.defer = v['defer_outputs'] and not self.lockstep
         self.timeouts = self.params.current
         self.handshake = Handshake(v['ground_truth_subscribers'], self.timeouts['lockstep'],
-                                   self.lockstep)
+                                   self.lockstep, recorder_timeout=self.timeouts['recorder'])
         self.drops = DropCounter(self)
         self.latency = Histogram()    # wall ns from a sample to the next effort
         self.schedule = None          # realtime, once started: DeadlineSchedule
@@ -94,11 +94,13 @@ class PlantNode(Node):
     def _build(v: dict) -> dict:
         check_joint_names(v['unactuated_joint'], v['actuated_joint'])
         plant_from_parameters(v)
-        return {'lockstep': v['lockstep_timeout'], 'command': v['command_timeout']}
+        return {'lockstep': v['lockstep_timeout'], 'command': v['command_timeout'],
+                'recorder': v['recorder_timeout']}
 
     def _apply(self, timeouts: dict):
         self.timeouts = timeouts
         self.handshake.timeout = timeouts['lockstep']
+        self.handshake.recorder_timeout = timeouts['recorder']
 
     def _subscribers(self) -> int:
         return self.truth_pub.get_subscription_count()
@@ -164,7 +166,7 @@ class PlantNode(Node):
         elif action == LAGGING:
             self.get_logger().warning(
                 f'recorder {", ".join(self.handshake.lagging)} acknowledged nothing within '
-                f'{self.handshake.timeout:g} s; not waiting for it until it does')
+                f'{self.handshake.recorder_timeout:g} s; not waiting for it until it does')
             self._advance()
 
     def deadline_ns(self):

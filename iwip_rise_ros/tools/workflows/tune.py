@@ -9,6 +9,7 @@ import dataclasses
 import json
 import sys
 
+from ..cli import refuse_flags
 from ..helpers import progress
 from ..helpers.config_files import gain_parameters
 from ..helpers.summary import json_ready
@@ -17,9 +18,12 @@ from ...core.presets import KINDS, LEVANT_PRESETS
 from ...core.run_description import ESTIMATOR_CHOICES
 from ...core.tuning import (BUDGET, DEFAULT_PLANT_DISTRIBUTION, make_problem,
                             make_robust_problem, METRICS, parse_bounds, parse_changes,
-                            parse_runs, ROBUST_BUDGET, ROBUST_PLANTS, split_list, TUNABLE, tune,
-                            tune_robust, TuningResult)
+                            parse_runs, PLANT_DISTRIBUTIONS, ROBUST_BUDGET, ROBUST_PLANTS,
+                            split_list, TUNABLE, tune, tune_robust, TuningResult)
 from ...recording.provenance import describe, provenance
+
+SEARCH_DURATION = {'iwip': 5.0, 'tora': 10.0, 'acrobot': 10.0}
+"""Default length of the --robust search runs [s]: the TORA's core settles slowly."""
 
 
 def add_arguments(parser):
@@ -63,9 +67,13 @@ def add_arguments(parser):
                         help=f'--robust: plants drawn from --dist (default {ROBUST_PLANTS})')
     parser.add_argument('--dist', action='append', metavar='NODE.PARAM=KIND(ARGS)',
                         help='--robust: plant distribution as iwip sweep --dist (default: '
-                             + ' '.join(DEFAULT_PLANT_DISTRIBUTION) + ')')
+                             + ' '.join(DEFAULT_PLANT_DISTRIBUTION) + '; with --system, '
+                             "the system's: core.tuning.PLANT_DISTRIBUTIONS)")
     parser.add_argument('--robust-scenario', default='noisy',
                         help='--robust: base scenario of every plant (default noisy)')
+    parser.add_argument('--system', default='iwip', choices=tuple(PLANT_DISTRIBUTIONS),
+                        help='the class-I plant (default iwip; tora and acrobot: with --robust, '
+                             'their route-A loop and presets, docs/class-one.md)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -113,7 +121,7 @@ def format_robust(result) -> str:
     lines = [f'# iwip tune --robust: {p.kind} from {p.preset}, {p.metric}, '
              f'{len(p.plants)} plants, {len(result.history)} evaluations',
              f'# search objective {result.objective_start:.6g} -> {result.objective_best:.6g}',
-             f'kind: {p.kind}', 'gains:']
+             f'system: {p.config.system}', f'kind: {p.kind}', 'gains:']
     for name, value in dataclasses.asdict(result.best).items():
         text = str(value).lower() if isinstance(value, bool) else f'{value:.6g}'
         lines.append(f'  {name}: {text}' + ('  # tuned' if name in p.names else ''))
@@ -127,17 +135,21 @@ def format_robust(result) -> str:
 
 def run_robust(args) -> int:
     """``iwip tune --robust``: exit code 0, or 1 if the best gains fall on a fresh plant."""
+    if args.system != 'iwip':
+        refuse_flags(args, (), {'levant_preset': 'standard', 'robust_scenario': 'noisy'},
+                     f'the {args.system} runs its stated loop (docs/class-one.md)')
     problem = make_robust_problem(
         args.controller, args.preset, split_list(args.gains) if args.gains else None,
         parse_bounds(args.bounds), args.estimator or 'levant', args.levant_preset,
-        args.robust_scenario, args.search_duration or 5.0, args.plants,
-        tuple(args.dist or DEFAULT_PLANT_DISTRIBUTION), args.seed, args.metric,
-        parse_changes(args.set, args.controller, args.preset))
+        args.robust_scenario, args.search_duration or SEARCH_DURATION[args.system],
+        args.plants, tuple(args.dist) if args.dist else None, args.seed, args.metric,
+        parse_changes(args.set, args.controller, args.preset, args.system), args.system)
     budget = ROBUST_BUDGET if args.budget is None else args.budget
     result = tune_robust(problem, budget, args.seed, args.seed + 1)
     if args.json:
         json.dump(json_ready({
-            'controller': problem.kind, 'preset': problem.preset, 'metric': problem.metric,
+            'system': args.system, 'controller': problem.kind, 'preset': problem.preset,
+            'metric': problem.metric,
             'plants': len(problem.plants), 'evaluations': len(result.history),
             'objective_start': result.objective_start, 'objective_best': result.objective_best,
             'tuned': {n: getattr(result.best, n) for n in problem.names},
@@ -153,6 +165,8 @@ def run(args) -> int:
     """Run ``iwip tune``; exit code 0, or 1 if the best gains fall in a re-check."""
     if args.robust:
         return run_robust(args)
+    if args.system != 'iwip':
+        raise ValueError('--system tunes on the batch engine: add --robust')
     args.estimator = args.estimator or 'true'
     args.budget = BUDGET if args.budget is None else args.budget
     problem = make_problem(args.controller, args.preset, split_list(args.scenarios),
