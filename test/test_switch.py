@@ -220,6 +220,24 @@ def _assert_bumpless(data, result):
         assert new.signal('torque')[k] == new.signal('applied')[k], (s, since)
 
 
+def _planned_swaps(children, monitor, bag, count: int) -> tuple:
+    """
+    From 3 s of sim time, ``count`` planned switches SMC, RISE, ... 2 s apart (``--at``).
+
+    Returns (sim time of the first plan, the bag's data, recording.switches.answers).
+    """
+    _wait_sim(monitor, 3.0)
+    first = _sim_time(monitor)
+    for k in range(count):
+        at = first + 2.0 * k + 1.0
+        _iwip('switch', '--to', 'smc' if k % 2 == 0 else 'rise', '--at', f'{at:.3f}',
+              '--controllers', LOOP_CONTROLLERS)
+        _wait_sim(monitor, first + 2.0 * (k + 1), 60.0)
+    _wait_sim(monitor, _sim_time(monitor) + 0.5)
+    data = _close(children, monitor, bag)
+    return first, data, answers(data, start=first - 0.5)
+
+
 def test_realtime_swap_twice_without_a_gap_or_a_double_answer(children, monitor, tmp_path):
     """
     RISE -> SMC -> RISE twice with `iwip switch` at 1 kHz, from a settled loop.
@@ -233,16 +251,7 @@ def test_realtime_swap_twice_without_a_gap_or_a_double_answer(children, monitor,
     """
     monitor.reset()
     bag = _loop(children, tmp_path, plant=['-p', 'theta0:=0.05'])
-    _wait_sim(monitor, 3.0)
-    first = _sim_time(monitor)
-    for k in range(SWAPS):
-        at = first + 2.0 * k + 1.0
-        _iwip('switch', '--to', 'smc' if k % 2 == 0 else 'rise', '--at', f'{at:.3f}',
-              '--controllers', LOOP_CONTROLLERS)
-        _wait_sim(monitor, first + 2.0 * (k + 1), 60.0)
-    _wait_sim(monitor, _sim_time(monitor) + 0.5)
-    data = _close(children, monitor, bag)
-    result = answers(data, start=first - 0.5)
+    first, data, result = _planned_swaps(children, monitor, bag, SWAPS)
     jumps = _assert_clean_swaps(result, SWAPS, realtime=True)
     _assert_bumpless(data, result)
     planned = [first + 2.0 * k + 1.0 for k in range(SWAPS)]
@@ -264,16 +273,7 @@ def test_realtime_swap_on_the_tora(children, monitor, tmp_path):
     monitor.reset()
     bag = _loop(children, tmp_path, plant=['-p', 'noise_std:=1e-05'],
                 every=['-p', 'system:=tora'])
-    _wait_sim(monitor, 3.0)
-    first = _sim_time(monitor)
-    for k in range(2):
-        at = first + 2.0 * k + 1.0
-        _iwip('switch', '--to', 'smc' if k % 2 == 0 else 'rise', '--at', f'{at:.3f}',
-              '--controllers', LOOP_CONTROLLERS)
-        _wait_sim(monitor, first + 2.0 * (k + 1), 60.0)
-    _wait_sim(monitor, _sim_time(monitor) + 0.5)
-    data = _close(children, monitor, bag)
-    result = answers(data, start=first - 0.5)
+    first, data, result = _planned_swaps(children, monitor, bag, 2)
     _assert_clean_swaps(result, 2, realtime=True)
     _assert_bumpless(data, result)
     assert _theta1(data, first).max() < TORA_UP, _theta1(data, first).max()
