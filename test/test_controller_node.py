@@ -8,8 +8,12 @@ lifecycle state, answers published on ``effort``, the state on ``controller_stat
 """
 from iwip_rise_ros.contract.handover import FAILOVER_ARMING
 from iwip_rise_ros.contract.joint_state_cdr import decode, encode
-from iwip_rise_ros.contract.topics import JOINTS
+from iwip_rise_ros.contract.topics import JOINTS, SYSTEM_JOINTS
+from iwip_rise_ros.core import equations
+from iwip_rise_ros.core.controllers import RiseController, RouteA
 from iwip_rise_ros.core.managed import LABELS
+from iwip_rise_ros.core.presets import controller_preset
+from iwip_rise_ros.core.systems import SYSTEMS
 from iwip_rise_ros.nodes.controller import ControllerNode
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -119,6 +123,28 @@ def test_a_fallback_take_over_and_hand_back_are_logged_not_a_crash(context):
         assert node.core.source.takeovers == 1 and not node.core.source.fallback
         # samples 1-30 unanswered (a lag up to estimate_timeout 30 ms), then every one
         assert len(efforts) == 400 - 30 and _state(node) == 'active'
+    finally:
+        node.destroy_node()
+
+
+def test_a_tora_controller_runs_route_a_and_names_the_overrides_it_ignores(context):
+    """
+    ``system:=tora``: the TORA's model and preset; its IWIP row given to it is named.
+
+    Its first answer is RouteA's on the same estimate: q2d = -atan(4 z2), the tora-rise
+    gains, e1 = q2d - q2 (controller_state's theta1d is q2d).
+    """
+    node = _node(context, system='tora', model_I0=0.1, i1=0.03, typo=1.0)
+    try:
+        assert node.params.ignored == ('model_I0',)     # the IWIP's; not the plant's i1
+        assert node.params.view.ks == 19.0 and node.params.view.model_k == 186.3
+        efforts, states = _capture(node)
+        node._on_sample(encode(0, SYSTEM_JOINTS['tora'], (0.05, 0.0), (0.0, 0.0), (0.0, 0.0)))
+        law = RiseController(controller_preset('tora-rise').gains,
+                             outer=RouteA(equations.TORA, SYSTEMS['tora'].params(), (4.0, 0.0)))
+        assert efforts[0].data == law.step((0.05, 0.0, 0.0, 0.0), 1e-3)
+        values = dict(zip(states[0].name, states[0].position))
+        assert values['theta1d'] == law.last['q2d'] and values['e1'] == law.last['e1']
     finally:
         node.destroy_node()
 

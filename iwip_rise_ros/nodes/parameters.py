@@ -28,7 +28,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
-from ..contract.parameters import Spec, Table
+from ..contract.parameters import Spec, SYSTEM, Table
 from ..core.systems import node_table
 
 
@@ -69,7 +69,8 @@ class ParameterTable:
     raises ``ValueError`` (the reason) when the set is invalid; ``apply(obj)`` installs it.
     ``view`` is the current set as the table's frozen dataclass (``Table.view``); with
     ``typed``, ``build`` is given that view instead of a dict. Invalid values at start-up
-    raise ``ValueError`` from the constructor.
+    raise ``ValueError`` from the constructor; ``ignored`` lists the overrides (``-p``,
+    ``--params-file``) that name a row this node has on another system only, logged.
     """
 
     def __init__(self, node, table: Table, build, apply, typed: bool = False):
@@ -93,6 +94,23 @@ class ParameterTable:
                                  f'{" in " + allowed if allowed else ""}): {exc}') from exc
             self.values[spec.name] = tuple(value) if spec.kind is tuple else value
         self.view, self.current = self._validate(self.values)
+        # rclpy ignores an override naming no declared parameter. One that is this node's
+        # row on another system (an IWIP row given to a TORA node) is named, rather than
+        # left to go unnoticed; composed's -p for the other nodes of its process is not.
+        self.ignored = ()
+        if 'system' in self.specs:
+            rows = set()
+            for system in SYSTEM.choices:
+                try:
+                    rows |= set(node_table(table.node, system).specs)
+                except ValueError:          # the adaptive RISE: the IWIP only
+                    continue
+            self.ignored = tuple(sorted(set(node._parameter_overrides) & rows
+                                        - set(self.specs)))
+        if self.ignored:
+            node.get_logger().warning(
+                f'ignored, {table.node} has them on another system than the '
+                f'{self.values["system"]}: {", ".join(self.ignored)}')
         node.add_pre_set_parameters_callback(self._pre_set)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
