@@ -7,6 +7,7 @@ the unforced RK4 plant; the normal-form map (eq. 7) round-trips and its gamma is
 integral of m12 / m11; eqs. 8-9 hold along the model; the IWIP's class-I description
 reproduces eq. 28 and today's closed-loop trajectories.
 """
+from dataclasses import asdict
 import json
 import math
 import subprocess
@@ -14,10 +15,11 @@ import sys
 
 from iwip_rise_ros.core import equations, simulation
 from iwip_rise_ros.core.controllers import RouteA
-from iwip_rise_ros.core.managed import gains_for, law_of
+from iwip_rise_ros.core.managed import gains_for
 from iwip_rise_ros.core.model import NOMINAL
 from iwip_rise_ros.core.plant import Plant, plant_from_parameters
 from iwip_rise_ros.core.presets import KINDS
+from iwip_rise_ros.core.run_description import law_of
 from iwip_rise_ros.core.systems import (loop_parameters, node_table, regulation_loop, SYSTEMS,
                                         unforced_run)
 from lagrange import accelerations
@@ -509,7 +511,7 @@ def test_the_nodes_objects_on_a_system_are_its_offline_loop(name, kind):
     """
     The nodes' Plant and law from the node tables step as regulation_loop's, bit for bit.
 
-    plant_from_parameters and managed.law_of on loop_parameters' values: the same states
+    plant_from_parameters and run_description.law_of on loop_parameters' values: the same states
     and torques as core.systems.regulation_loop's objects.
     """
     system = SYSTEMS[name]
@@ -517,7 +519,7 @@ def test_the_nodes_objects_on_a_system_are_its_offline_loop(name, kind):
     node_plant = plant_from_parameters({**node_table('plant', name).defaults(),
                                         **values['plant']})
     view = node_table(KINDS[kind].node, name).view(values[KINDS[kind].node])
-    node_law = law_of(kind, view, gains_for(kind, view))
+    node_law = law_of(kind, gains_for(kind, view), asdict(view))
     plant, _, law = regulation_loop(system, kind, estimator='true', seed=3)
     for k in range(2000):
         torques = [c.step(tuple(float(v) for v in p.x), 1e-3)

@@ -35,9 +35,9 @@ import math
 from .admission import Bounds
 from .checks import finite_output
 from .differentiators import make_estimator
-from .model import LumpedParams
 from .presets import KINDS
-from .systems import node_table, route_a_of
+from .run_description import law_of, model_of
+from .systems import node_table
 from ..contract.estimate_source import EstimateSource, FALLBACK, PRIMARY
 from ..contract.handover import Handover
 from ..contract.parameters import GAINS, LEVANT
@@ -57,19 +57,6 @@ TRANSITIONS = {
 }
 
 
-def model_of(params) -> LumpedParams:
-    """Return an IWIP controller's nominal model (eq. 28) from its ``model_*`` parameters."""
-    return LumpedParams(I0=params.model_I0, m0=params.model_m0, i2=params.model_i2,
-                        g=params.model_g)
-
-
-def law_of(kind: str, params, gains):
-    """Return the law of ``kind`` on the system of ``params``: eqs. 31-38, or route A."""
-    if params.system == 'iwip':
-        return KINDS[kind].controller(gains, model_of(params))
-    return KINDS[kind].controller(gains, outer=route_a_of(asdict(params)))
-
-
 def gains_for(kind: str, params):
     """Return the gain set of ``params`` (ValueError when a gain is invalid)."""
     return KINDS[kind].gains(**{name: getattr(params, name) for name in GAINS[kind].specs})
@@ -81,7 +68,7 @@ def survival_problem(kind: str, params, gains=None):
     if check is None or params.system != 'iwip':     # its bounds are eq. 28's
         return None
     gains = gains or gains_for(kind, params)
-    problem = check(gains, model_of(params), 1.0 / params.rate)
+    problem = check(gains, model_of(asdict(params)), 1.0 / params.rate)
     if problem is None:
         return None
     return (f'ks {gains.ks:g}, alpha1 {gains.alpha1:g}, torque_scale '
@@ -110,7 +97,7 @@ class ManagedController:
         """Unconfigured, with the gains of ``params`` (or ``gains``, already built)."""
         self.kind = kind
         self.name = name
-        self.controller = law_of(kind, params, gains or gains_for(kind, params))
+        self.controller = law_of(kind, gains or gains_for(kind, params), asdict(params))
         levant = node_table(LEVANT.node, params.system)
         self.fallback = make_estimator('levant', levant['lipschitz'].default,
                                        tuple(levant[f'lambda{i}'].default for i in range(3)))

@@ -254,20 +254,29 @@ def build_estimator(method: str, values: dict):
     return est
 
 
-def build_controller(kind: str, values: dict, system: str = 'iwip'):
-    """
-    Return the controller of ``kind`` with the controller node's gains and model values.
+def model_of(values: dict) -> LumpedParams:
+    """Return an IWIP controller's nominal model (eq. 28) from its ``model_*`` values."""
+    return LumpedParams(**{n: values[f'model_{n}'] for n in MODEL})
 
-    On the TORA or the acrobot (``system``): route A on its ``model_*`` rows and outer
-    gains (core.systems.node_table).
+
+def law_of(kind: str, gains, values: dict):
     """
+    Return the law of ``kind`` with ``gains`` on the system of a controller's ``values``.
+
+    The IWIP (no ``system``, or 'iwip'): eqs. 31-38 on its ``model_*`` rows; the TORA or
+    the acrobot: route A on its ``model_*`` rows and outer gains (core.systems.node_table).
+    """
+    if values.get('system', 'iwip') == 'iwip':
+        return KINDS[kind].controller(gains, model_of(values))
+    return KINDS[kind].controller(gains, outer=route_a_of(values))
+
+
+def build_controller(kind: str, values: dict, system: str = 'iwip'):
+    """Return the controller of ``kind`` from the controller node's values on ``system``."""
     gains = {name: value for name, value in values.items()
              if not name.startswith('model_') and name not in ROUTE_A_ROWS}
-    gains = gains_from_dict(KINDS[kind].gains, gains)
-    if system != 'iwip':
-        return KINDS[kind].controller(gains, outer=route_a_of({**values, 'system': system}))
-    model = LumpedParams(**{n: values[f'model_{n}'] for n in MODEL})
-    return KINDS[kind].controller(gains, model)
+    return law_of(kind, gains_from_dict(KINDS[kind].gains, gains),
+                  {**values, 'system': system})
 
 
 def build_loop(kind: str, estimator: str, values: dict, system: str = 'iwip') -> tuple:

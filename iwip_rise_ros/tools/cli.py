@@ -104,6 +104,12 @@ def refuse_flags(args, names, defaults: dict, what: str):
         raise ValueError(f'{what}; not with {flags}')
 
 
+def class_one_run_length(args) -> tuple:
+    """Return (duration, period) of a TORA or acrobot run: the flags, else 10 s at 1 ms."""
+    return (10.0 if args.duration is None else args.duration,
+            1e-3 if args.period is None else args.period)
+
+
 def class_one_flags(args, scenario: str) -> dict:
     """
     Return the flags of a TORA or acrobot run (``--system``) as core.systems.loop_parameters'.
@@ -115,9 +121,8 @@ def class_one_flags(args, scenario: str) -> dict:
     refuse_flags(args, IWIP_FLAGS, {'levant_preset': 'standard', 'scenario': scenario},
                  f'the {args.system} runs its stated loop (docs/class-one.md)')
     kind = args.controller or (controller_preset(args.preset).kind if args.preset else 'rise')
-    return {'kind': kind, 'estimator': args.estimator,
-            'duration': 10.0 if args.duration is None else args.duration,
-            'period': 1e-3 if args.period is None else args.period,
+    duration, period = class_one_run_length(args)
+    return {'kind': kind, 'estimator': args.estimator, 'duration': duration, 'period': period,
             'noise_std': args.noise_std, 'seed': args.seed, 'preset': args.preset,
             'actuation_delay': args.actuation_delay or 0,
             'overrides': [parse_override(text) for text in args.overrides]}

@@ -9,7 +9,8 @@ import csv
 import json
 import sys
 
-from ..cli import add_run_arguments, describe_from_args, IWIP_FLAGS, refuse_flags
+from ..cli import (add_run_arguments, class_one_run_length, describe_from_args, IWIP_FLAGS,
+                   refuse_flags)
 from ..helpers.summary import format_table, json_ready, regulation_text
 from ...core.presets import controller_preset
 from ...core.run_description import parse_override
@@ -70,12 +71,6 @@ def _emit(args, out: dict, text):
         print(text())
 
 
-def _run_length(args) -> tuple:
-    """Return (duration, period) of a class-I run: the flags, else 10 s at 1 ms."""
-    return (10.0 if args.duration is None else args.duration,
-            1e-3 if args.period is None else args.period)
-
-
 def _write_csv(handle, names, columns):
     """Write ``columns`` (name -> array) as rows of ``names`` into the open file ``handle``."""
     with handle:
@@ -105,7 +100,7 @@ def _run_regulation(args, csv_file) -> int:
     plant, estimator, controller = regulation_loop(
         plant_system, kind, args.estimator, args.noise_std, args.seed, args.initial, physical,
         gains, args.actuation_delay or 0, args.preset)
-    duration, period = _run_length(args)
+    duration, period = class_one_run_length(args)
     result = run_closed_loop(plant, estimator, controller, duration, period)
     c = result.columns
     if csv_file:
@@ -133,7 +128,7 @@ def _run_unforced(args, csv_file) -> int:
                              'parameters')
         overrides[name] = value
     values = plant.values(overrides)
-    duration, period = _run_length(args)
+    duration, period = class_one_run_length(args)
     initial = plant.initial if args.initial is None else tuple(args.initial)
     result = unforced_run(plant, plant.params(overrides), initial, duration, period)
     columns = result['columns']
