@@ -26,6 +26,13 @@ plant:
     sine_omega: 15.0
     sine_start: 10.0
     sine_end: 13.0
+    added_mass: 0.0
+    added_mass_arm: 0.1
+    added_mass_intervals:
+    - 10.5
+    - 16.5
+    - 21.0
+    - 26.0
     torque_limit: 20.0
     fall_limit: 1.0
     substeps: 4

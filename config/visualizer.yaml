@@ -1,6 +1,7 @@
-# Defaults of the visualizer node: the pendulum drawn on markers, wall time.
+# Defaults of the visualizer node: the system drawn on markers, wall time.
 visualizer:
   ros__parameters:
+    system: iwip
     rate: 30.0
     frame_id: iwip
     torque_limit: 5.0

@@ -73,7 +73,7 @@ def class_one_overrides(rng, config) -> dict:
     """Draw a random plant (rows and model apart), start, sensor, disturbance and gains."""
     node = config.controller_node
     scale = 0.02 if config.system == 'tora' else 0.05     # q1 [m] or [rad]
-    kind = rng.integers(0, 3)   # none, sawtooth, biased sine (on q1: N or N m)
+    kind = rng.integers(0, 4)   # none, sawtooth, biased sine (on q1: N or N m), added mass
     out = {'plant.theta0': rng.uniform(-2.0, 2.0) * scale,
            'plant.theta1_dot0': rng.uniform(-1.0, 1.0) * scale,
            'plant.noise_std': rng.choice([0.0, 1e-6, 1e-5]),
@@ -84,7 +84,9 @@ def class_one_overrides(rng, config) -> dict:
            'plant.sawtooth_start': 0.3,
            'plant.sine_offset': rng.uniform(0.0, 0.05) if kind == 2 else 0.0,
            'plant.sine_amplitude': 0.02 if kind == 2 else 0.0, 'plant.sine_start': 0.5,
-           'plant.sine_end': 1.0, 'plant.rate': rng.choice([1000.0, 500.0])}
+           'plant.sine_end': 1.0, 'plant.rate': rng.choice([1000.0, 500.0]),
+           'plant.added_mass': rng.uniform(0.1, 0.5) if kind == 3 else 0.0,
+           'plant.added_mass_arm': rng.uniform(0.2, 0.8)}
     for name, value in config.values.items():
         plant_row = name.startswith('plant.') and name[6:] in config.physical
         if plant_row or (name.startswith(node + '.') and type(value) is float
@@ -100,13 +102,16 @@ def test_route_a_batch_and_scalar_agree_bit_for_bit(system, kind):
     The TORA and the acrobot on the batch engine (route A): 2 x 2 x 3 x 4 = 48 random runs.
 
     Each with its own plant rows and controller model, start, noise (on both angles),
-    encoder, delay, disturbance, rate and gains, under every estimator kind; some fall.
+    encoder, delay, disturbance or added mass, rate and gains, under every estimator kind;
+    some fall.
     """
     rng = np.random.default_rng(11 + 2 * (system == 'tora') + (kind == 'smc'))
-    fell = 0
+    fell = heavy = 0
     for estimator in ('true', 'levant', 'finite-difference'):
-        config = batch.class_one_config(system, kind, estimator, duration=1.5)
+        config = batch.class_one_config(system, kind, estimator, duration=1.5, overrides=[
+            ('plant', 'added_mass_intervals', (0.4, 1.0))])       # common to all runs
         runs = [config.run_values(class_one_overrides(rng, config)) for _ in range(4)]
+        heavy += sum(values['plant.added_mass'] > 0.0 for values in runs)
         got = batch.run_batch(config, runs)
         for i, values in enumerate(runs):
             result, period = batch.run_scalar(config, values)
@@ -114,7 +119,8 @@ def test_route_a_batch_and_scalar_agree_bit_for_bit(system, kind):
         fell += int(got['fell'].sum())
     assert 0 < got['samples'].min()
     assert fell > 0 or system == 'tora', 'no acrobot run fell: the falls go untested'
-    print(f'{system} {kind}: {fell} of 12 fell')
+    assert heavy > 0, 'no run had an added mass'
+    print(f'{system} {kind}: {fell} of 12 fell, {heavy} with an added mass')
 
 
 def test_every_disturbance_kind_is_exercised_by_the_equality_test():

@@ -31,7 +31,11 @@ import sympy as sp
 q1, q2, w1, w2, tau, d = sp.symbols('q1 q2 w1 w2 tau d', real=True)
 
 
-def _tora_lagrangian():
+ADDED = sp.symbols('added arm', nonnegative=True)
+"""A point mass ``added`` on the unactuated body, at ``arm`` along the acrobot's link 1."""
+
+
+def _tora_lagrangian(added_mass=False):
     """Cart (M) at x = q1 on a spring k; proof mass m at (x + e sin q2, e cos q2); rotor I."""
     cart_mass, m, e, inertia, k = sp.symbols('M m e I k', positive=True)
     t = sp.Symbol('t')
@@ -40,10 +44,14 @@ def _tora_lagrangian():
     kinetic = (cart_mass * sp.diff(x, t) ** 2 + m * (sp.diff(px, t) ** 2 + sp.diff(py, t) ** 2)
                + inertia * sp.diff(theta, t) ** 2) / 2
     potential = k * x ** 2 / 2
-    return _in_symbols(kinetic, potential, x, theta, t), (cart_mass, m, e, inertia, k)
+    symbols = (cart_mass, m, e, inertia, k)
+    if added_mass:
+        kinetic += ADDED[0] * sp.diff(x, t) ** 2 / 2       # on the cart
+        symbols += ADDED
+    return _in_symbols(kinetic, potential, x, theta, t), symbols
 
 
-def _acrobot_lagrangian():
+def _acrobot_lagrangian(added_mass=False):
     """Two links; q1 from the upward vertical, q2 the elbow; centres at lc1, l1 + lc2."""
     m1, m2, l1, lc1, lc2, i1, i2, g = sp.symbols('m1 m2 l1 lc1 lc2 I1 I2 g', positive=True)
     t = sp.Symbol('t')
@@ -54,7 +62,12 @@ def _acrobot_lagrangian():
     kinetic = (m1 * speed2[0] + i1 * sp.diff(a, t) ** 2 + m2 * speed2[1]
                + i2 * (sp.diff(a, t) + sp.diff(b, t)) ** 2) / 2
     potential = g * (m1 * c1[1] + m2 * c2[1])
-    return _in_symbols(kinetic, potential, a, b, t), (m1, m2, l1, lc1, lc2, i1, i2, g)
+    symbols = (m1, m2, l1, lc1, lc2, i1, i2, g)
+    if added_mass:                          # at (-arm sin q1, arm cos q1) on link 1
+        kinetic += ADDED[0] * ADDED[1] ** 2 * sp.diff(a, t) ** 2 / 2
+        potential += g * ADDED[0] * ADDED[1] * sp.cos(a)
+        symbols += ADDED
+    return _in_symbols(kinetic, potential, a, b, t), symbols
 
 
 def _iwip_lagrangian():
@@ -115,6 +128,44 @@ def test_equations_of_motion_are_those_of_the_lagrangian(name):
         assert _close(plant.energy(x, params), total), (x, values)
         theta, upsilon = plant.collocated_terms(x, dist, params)
         assert theta > 0.0 and _close(theta * a2 + upsilon, u, 1e-9)   # eqs. 12-14
+
+
+@pytest.mark.parametrize('name', ['tora', 'acrobot'])
+def test_the_added_mass_is_a_point_mass_of_the_lagrangian(name):
+    """
+    equations.class_one_with_added_mass is eq. 2 with a point mass on the unactuated body.
+
+    The TORA's on its cart, the acrobot's on link 1 at the arm: derived with the point mass
+    added to the geometry's T - V, against the code's equations on the changed params.
+    """
+    lagrangian = LAGRANGIANS[name](added_mass=True)
+    derived = _derived(lagrangian)
+    plant = SYSTEMS[name]
+    rng = np.random.default_rng(5)
+    for x, u, dist, values in _cases(name, n=40):
+        mass, arm = float(rng.uniform(0.05, 2.0)), float(rng.uniform(0.0, 1.5))
+        rows = plant.params(values)
+        params = equations.class_one_with_added_mass(plant.code, rows, mass, arm)
+        a1, a2, total = derived(*x, u, dist, *rows[:len(lagrangian[1]) - 2], mass, arm)
+        code = plant.derivatives(x, u, dist, params)
+        assert _close(code[1], a1, 1e-10) and _close(code[3], a2, 1e-10), (x, values, mass)
+        assert _close(plant.energy(x, params), total, 1e-10), (x, values, mass)
+
+
+def test_a_class_one_plant_carries_its_added_mass_during_its_intervals():
+    """The TORA: M + mass during [0.5, 1) s only; always on, the plant of M + mass."""
+    values = {**node_table('plant', 'tora').defaults(), 'added_mass': 0.4,
+              'added_mass_intervals': (0.5, 1.0)}
+
+    def run(**changes):
+        plant = plant_from_parameters({**values, **changes})
+        return np.array([plant.step(0.05 * math.sin(3.0 * k * 1e-3), 1e-3).copy()
+                         for k in range(1500)])
+
+    heavy, light = run(), run(added_mass=0.0)
+    assert np.array_equal(heavy[:500], light[:500]) and not np.allclose(heavy[-1], light[-1])
+    always = run(added_mass_intervals=(0.0, 10.0))
+    assert np.array_equal(always, run(added_mass=0.0, M=values['M'] + 0.4))
 
 
 @pytest.mark.parametrize('name, initial', [
@@ -481,7 +532,8 @@ def test_each_node_has_its_systems_defaults(node, system, name, default):
 
 
 @pytest.mark.parametrize('node,system,name', [
-    ('plant', 'tora', 'i1'), ('plant', 'tora', 'uncertainty'), ('plant', 'acrobot', 'added_mass'),
+    ('plant', 'tora', 'i1'), ('plant', 'tora', 'uncertainty'),
+    ('plant', 'acrobot', 'uncertainty_m0'),
     ('rise_controller', 'tora', 'model_I0'), ('smc_controller', 'acrobot', 'model_m0'),
     ('rise_controller', 'iwip', 'outer_gain1'), ('plant', 'iwip', 'k'),
 ])

@@ -58,26 +58,32 @@ def test_recorded_run_is_upright_and_complete(tmp_path):
     _assert_recorded_run(summary, out, 'rise_controller')
 
 
-def _assert_markers_draw_the_ground_truth(bag):
-    """Each recorded MarkerArray draws the body L long along the theta1 of its stamp's sample."""
+def _drawn_at_samples(bag, part: str, joint: str) -> list:
+    """(marker of ``part``, ``joint``'s true position at its stamp) of each recorded frame."""
     truth = read_bag(bag).get('ground_truth/joint_states')
-    theta1 = dict(zip(np.round(truth.t * 1e3).astype(int).tolist(),
-                      truth.joint('position', 'pendulum_joint')))
-    reader, store, drawn = open_reader(bag), typestore(), 0
+    position = dict(zip(np.round(truth.t * 1e3).astype(int).tolist(),
+                        truth.joint('position', joint)))
+    reader, store, drawn = open_reader(bag), typestore(), []
     try:
         conns = [c for c in reader.connections if c.topic.lstrip('/') == 'markers']
         for conn, _, raw in reader.messages(connections=conns):
-            body = {m.ns: m for m in store.deserialize_cdr(raw, conn.msgtype).markers}['body']
-            k = round((body.header.stamp.sec * 10 ** 9 + body.header.stamp.nanosec) / 1e6)
-            if body.action == 0 and k in theta1:       # ADD, once the run has started
-                centre = body.pose.position             # a cylinder: its middle, its length
-                assert (centre.x, centre.y, centre.z, body.scale.z) == pytest.approx(
-                    (L / 2 * math.sin(theta1[k]), 0.0, L / 2 * math.cos(theta1[k]), L),
-                    abs=1e-9), k
-                drawn += 1
+            marker = {m.ns: m for m in store.deserialize_cdr(raw, conn.msgtype).markers}[part]
+            k = round((marker.header.stamp.sec * 10 ** 9 + marker.header.stamp.nanosec) / 1e6)
+            if marker.action == 0 and k in position:    # ADD, once the run has started
+                drawn.append((marker, position[k]))
     finally:
         reader.close()
-    assert drawn >= 20, drawn     # 30 a wall second over a run of several wall seconds
+    return drawn
+
+
+def _assert_markers_draw_the_ground_truth(bag):
+    """Each recorded MarkerArray draws the body L long along the theta1 of its stamp's sample."""
+    drawn = _drawn_at_samples(bag, 'body', 'pendulum_joint')
+    for body, theta1 in drawn:
+        centre = body.pose.position             # a cylinder: its middle, its length
+        assert (centre.x, centre.y, centre.z, body.scale.z) == pytest.approx(
+            (L / 2 * math.sin(theta1), 0.0, L / 2 * math.cos(theta1), L), abs=1e-9)
+    assert len(drawn) >= 20, drawn     # 30 a wall second over a run of several wall seconds
 
 
 def test_composed_adaptive_run_with_markers_shows_its_progress_and_records_its_provenance(
@@ -138,13 +144,15 @@ def test_the_offline_simulator_gives_the_numbers_of_the_nodes(tmp_path):
 
 
 @pytest.mark.parametrize('system,joints,args', [
-    ('tora', ['cart_joint', 'rotor_joint'], ['--duration', '3']),
+    ('tora', ['cart_joint', 'rotor_joint'], ['--duration', '3', '--visualize']),
     ('acrobot', ['shoulder_joint', 'elbow_joint'],
      ['--duration', '5', '--controller', 'smc', '--composed']),
 ])
 def test_a_class_one_system_runs_over_the_nodes_as_offline(tmp_path, system, joints, args):
     """
     ``iwip experiment --system``: the TORA (RISE, processes) and the acrobot (SMC, composed).
+
+    The TORA's with ``--visualize``: its recorded markers draw the cart at q1.
 
     Regulated from q1 = 0.02 (m, rad) with the system's sensor noise, every sample recorded
     under the system's joint names, and the figures of ``iwip sim --system`` on the same
@@ -159,10 +167,18 @@ def test_a_class_one_system_runs_over_the_nodes_as_offline(tmp_path, system, joi
     assert summary['system'] == system and summary['fell'] is False
     assert summary['initial']['q1'] == 0.02 and summary['q1_max_last_second'] < 5e-3
     assert summary['messages']['ground_truth/joint_states'] == n, summary['messages']
-    measured = read_bag(out / 'bag').get('joint_states')
+    data = read_bag(out / 'bag')
+    measured = data.get('joint_states')
     assert len(set(measured.t.tolist())) == n and set(measured.names) == set(joints)
+    assert list(data.get('ground_truth/joint_states').names) == joints
+    report = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'report', '--json',
+                             str(out / 'bag')], capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    (run,) = json.loads(report.stdout)['runs']        # the bag tells its system: e = q1
+    assert run['system'] == system, run
+    assert run['metrics']['theta1']['iae'] == pytest.approx(summary['q1_iae'], rel=1e-9)
     sim = subprocess.run([sys.executable, '-m', 'iwip_rise_ros', 'sim', '--system', system,
-                          '--json', *(a for a in args if a != '--composed')],
+                          '--json', *(a for a in args if a not in ('--composed', '--visualize'))],
                          capture_output=True, text=True, timeout=300)
     assert sim.returncode == 0, sim.stderr
     offline = json.loads(sim.stdout)
@@ -170,6 +186,16 @@ def test_a_class_one_system_runs_over_the_nodes_as_offline(tmp_path, system, joi
         assert summary[key] == pytest.approx(offline[key], rel=1e-9), key
     assert summary['final'] == pytest.approx(offline['final'], rel=1e-9)
     assert sorted(p.name for p in (out / 'figures').glob('*.png'))
+    if '--visualize' in args:
+        _assert_the_cart_is_drawn_at_q1(out / 'bag')
+
+
+def _assert_the_cart_is_drawn_at_q1(bag):
+    """Each recorded MarkerArray of a TORA run draws its cart centred at its sample's q1."""
+    drawn = _drawn_at_samples(bag, 'cart', 'cart_joint')
+    assert drawn, 'no marker of the cart was recorded'
+    for cart, q1 in drawn:
+        assert cart.pose.position.x == pytest.approx(q1, abs=1e-12)
 
 
 def test_a_fall_exits_nonzero_with_a_message(tmp_path):

@@ -65,7 +65,8 @@ def test_uncertainty_and_added_mass_change_the_plant():
     assert heavy.I0 == pytest.approx(NOMINAL.I0 + 0.005) and heavy.m0 == pytest.approx(
         NOMINAL.m0 + 0.05)
     plant = Plant(added_mass=AddedMass(0.5, 0.1, ((1.0, 2.0),)))
-    assert plant.params_at(0.5) == plant.params and plant.params_at(1.5).m0 > plant.params.m0
+    assert plant.params_at(0.5) == plant.params.system_params
+    assert plant.params_at(1.5)[1] > plant.params.m0
 
 
 def test_disturbances_compose():

@@ -451,7 +451,8 @@ def test_realtime_1khz_regulates_another_class_one_system(children, monitor, tmp
     assert 'done: 5000 cycles' in log and 'fallen False' in log, log
     data = read_bag(bag)
     truth = data.get('ground_truth/joint_states')
-    q1 = np.abs(truth.joint('position', 'pendulum_joint'))
+    assert truth.names == joints           # the ground truth in the system's own names
+    q1 = np.abs(truth.joint('position', joints[0]))
     assert truth.t[0] == 0.0 and truth.t[-1] == 5.0 and len(truth.t) > 4000, len(truth.t)
     assert q1[0] == 0.02 and np.max(q1[truth.t >= 4.0]) < 5e-3, np.max(q1[truth.t >= 4.0])
     assert set(data.get('joint_states').names) == set(joints)

@@ -4,12 +4,16 @@ import json
 import shutil
 import struct
 
+from iwip_rise_ros.contract.topics import system_of_joints
+from iwip_rise_ros.core import simulation
 from iwip_rise_ros.core.run_description import describe_run
 from iwip_rise_ros.core.simulation import simulate_run
-from iwip_rise_ros.recording import bag_format, bag_read, bag_write
+from iwip_rise_ros.core.systems import regulation_loop, SYSTEMS
+from iwip_rise_ros.recording import bag_format, bag_read, bag_write, figures, replay
 from iwip_rise_ros.recording.figures import write_figures
 from iwip_rise_ros.tools import cli
 from iwip_rise_ros.tools.workflows.report import flat
+import numpy as np
 import pytest
 
 
@@ -194,3 +198,73 @@ def test_bad_arguments_exit_2(tmp_path, capsys, runs):
                  ('--window', 50.0, 60.0)):
         code, _, err = report(capsys, rise, *args)
         assert code == 2 and len(err.strip().splitlines()) == 1, (args, err)
+
+
+@pytest.fixture(scope='module')
+def class_one_bags(tmp_path_factory):
+    """Write a TORA RISE and an acrobot SMC run (2 s, Levant, noise) as bags; with results."""
+    root = tmp_path_factory.mktemp('class_one')
+    out = {}
+    for name, kind in (('tora', 'rise'), ('acrobot', 'smc')):
+        result = simulation.run_closed_loop(*regulation_loop(SYSTEMS[name], kind, seed=2),
+                                            2.0, 1e-3)
+        back = type(result)({k: v[:-1] for k, v in result.columns.items()}, result.fell,
+                            result.regulated, result.band)
+        path = bag_write.write_run_bag(root / name, result.columns, system=name)
+        out[name] = (path, back)
+    return out
+
+
+@pytest.mark.parametrize('name, joints', [('tora', ('cart_joint', 'rotor_joint')),
+                                          ('acrobot', ('shoulder_joint', 'elbow_joint'))])
+def test_class_one_bag_reports_its_route_a_metrics(capsys, class_one_bags, name, joints):
+    """A TORA's or an acrobot's bag is told by its joint names; its error is q1 (route A)."""
+    path, result = class_one_bags[name]
+    bag = bag_read.read_bag(path)
+    assert bag.system == name and bag.joints == joints
+    assert bag.get('ground_truth/joint_states').names == joints
+    code, out, err = report(capsys, path, '--json')
+    assert code == 0, err
+    (run,) = json.loads(out)['runs']
+    assert run['system'] == name
+    want, got = flat(result.metrics()), flat(run['metrics'])
+    assert set(got) == set(want)
+    for key, value in want.items():
+        assert close(got[key] if got[key] is not None else float('nan'), value), key
+    assert close(got['tracking.iae'], got['theta1.iae'])           # e = q1 in both
+    assert got['tracking.iae'] == pytest.approx(
+        1e-3 * sum(abs(q) for q in result.columns['theta1']), rel=1e-9)
+    code, out, err = report(capsys, path)
+    assert code == 0 and 'e = q1 (route A)' in out and 'theta1d' not in out, out
+
+
+def test_class_one_bag_figures_draw_q1(tmp_path, class_one_bags):
+    """The figures of a TORA bag plot its cart (q1 [m]) and rotor, not NaN IWIP joints."""
+    path, result = class_one_bags['tora']
+    bag = bag_read.read_bag(path)
+    t, q1, q1_dot, q2_dot, _ = figures._truth(bag)
+    assert np.array_equal(q1[:-1], result.columns['theta1'])
+    assert np.isfinite(q1_dot).all() and np.isfinite(q2_dot).all()
+    assert figures.axis_labels('tora')[0] == '$q_1$ [m]'
+    assert figures.axis_labels('acrobot')[2] == r'$\dot q_2$ [rad/s]'
+    written = write_figures(bag, tmp_path / 'fig')
+    assert [p.name for p in written] == list(FIGURES)
+
+
+def test_baseline_of_another_system_and_replay_are_refused(capsys, runs, class_one_bags):
+    """Improvements across systems, and iwip replay of a TORA bag: a clear error, exit 2."""
+    code, _, err = report(capsys, class_one_bags['tora'][0], '--baseline', runs['rise'][0])
+    assert code == 2 and 'compare runs of one system, not the tora' in err, err
+    with pytest.raises(bag_format.BagError, match="a tora run .*IWIP's loop only"):
+        replay.load_measurements(class_one_bags['tora'][0])
+    code, out, err = report(capsys, class_one_bags['tora'][0], runs['rise'][0])
+    assert code == 0 and 'e = theta1 - theta1d or q1' in out, err
+
+
+@pytest.mark.parametrize('names, system', [
+    (('pendulum_joint', 'wheel_joint'), 'iwip'), (('cart_joint', 'rotor_joint'), 'tora'),
+    (('elbow_joint', 'shoulder_joint', 'x'), 'acrobot'), (('cart_joint',), 'iwip'),
+    ((), 'iwip')])
+def test_system_of_joints(names, system):
+    """The system whose two joint names are both present; the IWIP otherwise."""
+    assert system_of_joints(names) == system

@@ -131,9 +131,10 @@ def _close(children, monitor, bag):
 
 
 def _theta1(data, t0: float, t1: float = math.inf) -> np.ndarray:
+    """|q1| of the recorded system (the IWIP's theta1) over t0 <= t <= t1."""
     truth = data.get('ground_truth/joint_states')
     keep = (truth.t >= t0) & (truth.t <= t1)
-    return np.abs(truth.joint('position', 'pendulum_joint')[keep])
+    return np.abs(truth.joint('position', data.joints[0])[keep])
 
 
 def test_lifecycle_services_answer_as_the_cli_expects(children, monitor):
@@ -277,7 +278,8 @@ def test_realtime_swap_on_the_tora(children, monitor, tmp_path):
     _assert_clean_swaps(result, 2, realtime=True)
     _assert_bumpless(data, result)
     assert _theta1(data, first).max() < TORA_UP, _theta1(data, first).max()
-    assert set(data.get('joint_states').names) == {'cart_joint', 'rotor_joint'}
+    assert set(data.get('joint_states').names) == {'cart_joint', 'rotor_joint'} == set(
+        data.get('ground_truth/joint_states').names)
 
 
 def _lockstep_swap(children, monitor, tmp_path, composed=False):

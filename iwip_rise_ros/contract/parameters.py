@@ -317,10 +317,12 @@ PLAUSIBILITY = (
 JOINT_NAMES = (
     Spec('unactuated_joint', JOINTS[0], "name of the pendulum's (unactuated) joint in "
          'joint_states and estimated_joint_states, as the hardware (joint_state_broadcaster: '
-         "the URDF's) names it; ground_truth/joint_states keeps pendulum_joint.",
+         "the URDF's) names it; ground_truth/joint_states keeps the system's own name "
+         '(pendulum_joint for the IWIP, contract.topics.SYSTEM_JOINTS).',
          read_only=True),
     Spec('actuated_joint', JOINTS[1], "name of the wheel's (actuated) joint, likewise; "
-         'ground_truth/joint_states keeps wheel_joint.', read_only=True),
+         "ground_truth/joint_states keeps the system's own name (wheel_joint).",
+         read_only=True),
 )
 
 
@@ -548,10 +550,11 @@ COMMAND_WATCHDOG = Table('command_watchdog', (
 # --- Visualizer (core.scene) ------------------------------------------------------------------
 
 VISUALIZER = Table('visualizer', (
+    SYSTEM,
     Spec('rate', 30.0, 'markers published per second (wall time, also under sim time) [Hz].',
          0.1, 100.0, read_only=True),
-    Spec('frame_id', 'iwip', 'frame of the markers: x right, z up, the pivot at the origin '
-         '(the fixed frame of RViz or Foxglove).'),
+    Spec('frame_id', 'iwip', 'frame of the markers: x right, z up, the fixed point (pivot, '
+         "spring's rest, shoulder) at the origin (the fixed frame of RViz or Foxglove)."),
     Spec('torque_limit', _TORQUE_LIMIT, 'torque drawn as the full arc, three quarters of a '
          'turn [N m] (a larger one is drawn full).', 1e-6, 1e4),
     Spec('state_timeout', 0.1, 'a controller_state stamped more than this before the newest '

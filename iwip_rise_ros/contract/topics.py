@@ -23,6 +23,20 @@ JOINTS = ('pendulum_joint', 'wheel_joint')
 SYSTEM_JOINTS = {'iwip': JOINTS, 'tora': ('cart_joint', 'rotor_joint'),
                  'acrobot': ('shoulder_joint', 'elbow_joint')}
 """(unactuated, actuated) joint names of each class-I system (core.systems)."""
+
+
+def system_of_joints(names) -> str:
+    """
+    Return the system whose SYSTEM_JOINTS are both among ``names``; 'iwip' if none is.
+
+    ``ground_truth/joint_states`` carries its system's names, so a recording tells its
+    system (a message without names is read in the IWIP's ``JOINTS`` order).
+    """
+    names = set(names)
+    found = [system for system, joints in SYSTEM_JOINTS.items() if names >= set(joints)]
+    return found[0] if found else 'iwip'
+
+
 # Reliable history depth of the data topics: a recorder lagging up to 1 s at 1 kHz loses nothing.
 DATA_DEPTH = 1000
 # Queue depth of the nodes' own subscriptions: a node that falls behind loses samples

@@ -443,8 +443,12 @@ def _loop(system, kind, estimator, scheme, substeps, steps, runs, ints, terms, i
                     (i0, m0, runs[r, 3], runs[r, 4], 0.0, 0.0, 0.0, 0.0), dist)
             else:                   # route A regulates q1 (simulation.RunResult.regulated)
                 equations.accumulate(acc, t, x0, x0, tau, band)
+                params_now = plant_params
+                if equations.mass_on(t, runs[r, 9], intervals):
+                    params_now = equations.class_one_with_added_mass(system, plant_params,
+                                                                     runs[r, 9], runs[r, 10])
                 n0, n1, n2, n3 = equations.rk4_period(x0, x1, x2, x3, tau, t, h, substeps,
-                                                      system, plant_params, dist)
+                                                      system, params_now, dist)
             final = x3
             t += h
             if equations.has_fallen(n0, n1, n2, n3, runs[r, 8]):
@@ -492,7 +496,8 @@ def _cache_dir() -> str:
     raise RuntimeError('no writable directory for the numba cache (set NUMBA_CACHE_DIR)')
 
 
-JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass', 'derivatives',
+JITABLE = ('sawtooth', 'biased_sine', 'disturbance', 'mass_on', 'with_added_mass',
+           'class_one_with_added_mass', 'derivatives',
            'acrobot_constants', 'acrobot_gravity', 'inertia', 'potential', 'class_one_terms',
            'collocated_terms', 'class_one_accelerations', 'system_derivatives', 'rk4_period',
            'has_fallen', 'saturate', 'clamp_torque', 'delay_line', 'quantise', 'measure', 'power',

@@ -73,6 +73,23 @@ def with_added_mass(I0, m0, mass, arm):  # noqa: N803 (paper's symbols)
     return I0 + mass * (arm * arm), m0 + mass * arm
 
 
+def class_one_with_added_mass(system, params, mass, arm):
+    """
+    Return a TORA's or an acrobot's ``params`` with a point mass on its unactuated body.
+
+    The TORA: on the cart, M + mass (``arm`` unused). The acrobot: on link 1 at ``arm``
+    from the shoulder; link 1 with it has m1 + mass, its centre of mass lc1 and inertia I1
+    (parallel axes), so that m1 lc1 and I1 + m1 lc1^2 grow by mass arm and mass arm^2.
+    """
+    if system == TORA:
+        return (params[0] + mass, params[1], params[2], params[3], params[4], params[5],
+                params[6], params[7])
+    m1 = params[0] + mass
+    lc1 = (params[0] * params[3] + mass * arm) / m1
+    i1 = params[5] + params[0] * (params[3] * params[3]) + mass * (arm * arm) - m1 * (lc1 * lc1)
+    return (m1, params[1], params[2], lc1, params[4], i1, params[6], params[7])
+
+
 # -- Plants: class-I 2-DOF systems (eqs. 2, 7-14; docs/class-one.md) ------------------------
 #
 # State x = (q1, q1', q2, q2'): q1 unactuated (the IWIP's pendulum, the TORA's cart, the

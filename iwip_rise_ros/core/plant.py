@@ -25,7 +25,8 @@ class Plant:
     Every equation is core.equations' (rk4_period, clamp_torque, delay_line, has_fallen,
     mass_on, with_added_mass); ``disturbance`` must have ``terms`` (core.disturbances).
     Another class-I system (core.systems): its equations' ``code`` and ``params``, its
-    ``initial`` state (q1, q1', q2, q2'); uncertainty and added mass are the IWIP's only.
+    ``initial`` state (q1, q1', q2, q2'), the added mass on its unactuated body
+    (equations.class_one_with_added_mass); the lumped ``uncertainty`` is the IWIP's only.
     """
 
     def __init__(self, theta0: float = PLANT['theta0'].default, nominal: LumpedParams = NOMINAL,
@@ -64,9 +65,9 @@ class Plant:
             require(params is None, "the IWIP's model is ``nominal``, not ``params``")
         else:
             self.system_params = finite_floats('params', params, equations.PARAMS_WIDTH)
-            require(tuple(uncertainty) == (0.0, 0.0) and added_mass.mass == 0.0
-                    and initial is not None, 'a plant other than the IWIP takes its initial '
-                    'state, and no uncertainty or added mass yet')
+            require(tuple(uncertainty) == (0.0, 0.0) and initial is not None,
+                    'a plant other than the IWIP takes its initial state, and no lumped '
+                    'uncertainty (its own rows are its model error)')
             self.params = None
         self.x = np.array(finite_floats('initial state', (theta0, theta1_dot0, 0.0, 0.0)
                                         if initial is None else initial, 4))
@@ -76,11 +77,17 @@ class Plant:
         self._ring = [0.0] * (self.actuation_delay + 1)
         self._steps = 0
 
-    def params_at(self, t: float) -> LumpedParams:
-        """Return the plant's I0, m0 at time ``t`` (with the added mass when it is on)."""
-        if self.added_mass.active(t):
-            return self.params.with_added_mass(self.added_mass.mass, self.added_mass.arm)
-        return self.params
+    def params_at(self, t: float) -> tuple:
+        """Return core.equations' ``params`` at time ``t``, with the added mass when it is on."""
+        mass = self.added_mass
+        if self.code != equations.IWIP:
+            if mass.active(t):
+                return equations.class_one_with_added_mass(self.code, self.system_params,
+                                                           mass.mass, mass.arm)
+            return self.system_params
+        if mass.active(t):
+            return self.params.with_added_mass(mass.mass, mass.arm).system_params
+        return self.params.system_params
 
     def clamp(self, torque: float) -> float:
         """Return the torque applied: 0 for a non-finite command, else clamped to the limit."""
@@ -93,8 +100,7 @@ class Plant:
         self._steps += 1
         self.applied_torque = self.clamp(torque)
         if not self.fallen:
-            params = (self.params_at(self.t).system_params if self.code == equations.IWIP
-                      else self.system_params)
+            params = self.params_at(self.t)
             x0, x1, x2, x3 = (float(v) for v in self.x)
             x = equations.rk4_period(x0, x1, x2, x3, self.applied_torque, self.t, h,
                                      self.substeps, self.code, params, self.disturbance_terms)
@@ -126,6 +132,8 @@ def plant_from_parameters(v: dict) -> Plant:
         BiasedSine(v['sine_offset'], v['sine_amplitude'], v['sine_omega'], v['sine_start'],
                    v['sine_end'])))
     common = {'disturbance': disturbance,
+              'added_mass': AddedMass(v['added_mass'], v['added_mass_arm'],
+                                      tuple(zip(flat[0::2], flat[1::2]))),
               'sensor': SensorModel(v['noise_std'], v['encoder_cpr'], v['seed']),
               **{name: v[name] for name in ('torque_limit', 'fall_limit', 'substeps',
                                             'actuation_delay')}}
@@ -140,6 +148,4 @@ def plant_from_parameters(v: dict) -> Plant:
         theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),
         uncertainty=(v['uncertainty'] + v['uncertainty_I0'],
                      v['uncertainty'] + v['uncertainty_m0']),
-        added_mass=AddedMass(v['added_mass'], v['added_mass_arm'],
-                             tuple(zip(flat[0::2], flat[1::2]))),
         theta1_dot0=v['theta1_dot0'], **common)

@@ -74,7 +74,9 @@ class ClassOneSystem:
     ``physical``: its parameter rows; ``to_params``: their values -> core.equations'
     ``params``; ``initial``: x(0) = (q1, q1', q2, q2') of its drop
     test; ``fall_limit``: |q1| beyond which a run stops (core.equations.has_fallen);
-    ``regulation``: its route-A loop (None for the IWIP, whose runs are run_description's).
+    ``regulation``: its route-A loop (None for the IWIP, whose runs are run_description's);
+    ``added_mass_at``: what carries the plant's added mass, and what its arm is
+    (core.equations.class_one_with_added_mass).
     """
 
     name: str
@@ -85,11 +87,17 @@ class ClassOneSystem:
     initial: tuple
     fall_limit: float
     regulation: Regulation = None
+    added_mass_at: tuple = ('the body', 'distance of the added mass from the pivot [m].')
 
     @property
     def joints(self) -> tuple:
         """(unactuated, actuated) joint names on joint_states (contract.topics)."""
         return SYSTEM_JOINTS[self.name]
+
+    @property
+    def units(self) -> tuple:
+        """(q1's, q2's) units, as ``coordinates`` end: ('m', 'rad') for the TORA."""
+        return tuple(text.rsplit('[', 1)[1].rstrip(']') for text in self.coordinates)
 
     def values(self, overrides: dict = None) -> dict:
         """Return the rows' defaults with ``overrides`` (name -> value), each checked."""
@@ -162,7 +170,8 @@ SYSTEMS = {system.name: system for system in (
                        {'rise': 'tora-rise', 'smc': 'tora-smc'}, 1e-5,
                        # 2 x the travel; 10 x a 0.1 m swing at the cart's 11.3 rad/s; about
                        # what 0.1 N m gives the rotor (I + m e^2) in 1 s.
-                       (0.2, 10.0, 200.0), 1e-3)),       # 5 % of the start
+                       (0.2, 10.0, 200.0), 1e-3),       # 5 % of the start
+                   ('the cart', 'unused by the TORA: the cart carries the added mass.')),
     ClassOneSystem('acrobot', equations.ACROBOT,
                    ('shoulder angle from the upward vertical [rad]', 'elbow angle [rad]'),
                    ACROBOT_PHYSICAL, _acrobot_params, (0.05, 0.0, 0.0, 0.0), 1.0,
@@ -172,7 +181,9 @@ SYSTEMS = {system.name: system for system in (
                        {'rise': 'acrobot-rise', 'smc': 'acrobot-smc'}, 1e-6,
                        # the links horizontal; 10 x a fall's speed; 10 x what 20 N m gives the
                        # elbow (m22 = 1.33 kg m^2) in 1 s.
-                       (math.pi / 2, 50.0, 150.0), 1e-3)),
+                       (math.pi / 2, 50.0, 150.0), 1e-3),
+                   ('link 1', 'distance of the added mass from the shoulder, along link 1 '
+                    '[m].')),
 )}
 """The systems by name, in core.equations' code order (iwip, tora, acrobot)."""
 
@@ -255,8 +266,7 @@ def regulation_loop(system_: ClassOneSystem, kind: str = 'rise', estimator: str 
     return plant, est, controller
 
 
-_IWIP_ONLY_PLANT = ('uncertainty', 'uncertainty_I0', 'uncertainty_m0', 'added_mass',
-                    'added_mass_arm', 'added_mass_intervals')
+_IWIP_ONLY_PLANT = ('uncertainty', 'uncertainty_I0', 'uncertainty_m0')
 """Plant rows of the IWIP's lumped model (eqs. 29-30) only: another system's plant rows
 against the controller's model_* rows give its model error."""
 
@@ -267,11 +277,13 @@ def node_table(node: str, system: str):
     Return the parameter table of ``node`` on ``system`` (contract.parameters.NODE_TABLES).
 
     The IWIP's are the contract's tables. The TORA's and the acrobot's: the plant has the
-    system's physical rows instead of Table 1's (no uncertainty or added mass rows), starts
+    system's physical rows instead of Table 1's (no lumped uncertainty rows; the added mass
+    on its unactuated body: ``ClassOneSystem.added_mass_at``), starts
     at its stated q1 (theta0) and falls at its fall_limit; the controllers have the
     ``model_*`` rows of those physical rows, the route-A gains ``outer_gain1`` and
     ``outer_gain2`` and their system's presets as gain defaults; every node has the
-    system's joint names, torque limit, Levant L and plausibility bounds.
+    system's joint names, torque limit, Levant L and plausibility bounds (the visualizer
+    has the joint names and the torque limit).
     """
     table = NODE_TABLES[node]
     SYSTEM.check(system)
@@ -300,12 +312,15 @@ def node_table(node: str, system: str):
                        theta1_dot0={'default': regulation.start[1],
                                     'description': 'initial rate of q1 [its unit/s].'},
                        fall_limit={'default': system_.fall_limit,
-                                   'description': '|q1| beyond which the run has fallen.'})
+                                   'description': '|q1| beyond which the run has fallen.'},
+                       added_mass={'description': f'mass added on {system_.added_mass_at[0]} '
+                                   'during added_mass_intervals [kg] (0: none).'},
+                       added_mass_arm={'description': system_.added_mass_at[1]})
         removed = tuple(spec.name for spec in PHYSICAL) + _IWIP_ONLY_PLANT
         added = system_.physical
     elif node == LEVANT.node:
         changes['lipschitz'] = {'default': regulation.lipschitz}
-    else:
+    elif table in CONTROLLER_TABLES.values():        # not the visualizer
         kind = next(name for name, t in CONTROLLER_TABLES.items() if t is table)
         gains = asdict(controller_preset(regulation.presets[kind]).gains)
         changes.update((name, {'default': value}) for name, value in gains.items())

@@ -35,7 +35,7 @@ from ..contract.lockstep import (ADVANCE, Handshake, LAGGING, OFFER, RECORDED, R
 from ..contract.parameters import check_joint_names, PLANT
 from ..contract.stamps import stamp_ns
 from ..contract.topics import (CLOCK, DISTURBANCE, EFFORT, FALLEN, GROUND_TRUTH, JOINT_STATES,
-                               JOINTS, SUBSCRIPTION_DEPTH)
+                               SUBSCRIPTION_DEPTH, SYSTEM_JOINTS)
 from ..core.plant import plant_from_parameters
 from ..core.realtime import DeadlineSchedule, Histogram, MS, TimingMonitor
 
@@ -57,6 +57,7 @@ class PlantNode(Node):
         self.lockstep = v['mode'] == 'lockstep'
         self.rate_sensor = v['pendulum_rate_sensor']
         self.joints = (v['unactuated_joint'], v['actuated_joint'])   # of joint_states
+        self.truth_joints = SYSTEM_JOINTS[v['system']]     # of ground_truth/joint_states
         # Realtime: /clock, ground truth and disturbance wait until the answer (off the
         # loop's critical path); lockstep has no idle time to move them into.
         self.defer = v['defer_outputs'] and not self.lockstep
@@ -246,7 +247,7 @@ class PlantNode(Node):
         """Return (ground truth as CDR bytes, disturbance) of sample ``k``."""
         plant = self.plant
         x = plant.x
-        truth = encode(k * self.period_ns, JOINTS, (float(x[0]), float(x[2])),
+        truth = encode(k * self.period_ns, self.truth_joints, (float(x[0]), float(x[2])),
                        (float(x[1]), float(x[3])), (0.0, plant.applied_torque))
         return truth, Float64(data=float(plant.disturbance(plant.t)))
 

@@ -19,7 +19,8 @@ from . import provenance as provenance_
 from .bag_format import (_one_line, BagError, DEFAULT_TOPICS, JOINT_STATE, TRANSITION_EVENT,
                          typestore)
 from ..contract.stamps import stamp_ns, to_seconds
-from ..contract.topics import CONTROLLER_STATE, JOINTS
+from ..contract.topics import (CONTROLLER_STATE, GROUND_TRUTH, JOINTS, SYSTEM_JOINTS,
+                               system_of_joints)
 
 
 @dataclass
@@ -109,6 +110,20 @@ class BagData:
     def get(self, topic: str):
         """Return the series of ``topic``, or None when the bag has no message on it."""
         return self.series.get(topic.lstrip('/'))
+
+    @property
+    def system(self) -> str:
+        """Return the class-I system recorded: by the ground truth's joint names, else any's."""
+        truth = self.get(GROUND_TRUTH.name)
+        if truth is not None:
+            return system_of_joints(truth.names)
+        return system_of_joints([name for series in self.series.values()
+                                 if isinstance(series, JointStates) for name in series.names])
+
+    @property
+    def joints(self) -> tuple:
+        """Return the (unactuated, actuated) names of :attr:`system` (contract.topics)."""
+        return SYSTEM_JOINTS[self.system]
 
 
 def _joint_states(messages) -> JointStates:

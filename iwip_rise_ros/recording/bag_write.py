@@ -18,7 +18,7 @@ from .bag_format import _one_line, BagError, FLOAT64, JOINT_STATE, RUN_TOPICS, S
 from .bag_metadata import finish_bag
 from .bag_read import BagData, JointStates, Scalars
 from ..contract.stamps import from_seconds, split_ns
-from ..contract.topics import JOINTS
+from ..contract.topics import SYSTEM_JOINTS
 
 
 INFINITE_NS = 9223372036854775807
@@ -124,7 +124,7 @@ def add_topic(writer, topic: str, msgtype: str, offered_qos_profiles=(), store=N
                                  offered_qos_profiles=list(offered_qos_profiles))
 
 
-def run_data(columns: dict, path=None) -> BagData:
+def run_data(columns: dict, path=None, system: str = 'iwip') -> BagData:
     """
     Return the bag of the columns of a ``simulation.RunResult`` in memory, as ``read_bag``.
 
@@ -132,6 +132,7 @@ def run_data(columns: dict, path=None) -> BagData:
     the plant's, the torque applied up to their stamp (row k - 1's, 0 at row 0); the ground
     truth has effort [disturbance, that torque], ``joint_states`` velocity [NaN, wheel speed]
     and ``effort`` the row's torque. Its ``recorded_metrics`` rows are the run's but the last.
+    The joints are ``system``'s (contract.topics.SYSTEM_JOINTS), as its plant names them.
     """
     c = {name: np.asarray(values, dtype=float) for name, values in columns.items()}
     t = c['t']
@@ -139,8 +140,8 @@ def run_data(columns: dict, path=None) -> BagData:
     nan = np.full(t.shape, math.nan)
 
     def joints(position, velocity, effort):
-        return JointStates(t, JOINTS, np.column_stack(position), np.column_stack(velocity),
-                           np.column_stack(effort))
+        return JointStates(t, SYSTEM_JOINTS[system], np.column_stack(position),
+                           np.column_stack(velocity), np.column_stack(effort))
 
     series = {
         'joint_states': joints((c['theta1_meas'], c['theta2']), (nan, c['theta2_dot']),
@@ -158,9 +159,10 @@ def run_data(columns: dict, path=None) -> BagData:
                    provenance_.provenance())
 
 
-def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000) -> Path:
+def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000,
+                  system: str = 'iwip') -> Path:
     """
-    Write ``run_data(columns)`` as a bag of its topics; return its path.
+    Write ``run_data(columns, system=system)`` as a bag of its topics; return its path.
 
     Stamped with ``t``; topic names fully qualified ('/joint_states') as ``ros2 bag record``
     writes them.
@@ -175,10 +177,10 @@ def write_run_bag(path, columns: dict, storage: str = 'mcap', depth: int = 1000)
         if isinstance(series, Scalars):
             return store.serialize_cdr(float64(data=float(series.value[k])), FLOAT64)
         return store.serialize_cdr(joint_state(
-            header=stamp, name=list(JOINTS), position=series.position[k],
+            header=stamp, name=list(series.names), position=series.position[k],
             velocity=series.velocity[k], effort=series.effort[k]), JOINT_STATE)
 
-    data = run_data(columns)
+    data = run_data(columns, system=system)
     writer = open_writer(path, storage)
     try:
         conns = {topic: add_topic(writer, '/' + topic, msgtype, [qos(depth)], store)

@@ -15,6 +15,7 @@ one or more ``bag_read.BagData`` and writes:
 - ``controller_state.png`` (bags with ``controller_state``): e2 and v_f of RISE, s of SMC,
   per controller, only where it answered.
 
+A TORA's or an acrobot's bag (``BagData.system``) is drawn in its q1 and q2, labelled so.
 Every time axis marks the controller switches of the run (``switches.answers``) with a
 dotted vertical line.
 """
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .switches import answers
-from ..contract.topics import JOINTS
+from ..core.systems import SYSTEMS
 
 STYLE = {'font.family': 'serif', 'font.size': 9, 'axes.grid': True, 'grid.alpha': 0.4,
          'lines.linewidth': 1.0, 'legend.fontsize': 8}
@@ -69,13 +70,23 @@ def _fit(ax, zoom=None):
         ax.set_ylim(low - pad, high + pad)
 
 
+def axis_labels(system: str) -> tuple:
+    """Return the y labels of q1, q1' and q2' of ``system`` (the IWIP's theta1, theta2)."""
+    if system == 'iwip':
+        return r'$\theta_1$ [rad]', r'$\dot\theta_1$ [rad/s]', r'$\dot\theta_2$ [rad/s]'
+    unactuated, actuated = SYSTEMS[system].units
+    return (f'$q_1$ [{unactuated}]', rf'$\dot q_1$ [{unactuated}/s]',
+            rf'$\dot q_2$ [{actuated}/s]')
+
+
 def _truth(run):
-    """(t, theta1, theta1_dot, wheel speed, applied torque) of a run's ground truth, or None."""
+    """(t, q1, q1', q2', applied torque) of a run's ground truth (its system's), or None."""
     truth = run.get('ground_truth/joint_states')
     if truth is None:
         return None
-    return (truth.t, truth.joint('position', JOINTS[0]), truth.joint('velocity', JOINTS[0]),
-            truth.joint('velocity', JOINTS[1]), truth.joint('effort', JOINTS[1]))
+    unactuated, actuated = run.joints
+    return (truth.t, truth.joint('position', unactuated), truth.joint('velocity', unactuated),
+            truth.joint('velocity', actuated), truth.joint('effort', actuated))
 
 
 def _torque(run):
@@ -108,8 +119,8 @@ def _states(runs, labels, path):
         if torque is not None:
             d.plot(*torque, label=f'{label} torque')
     _disturbance(d, runs[0])
-    for ax, letter, ylabel in ((a, 'a', r'$\theta_1$ [rad]'), (b, 'b', r'$\dot\theta_1$ [rad/s]'),
-                               (c, 'c', r'$\dot\theta_2$ [rad/s]'), (d, 'd', 'torque [N m]')):
+    for ax, letter, ylabel in zip((a, b, c, d), 'abcd',
+                                  axis_labels(runs[0].system) + ('torque [N m]',)):
         _label(ax, letter, ylabel)
         if ax.get_lines():
             ax.legend(loc='best')
@@ -130,26 +141,27 @@ def _theta(runs, labels, path, zoom):
         colour = f'C{i}'
         measured, estimated = run.get('joint_states'), run.get('estimated_joint_states')
         truth = _truth(run)
+        unactuated = run.joints[0]
         for ax in pairs[0]:
             if measured is not None:
-                ax.plot(measured.t, measured.joint('position', JOINTS[0]), color=colour,
+                ax.plot(measured.t, measured.joint('position', unactuated), color=colour,
                         alpha=0.6)
             if estimated is not None:
-                ax.plot(estimated.t, estimated.joint('position', JOINTS[0]), '--',
+                ax.plot(estimated.t, estimated.joint('position', unactuated), '--',
                         color=colour, linewidth=1.3)
         for ax in pairs[1]:
             if measured is not None:
                 ax.plot(measured.t, _numerical_derivative(
-                    measured.t, measured.joint('position', JOINTS[0])), ':', color=colour,
+                    measured.t, measured.joint('position', unactuated)), ':', color=colour,
                     linewidth=0.6, alpha=0.3, gid='raw')
             if truth is not None:
                 ax.plot(truth[0], truth[2], color=colour, alpha=0.6)
             if estimated is not None:
-                ax.plot(estimated.t, estimated.joint('velocity', JOINTS[0]), '--',
+                ax.plot(estimated.t, estimated.joint('velocity', unactuated), '--',
                         color=colour, linewidth=1.3)
         drawn = drawn or measured is not None or estimated is not None
     letters = iter('abcd')
-    for ax, ylabel in zip(axes, (r'$\theta_1$ [rad]', r'$\dot\theta_1$ [rad/s]') * 2):
+    for ax, ylabel in zip(axes, axis_labels(runs[0].system)[:2] * 2):
         _label(ax, next(letters), ylabel)
     for ax in axes[1::2]:
         _fit(ax)
@@ -180,10 +192,13 @@ def _wheel(runs, labels, path):
         if truth is not None:
             ax.plot(truth[0], truth[3], label=label)
         elif measured is not None:
-            ax.plot(measured.t, measured.joint('velocity', JOINTS[1]), label=f'{label} measured')
+            ax.plot(measured.t, measured.joint('velocity', run.joints[1]),
+                    label=f'{label} measured')
     if not ax.get_lines():
         return None
-    _label(ax, 'a', r'wheel speed $\dot\theta_2$ [rad/s]')
+    system = runs[0].system
+    _label(ax, 'a', ('wheel speed ' if system == 'iwip' else f'{runs[0].joints[1]} speed ')
+           + axis_labels(system)[2])
     ax.legend(loc='best')
     return path, fig
 

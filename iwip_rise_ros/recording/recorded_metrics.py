@@ -6,9 +6,8 @@ The metrics of a recorded run (eqs. 73-76), from its ``ground_truth/joint_states
 """
 from .bag_format import BagError
 from .bag_read import BagData
-from ..contract.topics import JOINTS
-from ..core.metrics import compute_metrics, tracking_reference
-from ..core.model import NOMINAL
+from ..core.simulation import RunResult
+from ..core.systems import settling_band, SYSTEMS
 
 
 def ground_truth_columns(data: BagData) -> dict:
@@ -17,24 +16,31 @@ def ground_truth_columns(data: BagData) -> dict:
 
     The rows of ``simulation.RunResult``, named as its ``CSV_COLUMNS``: row k is the state at
     t_k and the torque applied from t_k. The plant's sample k carries the torque applied up to
-    t_k (wheel effort, 0 at sample 0), so row k takes its torque from sample k + 1 and the
-    last sample, with no period after it, makes no row: n periods give n rows, as offline.
+    t_k (the actuated joint's effort, 0 at sample 0), so row k takes its torque from sample
+    k + 1 and the last sample, with no period after it, makes no row: n periods give n rows,
+    as offline. theta1 and theta2 are q1 and q2 of the recorded system (``BagData.system``).
     Raises ``BagError`` when the bag has no ground truth.
     """
     truth = data.get('ground_truth/joint_states')
     if truth is None:
         raise BagError(f'{data.path}: no ground_truth/joint_states messages; '
                        'the metrics need the true state')
+    unactuated, actuated = data.joints
     return {'t': truth.t[:-1],
-            'theta1': truth.joint('position', JOINTS[0])[:-1],
-            'theta1_dot': truth.joint('velocity', JOINTS[0])[:-1],
-            'theta2': truth.joint('position', JOINTS[1])[:-1],
-            'theta2_dot': truth.joint('velocity', JOINTS[1])[:-1],
-            'torque': truth.joint('effort', JOINTS[1])[1:]}
+            'theta1': truth.joint('position', unactuated)[:-1],
+            'theta1_dot': truth.joint('velocity', unactuated)[:-1],
+            'theta2': truth.joint('position', actuated)[:-1],
+            'theta2_dot': truth.joint('velocity', actuated)[:-1],
+            'torque': truth.joint('effort', actuated)[1:]}
 
 
 def bag_metrics(data: BagData, window=None) -> dict:
-    """``metrics.compute_metrics`` of the run in ``data``, as ``RunResult.metrics`` computes it."""
-    c = ground_truth_columns(data)
-    ref = tracking_reference(c['theta1'], c['theta1_dot'], c['theta2_dot'], NOMINAL)
-    return compute_metrics(c['t'], c['theta1'], ref, c['torque'], window)
+    """
+    ``metrics.compute_metrics`` of the run in ``data``, as ``RunResult.metrics`` computes it.
+
+    The IWIP's tracking error is theta1 - theta1d (eq. 38); a TORA's or an acrobot's is q1
+    (route A), with its system's settling band.
+    """
+    code = SYSTEMS[data.system].code
+    return RunResult(ground_truth_columns(data), False, data.system != 'iwip',
+                     settling_band(code)).metrics(window)

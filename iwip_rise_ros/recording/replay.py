@@ -24,8 +24,8 @@ from .bag_format import _one_line, BagError, typestore
 from .bag_metadata import finish_bag
 from .bag_read import open_reader
 from .bag_write import add_topic, open_writer, qos
-from ..contract.topics import EFFORT, ESTIMATED_JOINT_STATES, GROUND_TRUTH, JOINT_STATES
-from ..contract.topics import JOINTS
+from ..contract.topics import (EFFORT, ESTIMATED_JOINT_STATES, GROUND_TRUTH, JOINT_STATES,
+                               JOINTS, SYSTEM_JOINTS, system_of_joints)
 
 REPRODUCTION_TOLERANCE = 1e-12   # rad, rad/s, N m: replay vs recording, same parameters
 
@@ -113,6 +113,11 @@ def load_measurements(path, pendulum_joint: str = JOINTS[0], wheel_joint: str = 
         reader.close()
     if not measured:
         raise BagError(f'{path}: no {topic.lstrip("/")} messages to replay')
+    system = system_of_joints(truth[0][1].name) if truth else 'iwip'
+    if system != 'iwip':
+        raise BagError(f'{path}: a {system} run (its ground truth names '
+                       f'{", ".join(SYSTEM_JOINTS[system])}); iwip replay re-runs the '
+                       "IWIP's loop only")
     measured.sort(key=lambda item: _stamp_ns(item[1]))
     rows = []
     for k, (_, msg) in enumerate(measured):

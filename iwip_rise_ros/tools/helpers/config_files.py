@@ -63,7 +63,7 @@ NODE_FILES = {
                    'time from the plant.', True) for kind in KINDS.values()},
     'command_watchdog': ('Defaults of the command_watchdog node: between a controller and '
                          'the wheel, steady time.', False),
-    'visualizer': ('Defaults of the visualizer node: the pendulum drawn on markers, '
+    'visualizer': ('Defaults of the visualizer node: the system drawn on markers, '
                    'wall time.', False),
 }
 

@@ -283,26 +283,29 @@ def run_class_one_experiment(out, system: str, kind: str = 'rise', estimator: st
                              duration: float = 10.0, period: float = 1e-3, noise_std=None,
                              seed: int = 0, actuation_delay: int = 0, preset: str = None,
                              overrides=(), composed=False, params_file=None,
-                             show_progress=True) -> dict:
+                             show_progress=True, visualize=False) -> dict:
     """
     Run the route-A loop of the TORA or the acrobot over the nodes into ``out``.
 
     The nodes' parameters are core.systems.loop_parameters' (``overrides``: (node or '',
     name, value) triples); the summary holds core.systems.regulation_summary's figures.
+    ``visualize`` runs the visualizer of the system too, its markers recorded.
     """
     system_ = SYSTEMS[system]
     values = loop_parameters(system_, kind, estimator, duration, period, noise_std, seed,
                              None, actuation_delay, preset, overrides)
     out = _prepare(out, params_file, system)
     controller = KINDS[kind].node
-    params = {PLANT_NODE: {**values[PLANT_NODE], **_plant_run(1, estimator)},
+    params = {PLANT_NODE: {**values[PLANT_NODE], **_plant_run(1 + visualize, estimator)},
               controller: {'use_sim_time': True, **values[controller]},
-              'bag_recorder': _recorder(out / 'bag', False)}
+              'bag_recorder': _recorder(out / 'bag', visualize)}
+    if visualize:
+        params['visualizer'] = {'use_sim_time': True, 'system': system}
     # With "true" the differentiator runs only in --composed, unread: on the same system.
     params[LEVANT_NODE] = {'use_sim_time': True, 'system': system,
                            **values.get(LEVANT_NODE, {})}
     data, fell, diagnostics = _run_loop(out, params, kind, estimator, duration, composed,
-                                        params_file, False, show_progress)
+                                        params_file, visualize, show_progress)
     preset = preset or system_.regulation.presets[kind]
     summary = {'system': system, 'controller': kind, 'preset': preset, 'estimator': estimator,
                'joints': list(system_.joints), 'duration': duration, 'period': period,
@@ -430,11 +433,10 @@ def _terminate(signum, frame):
 
 def _class_one(args, out) -> dict:
     """``iwip experiment --system tora|acrobot``: its route-A loop over the nodes."""
-    if args.visualize:
-        raise ValueError('--visualize draws the IWIP; not with --system')
     flags = class_one_flags(args, 'noisy')
     return run_class_one_experiment(out, args.system, composed=args.composed,
-                                    params_file=args.params_file, **flags)
+                                    params_file=args.params_file, visualize=args.visualize,
+                                    **flags)
 
 
 def run(args) -> int:

@@ -2,9 +2,10 @@
 ``iwip report``: metrics, comparison tables and figures from recorded bags.
 
 For each bag: ISE, IAE, RMSE for both error definitions (tracking e = theta1 - theta1d,
-and e = theta1), E_tau, peak torque, torque total variation and settling time, computed by
-``recorded_metrics.bag_metrics`` from ``ground_truth/joint_states`` over an optional window
-of sim time.
+and e = theta1; a TORA's or an acrobot's bag, told by its joint names, tracks q1 -> 0
+in both: ``BagData.system``), E_tau, peak torque, torque total variation and settling
+time, computed by ``recorded_metrics.bag_metrics`` from ``ground_truth/joint_states``
+over an optional window of sim time.
 With ``--baseline`` every other bag gets the paper's improvement percentage
 100 (baseline - value) / baseline (``metrics.improvement``). ``--json`` prints, ``--csv``
 writes the same numbers; ``--figures DIR`` writes the PNGs of ``figures.write_figures``.
@@ -24,6 +25,8 @@ from ...recording.recorded_metrics import bag_metrics
 from ...recording.switches import answers
 
 ERRORS = (('tracking', 'e = theta1 - theta1d'), ('theta1', 'e = theta1'))
+ROUTE_A_ERRORS = (('tracking', 'e = q1 (route A)'), ('theta1', 'e = q1'))
+MIXED_ERRORS = (('tracking', 'e = theta1 - theta1d or q1'), ('theta1', 'e = theta1 or q1'))
 INDICES = (('rmse', 'RMSE'), ('ise', 'ISE'), ('iae', 'IAE'))
 TORQUE = (('e_tau', 'E_tau'), ('peak_torque', 'peak torque [N m]'),
           ('torque_tv', 'torque TV [N m]'))
@@ -100,8 +103,8 @@ def build_report(paths, window=None, baseline=None) -> dict:
             raise ValueError(f'{path}: no ground-truth sample in the window '
                              f'[{window[0]:g}, {window[1]:g}] s')
         data.append(bag)
-        runs.append({'label': label, 'path': str(path), 'storage': bag.storage,
-                     'messages': bag.counts, 'metrics': metrics,
+        runs.append({'label': label, 'path': str(path), 'system': bag.system,
+                     'storage': bag.storage, 'messages': bag.counts, 'metrics': metrics,
                      'recorded_by': bag.provenance})
         if bag.get('controller_state'):
             runs[-1]['switches'] = _switches(bag)
@@ -109,6 +112,11 @@ def build_report(paths, window=None, baseline=None) -> dict:
     if baseline is not None:
         index = [p.resolve() for p in paths].index(Path(baseline).resolve())
         base_label = labels[index]
+        others = sorted({run['system'] for run in runs} - {runs[index]['system']})
+        if others:
+            raise ValueError(f'--baseline {baseline} is a {runs[index]["system"]} run; the '
+                             f'improvements compare runs of one system, not the '
+                             f'{", ".join(others)}')
         for run in runs:
             if run['label'] != base_label:
                 run['improvement'] = improvements(runs[index]['metrics'], run['metrics'])
@@ -130,7 +138,7 @@ def _switches(bag) -> dict:
 
 
 def format_switches(report: dict) -> str:
-    """Format the switches of each run and the theta1 indices of each segment."""
+    """Format the switches of each run and the theta1 (q1) indices of each segment."""
     lines = []
     for run in report['runs']:
         sw = run.get('switches')
@@ -141,10 +149,11 @@ def format_switches(report: dict) -> str:
                      f'answered twice {sw["answered_twice"]}')
         lines += [f'  switch at {s["t"]:.3f} s {s["from"]} -> {s["to"]}: gap {s["gap"]} '
                   f'samples, torque jump {s["jump"]:.3g} N m' for s in sw['switches']]
+        angle = 'theta1' if run['system'] == 'iwip' else 'q1'
         for seg in sw['segments']:
             m = seg['metrics']['theta1']
             lines.append(f'  segment {seg["t0"]:.3f}-{seg["t1"]:.3f} s {seg["controller"]}: '
-                         f'theta1 IAE {_cell(m["iae"])} ISE {_cell(m["ise"])} RMSE '
+                         f'{angle} IAE {_cell(m["iae"])} ISE {_cell(m["ise"])} RMSE '
                          f'{_cell(m["rmse"])}')
     return '\n'.join(lines)
 
@@ -163,7 +172,9 @@ def format_report(report: dict) -> str:
     if report['baseline']:
         head += f'; improvement % vs {report["baseline"]} in parentheses'
     rows = []
-    for error, title in ERRORS:
+    iwip = {run['system'] == 'iwip' for run in runs}
+    for error, title in {(True,): ERRORS, (False,): ROUTE_A_ERRORS}.get(tuple(iwip),
+                                                                        MIXED_ERRORS):
         rows.append((title, None))
         rows += [(f'  {name}', f'{error}.{key}') for key, name in INDICES]
     rows += [(name, key) for key, name in TORQUE + OTHER]
