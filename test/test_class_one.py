@@ -7,7 +7,6 @@ the unforced RK4 plant; the normal-form map (eq. 7) round-trips and its gamma is
 integral of m12 / m11; eqs. 8-9 hold along the model; the IWIP's class-I description
 reproduces eq. 28 and today's closed-loop trajectories.
 """
-from dataclasses import asdict
 import json
 import math
 import subprocess
@@ -15,13 +14,10 @@ import sys
 
 from iwip_rise_ros.core import equations, simulation
 from iwip_rise_ros.core.controllers import RouteA
-from iwip_rise_ros.core.managed import gains_for
 from iwip_rise_ros.core.model import NOMINAL
 from iwip_rise_ros.core.plant import Plant, plant_from_parameters
-from iwip_rise_ros.core.presets import KINDS
-from iwip_rise_ros.core.run_description import law_of
-from iwip_rise_ros.core.systems import (loop_parameters, node_table, regulation_loop, SYSTEMS,
-                                        unforced_run)
+from iwip_rise_ros.core.run_description import class_one_loop
+from iwip_rise_ros.core.systems import loop_parameters, node_table, SYSTEMS, unforced_run
 from lagrange import accelerations
 import numpy as np
 import pytest
@@ -317,9 +313,11 @@ def test_iwip_sim_controller_none_is_a_drop_test(name, falls):
     (['--system', 'tora', '--controller', 'adaptive_rise'], 'has the rise and smc '
      'controllers so far'),
     (['--system', 'acrobot', '--uncertainty', '0.1'], 'not with --uncertainty'),
-    (['--system', 'tora', '-p', 'rise_controller.nonsense:=1'], 'unknown RiseGains fields'),
+    (['--system', 'tora', '-p', 'rise_controller.nonsense:=1'], 'rise_controller has no '
+     'parameter nonsense'),
     (['--system', 'tora', '-p', 'ks:=-1'], 'ks must be in'),
-    (['--system', 'tora', '-p', 'smc_controller.ks:=1'], "the tora has the plant's"),
+    (['--system', 'tora', '-p', 'smc_controller.ks:=1'], 'no node smc_controller in this '
+     'loop'),
     (['--preset', 'tora-rise'], 'use it with iwip sim --system tora'),
     (['--system', 'tora', '--preset', 'acrobot-rise'], "preset 'acrobot-rise' is for the "
      'acrobot rise controller'),
@@ -433,7 +431,7 @@ def test_acrobot_outer_gains_place_the_core_poles_at_minus_three():
 def test_rise_smc_and_levant_regulate_each_system_offline(name, kind, tail_bound):
     """Route A + Levant, with the stated sensor noise, from the stated start; in the limit."""
     plant_system = SYSTEMS[name]
-    plant, estimator, controller = regulation_loop(plant_system, kind, seed=3)
+    plant, estimator, controller = class_one_loop(name, kind, seed=3)
     result = simulation.run_closed_loop(plant, estimator, controller, 10.0, 1e-3)
     c = result.columns
     limit = controller.gains.torque_limit
@@ -458,7 +456,7 @@ def test_route_a_regulation_needs_its_controller(name):
                                                ('acrobot', 'smc', 1e-4)])
 def test_route_a_with_the_true_state_converges(name, kind, bound):
     """``estimator`` true: the true (q1, q1', q2, q2') drives route A; it converges."""
-    plant, _, controller = regulation_loop(SYSTEMS[name], kind, 'true', noise_std=0.0)
+    plant, _, controller = class_one_loop(name, kind, 'true', noise_std=0.0)
     result = simulation.run_closed_loop(plant, None, controller, 10.0, 1e-3)
     assert not result.fell and np.max(np.abs(result.columns['theta1'][-1000:])) < bound
 
@@ -556,31 +554,6 @@ def test_every_rows_value_is_checked_on_each_system():
 def test_an_unknown_or_unsupported_system_is_refused(node, system, message):
     with pytest.raises(ValueError, match=message):
         node_table(node, system)
-
-
-@pytest.mark.parametrize('name,kind', [('tora', 'rise'), ('acrobot', 'smc')])
-def test_the_nodes_objects_on_a_system_are_its_offline_loop(name, kind):
-    """
-    The nodes' Plant and law from the node tables step as regulation_loop's, bit for bit.
-
-    plant_from_parameters and run_description.law_of on loop_parameters' values: the same states
-    and torques as core.systems.regulation_loop's objects.
-    """
-    system = SYSTEMS[name]
-    values = loop_parameters(system, kind, seed=3)
-    node_plant = plant_from_parameters({**node_table('plant', name).defaults(),
-                                        **values['plant']})
-    view = node_table(KINDS[kind].node, name).view(values[KINDS[kind].node])
-    node_law = law_of(kind, gains_for(kind, view), asdict(view))
-    plant, _, law = regulation_loop(system, kind, estimator='true', seed=3)
-    for k in range(2000):
-        torques = [c.step(tuple(float(v) for v in p.x), 1e-3)
-                   for p, c in ((node_plant, node_law), (plant, law))]
-        node_plant.step(torques[0], 1e-3)
-        plant.step(torques[1], 1e-3)
-        assert torques[0] == torques[1], k
-        assert tuple(node_plant.x) == tuple(plant.x), k
-    assert abs(plant.x[0]) < 0.5 * system.regulation.start[0]
 
 
 @pytest.mark.parametrize('overrides,message', [

@@ -6,9 +6,8 @@ import struct
 
 from iwip_rise_ros.contract.topics import system_of_joints
 from iwip_rise_ros.core import simulation
-from iwip_rise_ros.core.run_description import describe_run
+from iwip_rise_ros.core.run_description import class_one_loop, describe_run
 from iwip_rise_ros.core.simulation import simulate_run
-from iwip_rise_ros.core.systems import regulation_loop, SYSTEMS
 from iwip_rise_ros.recording import bag_format, bag_read, bag_write, figures, replay
 from iwip_rise_ros.recording.figures import write_figures
 from iwip_rise_ros.tools import cli
@@ -206,7 +205,7 @@ def class_one_bags(tmp_path_factory):
     root = tmp_path_factory.mktemp('class_one')
     out = {}
     for name, kind in (('tora', 'rise'), ('acrobot', 'smc')):
-        result = simulation.run_closed_loop(*regulation_loop(SYSTEMS[name], kind, seed=2),
+        result = simulation.run_closed_loop(*class_one_loop(name, kind, seed=2),
                                             2.0, 1e-3)
         back = type(result)({k: v[:-1] for k, v in result.columns.items()}, result.fell,
                             result.regulated, result.band)

@@ -38,6 +38,7 @@ RECORD = [t.name for t in (JOINT_STATES, GROUND_TRUTH, CONTROLLER_STATE, *TRANSI
 CLOCK_DECIMATION = 10
 UP = 1e-2               # rad: |theta1| bound while swapping (issue 8)
 TORA_UP = 5e-3          # m: the TORA's cart while swapping (a quarter of its 0.02 m start)
+TORA_JUMP = 2e-4        # N m: the TORA's JUMP (0.2 % of its 0.1 N m limit)
 FAULT_UP = 0.05         # rad: |theta1| bound through a fault (up, as docs/reliability.md)
 JUMP = 0.01             # N m: documented bound of a torque step at a switch or a live gain
 #                         change on a settled realtime loop (0.2 % of the 5 N m limit)
@@ -263,18 +264,44 @@ def test_realtime_swap_twice_without_a_gap_or_a_double_answer(children, monitor,
           f'{[round((s.t - at) * 1e3) for s, at in zip(result.switches, planned)]}')
 
 
-def test_realtime_swap_on_the_tora(children, monitor, tmp_path):
+def _live_ks(monitor, value: float, out_of_range: float) -> float:
+    """Set RISE's ks to ``out_of_range`` (refused with the reason), then to ``value``."""
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=out_of_range)])
+    assert not res.successful and 'ks' in res.reason, res.reason
+    at = _sim_time(monitor)
+    (res,) = monitor.set_params('rise_controller', [Parameter('ks', value=value)])
+    assert res.successful, res.reason
+    assert monitor.get_params('rise_controller', ['ks']) == {'ks': value}
+    return at
+
+
+def _assert_no_step_at(data, t0: float, t1: float, bound: float):
+    """Assert RISE's torque steps in [t0, t1) are within ``bound`` or twice those before."""
+    rise = data.get('controller_state')['/rise_controller']
+    t, steps = rise.t[1:], np.abs(np.diff(rise.signal('torque')))
+    before = steps[(t >= t0 - 1.0) & (t < t0)]
+    assert before.size, f'no controller_state in the second before {t0} s'
+    window = steps[(t >= t0) & (t < t1)]
+    assert window.max() <= max(bound, 2.0 * before.max()), (window.max(), before.max())
+
+
+def test_realtime_swap_and_live_gains_on_the_tora(children, monitor, tmp_path):
     """
     RISE -> SMC -> RISE on the TORA (``system:=tora`` on every node) at 1 kHz, noise 1e-5 m.
 
-    The hand-over is the IWIP's (contract.handover): no gap, no double answer, each new
-    controller starts from the torque applied; the cart stays within TORA_UP of rest
-    through both switches (settled: 1.2e-3 m offline, and the SMC's 1.4e-3 m).
+    First a live change of RISE's ks (19 -> 25; 0 is refused with the reason) with no
+    torque step beyond the loop's own (TORA_JUMP, or twice the largest of the second
+    before). The hand-over is the IWIP's (contract.handover): no gap, no double answer,
+    each new controller starts from the torque applied; the cart stays within TORA_UP of
+    rest through both switches (settled: 1.2e-3 m offline, and the SMC's 1.4e-3 m).
     """
     monitor.reset()
     bag = _loop(children, tmp_path, plant=['-p', 'noise_std:=1e-05'],
                 every=['-p', 'system:=tora'])
+    _wait_sim(monitor, 1.5)
+    ks_at = _live_ks(monitor, 25.0, 0.0)
     first, data, result = _planned_swaps(children, monitor, bag, 2)
+    _assert_no_step_at(data, ks_at, first, TORA_JUMP)
     _assert_clean_swaps(result, 2, realtime=True)
     _assert_bumpless(data, result)
     assert _theta1(data, first).max() < TORA_UP, _theta1(data, first).max()
@@ -282,13 +309,18 @@ def test_realtime_swap_on_the_tora(children, monitor, tmp_path):
         data.get('ground_truth/joint_states').names)
 
 
-def _lockstep_swap(children, monitor, tmp_path, composed=False):
-    """RISE -> SMC at 2 s -> RISE at 4 s in lockstep; the plant holds sample 0 meanwhile."""
+def _lockstep_swap(children, monitor, tmp_path, composed=False, system='iwip'):
+    """
+    RISE -> SMC at 2 s -> RISE at 4 s in lockstep; the plant holds sample 0 meanwhile.
+
+    Noise 1e-4 rad on the IWIP, 1e-5 on another ``system`` (its own: docs/class-one.md).
+    """
     monitor.reset()
-    plant = ['-p', 'duration:=5.0', '-p', 'noise_std:=1e-4', '-p', 'seed:=7',
-             '-p', 'lockstep_timeout:=5.0', '-p', 'exit_when_done:=true',
+    plant = ['-p', 'duration:=5.0', '-p', f'noise_std:={1e-4 if system == "iwip" else 1e-5}',
+             '-p', 'seed:=7', '-p', 'lockstep_timeout:=5.0', '-p', 'exit_when_done:=true',
              '-p', 'ground_truth_subscribers:=2']     # the recorder, `release` below
-    bag = _loop(children, tmp_path, mode='lockstep', plant=plant, composed=composed)
+    bag = _loop(children, tmp_path, mode='lockstep', plant=plant, composed=composed,
+                every=['-p', f'system:={system}'])
     env = Children('.').env
     first = subprocess.Popen([sys.executable, '-m', 'iwip_rise_ros', 'switch', '--to', 'smc',
                               '--at', '2.0', '--timeout', '120', '--controllers',
@@ -350,6 +382,16 @@ def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, mo
     common = sorted(set(efforts[0]) & set(efforts[1]))
     assert len(common) >= 4900 and common[0] == 0, len(common)
     assert [efforts[0][k] for k in common] == [efforts[1][k] for k in common]
+
+
+def test_lockstep_swap_on_the_tora_composed(children, monitor, tmp_path):
+    """The TORA's swap at 2 s and 4 s in composed lockstep: every sample answered once."""
+    data = _lockstep_swap(children, monitor, tmp_path, composed=True, system='tora')
+    result = answers(data)
+    _assert_clean_swaps(result, 2)
+    assert [s.t for s in result.switches] == [2.0, 4.0]
+    _assert_bumpless(data, result)
+    assert data.system == 'tora' and _theta1(data, 2.0).max() < TORA_UP
 
 
 @pytest.mark.parametrize('fault', ['kill', 'hang'])

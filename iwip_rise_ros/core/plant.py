@@ -116,12 +116,13 @@ class Plant:
         return self.sensor.measure(self.x)
 
 
-def plant_from_parameters(v: dict) -> Plant:
+def plant_from_parameters(v: dict, initial=None) -> Plant:
     """
     Build a Plant from a full set of the plant node's parameters.
 
     The table is core.systems.node_table('plant', system): contract.parameters.PLANT for the
-    IWIP; the TORA's or the acrobot's physical rows and start for those.
+    IWIP; the TORA's or the acrobot's physical rows and start for those. ``initial``: such
+    a plant's whole x(0) instead of (theta0, theta1_dot0, 0, 0) (an offline run).
     """
     flat = v.get('added_mass_intervals', ())
     if len(flat) % 2:
@@ -141,8 +142,8 @@ def plant_from_parameters(v: dict) -> Plant:
         from .systems import SYSTEMS      # core.systems builds on this module
         system = SYSTEMS[v['system']]
         params = system.params({spec.name: v[spec.name] for spec in system.physical})
-        return Plant(code=system.code, params=params,
-                     initial=(v['theta0'], v['theta1_dot0'], 0.0, 0.0), **common)
+        return Plant(code=system.code, params=params, **common,
+                     initial=initial or (v['theta0'], v['theta1_dot0'], 0.0, 0.0))
     physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
     return Plant(
         theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),

@@ -23,8 +23,8 @@ from .model import LumpedParams, NOMINAL
 from .plant import plant_from_parameters
 from .presets import controller_preset, KINDS, levant_preset
 from .scenarios import Scenario, scenario, scenario_parameters
-from .systems import route_a_of, ROUTE_A_ROWS
-from ..contract.parameters import LEVANT, NODE_TABLES, PLANT
+from .systems import loop_parameters, node_table, route_a_of, SYSTEMS
+from ..contract.parameters import GAINS, LEVANT, NODE_TABLES, PLANT
 
 PLANT_NODE = 'plant'
 LEVANT_NODE = 'levant_differentiator'
@@ -272,19 +272,45 @@ def law_of(kind: str, gains, values: dict):
 
 
 def build_controller(kind: str, values: dict, system: str = 'iwip'):
-    """Return the controller of ``kind`` from the controller node's values on ``system``."""
-    gains = {name: value for name, value in values.items()
-             if not name.startswith('model_') and name not in ROUTE_A_ROWS}
+    """
+    Return the controller of ``kind`` from the controller node's values on ``system``.
+
+    Its gain rows (contract.parameters.GAINS), ``model_*`` rows and outer gains; the node's
+    other rows (rate, timeouts, joint names) are not the law's.
+    """
+    gains = {name: values[name] for name in GAINS[kind].specs if name in values}
     return law_of(kind, gains_from_dict(KINDS[kind].gains, gains),
                   {**values, 'system': system})
 
 
-def build_loop(kind: str, estimator: str, values: dict, system: str = 'iwip') -> tuple:
+def build_loop(kind: str, estimator: str, values: dict, system: str = 'iwip',
+               initial=None) -> tuple:
     """
     Build (plant, estimator or None, controller) of node values ({node: {name: value}}).
 
-    ``system``: the class-I plant of the values (core.systems.node_table's rows).
+    ``system``: the class-I plant of the values (core.systems.node_table's rows);
+    ``initial``: another system's whole x(0) (plant_from_parameters).
     """
     est = None if estimator == 'true' else build_estimator(estimator, values[LEVANT_NODE])
-    return (plant_from_parameters({**values[PLANT_NODE], 'system': system}), est,
+    return (plant_from_parameters({**values[PLANT_NODE], 'system': system}, initial), est,
             build_controller(kind, values[KINDS[kind].node], system))
+
+
+def class_one_loop(system: str, kind: str = 'rise', estimator: str = 'levant',
+                   duration: float = 10.0, period: float = 1e-3, noise_std: float = None,
+                   seed: int = 0, initial=None, actuation_delay: int = 0,
+                   preset: str = None, overrides=()) -> tuple:
+    """
+    Build (plant, estimator or None, controller) of a TORA's or an acrobot's route-A loop.
+
+    The nodes' objects from the nodes' values (core.systems.loop_parameters, whose
+    arguments these are), offline from any ``initial`` x(0) = (q1, q1', q2, q2'): the nodes
+    start with q2 at rest.
+    """
+    system_ = SYSTEMS[system]
+    start = system_.regulation.start if initial is None else tuple(initial)
+    given = loop_parameters(system_, kind, estimator, duration, period, noise_std, seed,
+                            (*start[:2], 0.0, 0.0), actuation_delay, preset, overrides)
+    values = {node: {**node_table(node, system).defaults(), **node_values}
+              for node, node_values in given.items()}
+    return build_loop(kind, estimator, values, system, start)

@@ -15,12 +15,10 @@ import numpy as np
 
 from . import equations
 from .checks import positive, require
-from .controllers import gains_from_dict, RouteA
-from .differentiators import make_estimator
+from .controllers import RouteA
 from .model import IwipParams, LumpedParams
 from .plant import Plant
 from .presets import controller_preset, KINDS
-from .sensor import SensorModel
 from ..contract.parameters import (ACROBOT_PHYSICAL, CONTROLLER_MODEL, CONTROLLER_TABLES,
                                    LEVANT, NODE_TABLES, PHYSICAL, PLANT, PLAUSIBILITY, Spec,
                                    SYSTEM, TORA_PHYSICAL)
@@ -231,41 +229,6 @@ def unforced_run(system_: ClassOneSystem, params: tuple, initial, duration: floa
             'fell': plant.fallen, 'energy_drift': drift}
 
 
-def regulation_loop(system_: ClassOneSystem, kind: str = 'rise', estimator: str = 'levant',
-                    noise_std: float = None, seed: int = 0, initial=None,
-                    physical: dict = None, gains: dict = None,
-                    actuation_delay: int = 0, preset: str = None) -> tuple:
-    """
-    Build (plant, estimator, controller) of the route-A loop of ``system_`` (not the IWIP).
-
-    The plant on ``physical`` overrides (the controller keeps the nominal rows), the
-    ``kind``'s preset (or ``preset``, one of the system's) with ``gains`` overrides, the
-    Levant differentiator (``estimator``: core.differentiators' names, or 'true') on q1
-    with the system's L, the sensor noise (default: the system's) on both angles.
-    """
-    regulation = system_.regulation
-    require(regulation is not None, f"the {system_.name}'s runs are run_description's")
-    require(kind in regulation.presets, f'the {system_.name} has the '
-            f'{" and ".join(regulation.presets)} controllers so far; got {kind!r}')
-    name = regulation.presets[kind] if preset is None else preset
-    preset = controller_preset(name)
-    require(preset.system == system_.name and preset.kind == kind,
-            f'preset {name!r} is for the {preset.system} {preset.kind} controller; the '
-            f'{system_.name} {kind} has {regulation.presets[kind]!r}')
-    gains = gains_from_dict(type(preset.gains), {**asdict(preset.gains), **(gains or {})})
-    nominal = system_.params()
-    noise = regulation.noise_std if noise_std is None else noise_std
-    plant = Plant(code=system_.code, params=system_.params(physical),
-                  initial=regulation.start if initial is None else initial,
-                  fall_limit=system_.fall_limit, torque_limit=gains.torque_limit,
-                  actuation_delay=actuation_delay,
-                  sensor=SensorModel(PLANT['noise_std'].check(noise), 0, seed))
-    est = None if estimator == 'true' else make_estimator(estimator, regulation.lipschitz)
-    controller = KINDS[kind].controller(
-        gains, outer=RouteA(system_.code, nominal, regulation.outer_gains))
-    return plant, est, controller
-
-
 _IWIP_ONLY_PLANT = ('uncertainty', 'uncertainty_I0', 'uncertainty_m0')
 """Plant rows of the IWIP's lumped model (eqs. 29-30) only: another system's plant rows
 against the controller's model_* rows give its model error."""
@@ -339,10 +302,6 @@ def route_a_of(values: dict) -> RouteA:
     model = system_.params({spec.name: values[f'model_{spec.name}']
                             for spec in system_.physical})
     return RouteA(system_.code, model, (values['outer_gain1'], values['outer_gain2']))
-
-
-ROUTE_A_ROWS = ('system', 'outer_gain1', 'outer_gain2')
-"""The rows of a route-A controller that are not gains, besides its model_* rows."""
 
 
 def loop_parameters(system_: ClassOneSystem, kind: str = 'rise', estimator: str = 'levant',

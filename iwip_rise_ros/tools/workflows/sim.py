@@ -1,22 +1,21 @@
 """
 ``iwip sim``: the offline closed loop (plant, sensor, estimator, controller) without ROS.
 
-``--system tora|acrobot`` runs that system's RISE or SMC + Levant loop (core.systems.
-regulation_loop); ``--controller none`` integrates the unforced plant of ``--system``
-(iwip, tora, acrobot): a drop test, a check of the model anyone can make.
+``--system tora|acrobot`` runs that system's RISE or SMC + Levant loop
+(run_description.class_one_loop: the nodes' objects); ``--controller none`` integrates the
+unforced plant of ``--system`` (iwip, tora, acrobot): a drop test, a check of the model
+anyone can make.
 """
 import csv
 import json
 import sys
 
-from ..cli import (add_run_arguments, class_one_run_length, describe_from_args, IWIP_FLAGS,
-                   refuse_flags)
+from ..cli import (add_run_arguments, class_one_flags, class_one_run_length, describe_from_args,
+                   IWIP_FLAGS, refuse_flags)
 from ..helpers.summary import format_table, json_ready, regulation_text
-from ...core.presets import controller_preset
-from ...core.run_description import parse_override
+from ...core.run_description import class_one_loop, parse_override
 from ...core.simulation import CSV_COLUMNS, run_closed_loop, simulate_with_result
-from ...core.systems import (regulation_loop, regulation_summary, STATE, SYSTEMS,
-                             UNFORCED_COLUMNS, unforced_run)
+from ...core.systems import regulation_summary, STATE, SYSTEMS, UNFORCED_COLUMNS, unforced_run
 from ...recording.provenance import provenance
 
 _CONTROLLED_FLAGS = ('preset', 'noise_std', 'actuation_delay') + IWIP_FLAGS
@@ -83,24 +82,9 @@ def _write_csv(handle, names, columns):
 def _run_regulation(args, csv_file) -> int:
     """``iwip sim --system tora|acrobot``: its route-A loop; exit code 1 if it fell."""
     plant_system = SYSTEMS[args.system]
-    refuse_flags(args, IWIP_FLAGS, {'levant_preset': 'standard', 'scenario': 'nominal'},
-                 f'the {plant_system.name} runs its stated loop (docs/class-one.md)')
-    kind = args.controller or (controller_preset(args.preset).kind if args.preset else 'rise')
-    rows = {spec.name for spec in plant_system.physical}
-    physical, gains = {}, {}
-    for text in args.overrides:
-        node, name, value = parse_override(text)
-        if node in ('', 'plant') and name in rows:
-            physical[name] = value
-        elif node in ('', f'{kind}_controller'):
-            gains[name] = value
-        else:
-            raise ValueError(f"-p {text}: the {plant_system.name} has the plant's "
-                             f'{", ".join(sorted(rows))} and the {kind} gains')
-    plant, estimator, controller = regulation_loop(
-        plant_system, kind, args.estimator, args.noise_std, args.seed, args.initial, physical,
-        gains, args.actuation_delay or 0, args.preset)
-    duration, period = class_one_run_length(args)
+    flags = class_one_flags(args, 'nominal')
+    kind, duration, period = flags['kind'], flags['duration'], flags['period']
+    plant, estimator, controller = class_one_loop(args.system, initial=args.initial, **flags)
     result = run_closed_loop(plant, estimator, controller, duration, period)
     c = result.columns
     if csv_file:
