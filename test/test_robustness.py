@@ -26,10 +26,13 @@ def test_adaptive_rise_is_judged_against_the_robust_smc_on_every_measure():
 
 
 def test_each_class_one_system_gets_its_maps_rise_against_smc(tmp_path):
-    """A TORA section at a small scale: both maps, both controllers, counted and drawn."""
-    from iwip_rise_ros.tools.workflows.robustness import class_one_section, run_class_one
+    """A TORA section at a small scale: both maps, hand-picked and tuned, counted and drawn."""
+    from iwip_rise_ros.tools.workflows.robustness import (class_one_presets, class_one_section,
+                                                          run_class_one)
+    presets = ('tora-rise', 'tora-smc', 'tora-rise-robust', 'tora-smc-robust')
+    assert [name for _, name in class_one_presets('tora')] == list(presets)
     (maps, results), = run_class_one(('tora',), scale=0.2, progress=False).values()
-    assert set(results) == {(k, m) for k in ('rise', 'smc') for m in maps}
+    assert set(results) == {(p, m) for p in presets for m in maps}
     (k_name, k), (m_name, m) = maps['uncertainty'][0]
     assert (k_name, m_name) == ('plant.k', 'plant.m')
     assert k.tolist() == pytest.approx([0.5 * 186.3, 1.25 * 186.3, 2.0 * 186.3])
@@ -39,9 +42,11 @@ def test_each_class_one_system_gets_its_maps_rise_against_smc(tmp_path):
     lines = class_one_section('tora', maps, results, tmp_path / 'figures', doc)
     regulated = {key: int((~r['fell'] & (r['settling_time'] < math.inf)).sum())
                  for key, r in results.items()}
-    row = next(line for line in lines if line.startswith('| uncertainty'))
-    assert f"/ {regulated[('rise', 'uncertainty')]} of 9" in row, row
-    assert f"/ {regulated[('smc', 'uncertainty')]} of 9" in row, row
-    assert regulated[('smc', 'uncertainty')] > 0 and regulated[('rise', 'uncertainty')] > 0
-    assert any(line.startswith('- attraction: RISE regulates') for line in lines)
+    for preset in presets:
+        row = next(line for line in lines if line.startswith('| uncertainty')
+                   and f'`{preset}`' in line)
+        assert f"/ {regulated[(preset, 'uncertainty')]} of 9" in row, row
+        assert regulated[(preset, 'uncertainty')] > 0, preset
+    assert any(line.startswith('- attraction, `tora-rise-robust` against `tora-smc-robust`: '
+                               'RISE regulates') for line in lines)
     assert (tmp_path / 'figures' / 'tora.png').stat().st_size > 10_000

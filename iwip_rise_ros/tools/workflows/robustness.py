@@ -96,14 +96,26 @@ def class_one_maps(system: str, scale: float) -> dict:
     }
 
 
+def class_one_presets(system: str) -> tuple:
+    """
+    Return the (kind, preset) pairs of a system's section, RISE before the SMC.
+
+    Its hand-picked presets, then those ``iwip tune --robust`` found (``<preset>-robust``).
+    """
+    picked = SYSTEMS[system].regulation.presets
+    return tuple(picked.items()) + tuple((kind, f'{name}-robust') for kind, name in
+                                         picked.items() if f'{name}-robust' in CONTROLLER_PRESETS)
+
+
 def run_class_one(systems, scale=FULL_SCALE, workers=None, scheduler=None,
                   progress=True) -> dict:
-    """Return system -> (maps, {(kind, map): result columns}): RISE and SMC + Levant each."""
+    """Return system -> (maps, {(preset, map): result columns}) of class_one_presets."""
     out = {}
     for system in systems:
         maps, results = class_one_maps(system, scale), {}
-        for kind in SYSTEMS[system].regulation.presets:
-            config = class_one_config(system, kind, duration=CLASS_ONE[system][4])
+        for kind, preset in class_one_presets(system):
+            config = class_one_config(system, kind, duration=CLASS_ONE[system][4],
+                                      preset=preset)
             runs, labels = [], []
             for map_name, (grids, fixed, _) in maps.items():
                 for point in _cross(grids):
@@ -112,8 +124,8 @@ def run_class_one(systems, scale=FULL_SCALE, workers=None, scheduler=None,
             columns = execute(config, runs, None, workers, scheduler, progress)
             labels = np.array(labels)
             for map_name in maps:
-                results[(kind, map_name)] = {n: v[labels == map_name]
-                                             for n, v in columns.items()}
+                results[(preset, map_name)] = {n: v[labels == map_name]
+                                               for n, v in columns.items()}
         out[system] = (maps, results)
     return out
 
@@ -121,43 +133,43 @@ def run_class_one(systems, scale=FULL_SCALE, workers=None, scheduler=None,
 def class_one_section(system: str, maps: dict, results: dict, directory: Path,
                       doc: Path) -> list:
     """Return the markdown lines of a system's section; write its figure into directory."""
-    kinds = tuple(SYSTEMS[system].regulation.presets)
-    presets = SYSTEMS[system].regulation.presets
+    pairs = class_one_presets(system)
+    names = [name for _, name in pairs]
     unit = 'm' if system == 'tora' else 'rad'
     band = SYSTEMS[system].regulation.settling_band
     runs = sum(r['fell'].size for r in results.values())
     lines = [f'## The {system}', '',
-             f'{runs} runs of route A (docs/class-one.md), RISE (`{presets["rise"]}`) '
-             f'against the SMC (`{presets["smc"]}`), both with the Levant differentiator on q1 '
-             "and the system's sensor noise "
+             f'{runs} runs of route A (docs/class-one.md), RISE against the SMC: the '
+             f'hand-picked presets (`{names[0]}`, `{names[1]}`), then those `iwip tune '
+             f'--robust` found ({", ".join(f"`{n}`" for n in names[2:]) or "none"}); all '
+             "with the Levant differentiator on q1 and the system's sensor noise "
              f"({class_one_config(system).values['plant.noise_std']:g}),"
              f' {CLASS_ONE[system][4]:g} s. A run is **regulated** when it does not fall '
              f'(|q1| <= {SYSTEMS[system].fall_limit:g} {unit}) and |q1| stays within '
              f'{band:g} {unit} from some time on.', '',
-             '| map | what is swept | ' + ' | '.join(f'{k}: up / regulated' for k in kinds)
-             + ' | ' + ' | '.join(f'{k}: median q1 IAE of those' for k in kinds) + ' |',
-             '|---|---|' + '---|' * (2 * len(kinds))]
+             '| map | preset | up / regulated | median q1 IAE of those |', '|---|---|---|---|']
     verdicts = []
     for map_name, (grids, _, text) in maps.items():
-        ok = {k: ok_of(results[(k, map_name)]) for k in kinds}
-        iae = {k: results[(k, map_name)]['theta1_iae'][ok[k]] for k in kinds}
-        up = {k: ~results[(k, map_name)]['fell'] for k in kinds}
-        lines.append(f'| {map_name} | {text} | ' + ' | '.join(
-            f'{int(up[k].sum())} / {int(ok[k].sum())} of {ok[k].size} '
-            f'({100 * ok[k].mean():.0f} %)' for k in kinds)
-            + ' | ' + ' | '.join(_fmt(float(np.median(iae[k])) if iae[k].size else np.nan)
-                                 for k in kinds) + ' |')
-        a, b = (float(ok[k].mean()) for k in ('rise', 'smc'))
-        verdicts.append(f'- {map_name}: RISE regulates {100 * a:.0f} % of the grid, the SMC '
-                        f'{100 * b:.0f} %: {_verdict(a, b, False, "RISE", "the SMC")}.')
-    path = _class_one_figure(system, maps, results, kinds, directory, unit)
+        ok = {name: ok_of(results[(name, map_name)]) for name in names}
+        for name in names:
+            iae = results[(name, map_name)]['theta1_iae'][ok[name]]
+            up = ~results[(name, map_name)]['fell']
+            lines.append(f'| {map_name}: {text} | `{name}` | {int(up.sum())} / '
+                         f'{int(ok[name].sum())} of {ok[name].size} ({100 * ok[name].mean():.0f}'
+                         f' %) | {_fmt(float(np.median(iae)) if iae.size else np.nan)} |')
+        for rise, smc in zip(names[0::2], names[1::2]):
+            a, b = float(ok[rise].mean()), float(ok[smc].mean())
+            verdicts.append(f'- {map_name}, `{rise}` against `{smc}`: RISE regulates '
+                            f'{100 * a:.0f} % of the grid, the SMC {100 * b:.0f} %: '
+                            f'{_verdict(a, b, False, "RISE", "the SMC")}.')
+    path = _class_one_figure(system, maps, results, names, directory, unit)
     lines += ['', *verdicts, '', f'![{system}]({path.relative_to(doc.parent).as_posix()})',
               '']
     return lines
 
 
-def _class_one_figure(system, maps, results, kinds, directory: Path, unit: str) -> Path:
-    """One panel a (map, controller): log10 of q1's IAE where regulated."""
+def _class_one_figure(system, maps, results, names, directory: Path, unit: str) -> Path:
+    """One panel a (map, preset): log10 of q1's IAE where regulated."""
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -165,19 +177,19 @@ def _class_one_figure(system, maps, results, kinds, directory: Path, unit: str) 
     from ...recording.figures import STYLE
     directory.mkdir(parents=True, exist_ok=True)
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(9.0, 6.0), layout='constrained')
+        fig = Figure(figsize=(4.5 * len(names), 6.0), layout='constrained')
         FigureCanvasAgg(fig)
-        axes = fig.subplots(len(maps), len(kinds), squeeze=False)
+        axes = fig.subplots(len(maps), len(names), squeeze=False)
         for row, (map_name, (grids, _, text)) in zip(axes, maps.items()):
             (xn, x), (yn, y) = grids
-            for ax, kind in zip(row, kinds):
-                r = results[(kind, map_name)]
+            for ax, name in zip(row, names):
+                r = results[(name, map_name)]
                 value = np.where(ok_of(r), np.log10(np.maximum(r['theta1_iae'], 1e-9)),
                                  np.nan).reshape(len(x), len(y)).T
                 mesh = ax.pcolormesh(x, y, np.ma.masked_invalid(value), shading='nearest',
                                      cmap='viridis')
                 ax.set_facecolor('0.8')
-                ax.set_title(f'{map_name}, {kind}: {int(ok_of(r).sum())}/{r["fell"].size} '
+                ax.set_title(f'{map_name}, {name}: {int(ok_of(r).sum())}/{r["fell"].size} '
                              'regulated', fontsize=8)
                 ax.set_xlabel(xn, fontsize=7)
                 ax.set_ylabel(yn, fontsize=7)
