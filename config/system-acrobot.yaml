@@ -158,3 +158,12 @@ smc_controller:
     failover: false
     failover_timeout: 0.02
     handover_at: 0.0
+visualizer:
+  ros__parameters:
+    system: acrobot
+    rate: 30.0
+    frame_id: iwip
+    torque_limit: 20.0
+    state_timeout: 0.1
+    unactuated_joint: shoulder_joint
+    actuated_joint: elbow_joint

@@ -149,3 +149,12 @@ smc_controller:
     failover: false
     failover_timeout: 0.02
     handover_at: 0.0
+visualizer:
+  ros__parameters:
+    system: tora
+    rate: 30.0
+    frame_id: iwip
+    torque_limit: 0.1
+    state_timeout: 0.1
+    unactuated_joint: cart_joint
+    actuated_joint: rotor_joint

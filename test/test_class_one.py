@@ -16,7 +16,7 @@ from iwip_rise_ros.core import equations, simulation
 from iwip_rise_ros.core.controllers import RouteA
 from iwip_rise_ros.core.model import NOMINAL
 from iwip_rise_ros.core.plant import Plant, plant_from_parameters
-from iwip_rise_ros.core.run_description import class_one_loop
+from iwip_rise_ros.core.run_description import build_controller, class_one_loop
 from iwip_rise_ros.core.systems import loop_parameters, node_table, SYSTEMS, unforced_run
 from lagrange import accelerations
 import numpy as np
@@ -576,6 +576,36 @@ def test_loop_parameters_refuse_a_start_the_plant_node_cannot_take():
         loop_parameters(SYSTEMS['tora'], initial=(0.02, 0.0, 0.1, 0.0))
     with pytest.raises(ValueError, match="preset 'rise-tuned' is for the iwip rise"):
         loop_parameters(SYSTEMS['tora'], preset='rise-tuned')
+
+
+def test_the_offline_loop_starts_where_it_is_told_once():
+    """class_one_loop: -p theta0 or --initial (with q2), not both; not the IWIP's loop."""
+    plant, _, _ = class_one_loop('tora', overrides=[('plant', 'theta0', 0.05)])
+    assert tuple(plant.x) == (0.05, 0.0, 0.0, 0.0)
+    plant, _, _ = class_one_loop('acrobot', 'smc', initial=(0.03, 0.1, 0.2, -0.1))
+    assert tuple(plant.x) == (0.03, 0.1, 0.2, -0.1)
+    with pytest.raises(ValueError, match='--initial and -p theta0 both set the start'):
+        class_one_loop('tora', initial=(0.03, 0.0, 0.0, 0.0),
+                       overrides=[('', 'theta0', 0.05)])
+    with pytest.raises(ValueError, match="the iwip's runs are run_description's"):
+        class_one_loop('iwip')
+
+
+@pytest.mark.parametrize('values,message', [
+    ({'kss': 3.0}, 'rise_controller has no parameter kss'),
+    ({'model_I0': 0.1}, 'rise_controller has no parameter model_I0'),   # the IWIP's row
+])
+def test_a_controller_refuses_rows_its_node_does_not_have(values, message):
+    defaults = node_table('rise_controller', 'tora').defaults()
+    with pytest.raises(ValueError, match=message):
+        build_controller('rise', {**defaults, **values}, 'tora')
+
+
+def test_the_acrobots_added_mass_sits_on_link_1():
+    values = {**node_table('plant', 'acrobot').defaults(), 'added_mass': 0.2}
+    assert plant_from_parameters({**values, 'added_mass_arm': 1.0}).added_mass.arm == 1.0
+    with pytest.raises(ValueError, match="beyond the acrobot's link 1"):
+        plant_from_parameters({**values, 'added_mass_arm': 1.5})
 
 
 @pytest.mark.parametrize('text,run_system,message', [

@@ -250,14 +250,18 @@ def test_class_one_bag_figures_draw_q1(tmp_path, class_one_bags):
     assert [p.name for p in written] == list(FIGURES)
 
 
-def test_baseline_of_another_system_and_replay_are_refused(capsys, runs, class_one_bags):
-    """Improvements across systems, and iwip replay of a TORA bag: a clear error, exit 2."""
+def test_baseline_of_another_system_and_replay_are_refused(tmp_path, capsys, runs,
+                                                           class_one_bags):
+    """Improvements or figures across systems, iwip replay of a TORA bag: a clear error."""
     code, _, err = report(capsys, class_one_bags['tora'][0], '--baseline', runs['rise'][0])
     assert code == 2 and 'compare runs of one system, not the tora' in err, err
     with pytest.raises(bag_format.BagError, match="a tora run .*IWIP's loop only"):
         replay.load_measurements(class_one_bags['tora'][0])
     code, out, err = report(capsys, class_one_bags['tora'][0], runs['rise'][0])
     assert code == 0 and 'e = theta1 - theta1d or q1' in out, err
+    code, _, err = report(capsys, class_one_bags['tora'][0], class_one_bags['acrobot'][0],
+                          '--figures', tmp_path / 'fig')
+    assert code == 2 and 'these are of the acrobot and the tora' in err, err
 
 
 @pytest.mark.parametrize('names, system', [

@@ -30,7 +30,7 @@ def test_each_class_one_system_gets_its_maps_rise_against_smc(tmp_path):
     from iwip_rise_ros.tools.workflows.robustness import (class_one_presets, class_one_section,
                                                           run_class_one)
     presets = ('tora-rise', 'tora-smc', 'tora-rise-robust', 'tora-smc-robust')
-    assert [name for _, name in class_one_presets('tora')] == list(presets)
+    assert class_one_presets('tora') == tuple(zip(('rise', 'smc') * 2, presets))
     (maps, results), = run_class_one(('tora',), scale=0.2, progress=False).values()
     assert set(results) == {(p, m) for p in presets for m in maps}
     (k_name, k), (m_name, m) = maps['uncertainty'][0]

@@ -142,8 +142,12 @@ def plant_from_parameters(v: dict, initial=None) -> Plant:
         from .systems import SYSTEMS      # core.systems builds on this module
         system = SYSTEMS[v['system']]
         params = system.params({spec.name: v[spec.name] for spec in system.physical})
+        if system.code == equations.ACROBOT and v['added_mass'] > 0.0:
+            require(v['added_mass_arm'] <= v['l1'], f"added_mass_arm {v['added_mass_arm']:g} "
+                    f"m is beyond the acrobot's link 1 (l1 = {v['l1']:g} m)")
         return Plant(code=system.code, params=params, **common,
-                     initial=initial or (v['theta0'], v['theta1_dot0'], 0.0, 0.0))
+                     initial=(v['theta0'], v['theta1_dot0'], 0.0, 0.0) if initial is None
+                     else initial)
     physical = IwipParams(**{name: v[name] for name in ('i1', 'i2', 'l', 'L', 'm', 'M', 'g')})
     return Plant(
         theta0=v['theta0'], nominal=LumpedParams.from_physical(physical),

@@ -276,8 +276,12 @@ def build_controller(kind: str, values: dict, system: str = 'iwip'):
     Return the controller of ``kind`` from the controller node's values on ``system``.
 
     Its gain rows (contract.parameters.GAINS), ``model_*`` rows and outer gains; the node's
-    other rows (rate, timeouts, joint names) are not the law's.
+    other rows (rate, timeouts, joint names) are not the law's. A name the node does not
+    have is refused.
     """
+    table = node_table(KINDS[kind].node, system)
+    unknown = sorted(set(values) - set(table.specs) - {'system'})
+    require(not unknown, f'{table.node} has no parameter {", ".join(unknown)}')
     gains = {name: values[name] for name in GAINS[kind].specs if name in values}
     return law_of(kind, gains_from_dict(KINDS[kind].gains, gains),
                   {**values, 'system': system})
@@ -305,12 +309,19 @@ def class_one_loop(system: str, kind: str = 'rise', estimator: str = 'levant',
 
     The nodes' objects from the nodes' values (core.systems.loop_parameters, whose
     arguments these are), offline from any ``initial`` x(0) = (q1, q1', q2, q2'): the nodes
-    start with q2 at rest.
+    start with q2 at rest. q1(0) and q1'(0) are either ``initial``'s or the plant's
+    ``theta0`` and ``theta1_dot0`` (``overrides``), not both.
     """
     system_ = SYSTEMS[system]
-    start = system_.regulation.start if initial is None else tuple(initial)
+    require(system_.regulation is not None, f"the {system}'s runs are run_description's "
+            '(describe_run), not route A')
+    starts = [name for _, name, _ in overrides if name in ('theta0', 'theta1_dot0')]
+    require(initial is None or not starts, f'--initial and -p {", ".join(starts)} both set '
+            'the start; give one')
     given = loop_parameters(system_, kind, estimator, duration, period, noise_std, seed,
-                            (*start[:2], 0.0, 0.0), actuation_delay, preset, overrides)
+                            None if initial is None else (*initial[:2], 0.0, 0.0),
+                            actuation_delay, preset, overrides)
     values = {node: {**node_table(node, system).defaults(), **node_values}
               for node, node_values in given.items()}
-    return build_loop(kind, estimator, values, system, start)
+    return build_loop(kind, estimator, values, system,
+                      None if initial is None else tuple(initial))

@@ -113,7 +113,7 @@ def load_measurements(path, pendulum_joint: str = JOINTS[0], wheel_joint: str = 
         reader.close()
     if not measured:
         raise BagError(f'{path}: no {topic.lstrip("/")} messages to replay')
-    system = system_of_joints(truth[0][1].name) if truth else 'iwip'
+    system = system_of_joints((truth or measured)[0][1].name)   # as BagData.system
     if system != 'iwip':
         raise BagError(f'{path}: a {system} run (its ground truth names '
                        f'{", ".join(SYSTEM_JOINTS[system])}); iwip replay re-runs the '

@@ -21,7 +21,8 @@ from ...core.systems import node_table, SYSTEMS
 from ...recording.provenance import ROOT
 
 CONFIG_DIR = ROOT / 'config'
-CLASS_ONE_NODES = ('plant', 'levant_differentiator', 'rise_controller', 'smc_controller')
+CLASS_ONE_NODES = ('plant', 'levant_differentiator', 'rise_controller', 'smc_controller',
+                   'visualizer')
 """The nodes that take another system than the IWIP (the adaptive RISE does not)."""
 PARAMETERS_DOC = ROOT / 'docs' / 'parameters.md'
 

@@ -224,6 +224,10 @@ def run(args) -> int:
             write_csv(report, args.csv)
         written = []
         if args.figures:
+            systems = sorted({run['system'] for run in report['runs']})
+            if len(systems) > 1:
+                raise ValueError(f'--figures draws the runs of one system on common axes; '
+                                 f'these are of the {" and the ".join(systems)}')
             from ...recording.figures import write_figures
             written = write_figures(report['data'], args.figures,
                                     [r['label'] for r in report['runs']], zoom)

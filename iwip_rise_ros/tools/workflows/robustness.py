@@ -96,15 +96,25 @@ def class_one_maps(system: str, scale: float) -> dict:
     }
 
 
-def class_one_presets(system: str) -> tuple:
+def class_one_pairs(system: str) -> tuple:
     """
-    Return the (kind, preset) pairs of a system's section, RISE before the SMC.
+    Return the (RISE, SMC) preset pairs of a system's section, each compared with the other.
 
-    Its hand-picked presets, then those ``iwip tune --robust`` found (``<preset>-robust``).
+    Its hand-picked presets, then those ``iwip tune --robust`` found (``<preset>-robust``)
+    when it has both.
     """
     picked = SYSTEMS[system].regulation.presets
-    return tuple(picked.items()) + tuple((kind, f'{name}-robust') for kind, name in
-                                         picked.items() if f'{name}-robust' in CONTROLLER_PRESETS)
+    pairs = [(picked['rise'], picked['smc'])]
+    tuned = tuple(f'{name}-robust' for name in pairs[0])
+    if all(name in CONTROLLER_PRESETS for name in tuned):
+        pairs.append(tuned)
+    return tuple(pairs)
+
+
+def class_one_presets(system: str) -> tuple:
+    """Return the (kind, preset) of every preset of :func:`class_one_pairs`, in its order."""
+    return tuple((kind, name) for pair in class_one_pairs(system)
+                 for kind, name in zip(('rise', 'smc'), pair))
 
 
 def run_class_one(systems, scale=FULL_SCALE, workers=None, scheduler=None,
@@ -157,7 +167,7 @@ def class_one_section(system: str, maps: dict, results: dict, directory: Path,
             lines.append(f'| {map_name}: {text} | `{name}` | {int(up.sum())} / '
                          f'{int(ok[name].sum())} of {ok[name].size} ({100 * ok[name].mean():.0f}'
                          f' %) | {_fmt(float(np.median(iae)) if iae.size else np.nan)} |')
-        for rise, smc in zip(names[0::2], names[1::2]):
+        for rise, smc in class_one_pairs(system):
             a, b = float(ok[rise].mean()), float(ok[smc].mean())
             verdicts.append(f'- {map_name}, `{rise}` against `{smc}`: RISE regulates '
                             f'{100 * a:.0f} % of the grid, the SMC {100 * b:.0f} %: '
