@@ -188,8 +188,7 @@ def pendulum_shapes(theta1: float, theta2: float, torque: float, theta1d: float,
         if _finite(theta2):
             shapes.append(Shape('spoke', LINE, (front, _along(theta1 + theta2, radius, front)),
                                 LINE_WIDTH * radius, COLORS['spoke']))
-        if _finite(torque) and torque != 0.0:
-            shapes += _torque_arc(theta1, centre, torque / torque_limit, radius)
+        shapes += _torque_arc(theta1, centre, torque, torque_limit, radius)
     if _finite(theta1d):
         shapes.append(Shape('desired', CYLINDER, (ORIGIN, _along(theta1d, params.L)),
                             BODY_WIDTH * radius, COLORS['desired']))
@@ -222,8 +221,7 @@ def _tora(v: dict, q1: float, q2: float, torque: float, q2d: float,
                    Shape('proof_mass', CYLINDER, ((mass[0], mass[1] - depth, mass[2]),
                                                   (mass[0], mass[1] + depth, mass[2])),
                          2.0 * MASS_RADIUS * e, COLORS['wheel'])]
-    if _finite(torque) and torque != 0.0:
-        shapes += _torque_arc(0.0, axis, torque / torque_limit, e)
+    shapes += _torque_arc(0.0, axis, torque, torque_limit, e)
     if _finite(q2d):
         shapes.append(Shape('desired', CYLINDER, (axis, _along(q2d, e, axis)), ARM_WIDTH * e,
                             COLORS['desired']))
@@ -241,17 +239,23 @@ def _acrobot(v: dict, q1: float, q2: float, torque: float, q2d: float,
     if _finite(q2):
         shapes.append(Shape('link2', CYLINDER, (elbow, _along(q1 + q2, length, elbow)),
                             BODY_WIDTH * unit, COLORS['link']))
-    if _finite(torque) and torque != 0.0:
-        shapes += _torque_arc(q1, elbow, torque / torque_limit, unit)
+    shapes += _torque_arc(q1, elbow, torque, torque_limit, unit)
     if _finite(q2d):
         shapes.append(Shape('desired', CYLINDER, (elbow, _along(q1 + q2d, length, elbow)),
                             BODY_WIDTH * unit, COLORS['desired']))
     return shapes
 
 
-def _torque_arc(start: float, centre: tuple, fraction: float, unit: float) -> list:
-    """Return the arc of ``fraction`` of the limit (clamped) from ``start``, and its head."""
-    sweep = max(-1.0, min(1.0, fraction)) * TORQUE_SWEEP
+def _torque_arc(start: float, centre: tuple, torque: float, torque_limit: float,
+                unit: float) -> list:
+    """
+    Return the arc of ``torque`` from ``start`` and its head: none for 0 or a non-finite one.
+
+    The arc sweeps torque / torque_limit (clamped to +-1) of TORQUE_SWEEP.
+    """
+    if not _finite(torque) or torque == 0.0:
+        return []
+    sweep = max(-1.0, min(1.0, torque / torque_limit)) * TORQUE_SWEEP
     steps = max(1, math.ceil(abs(sweep) / ARC_STEP))
     arc = ARC_RADIUS * unit
     points = tuple(_along(start + sweep * i / steps, arc, centre) for i in range(steps + 1))

@@ -16,6 +16,7 @@ import numpy as np
 from . import equations
 from .checks import positive, require
 from .controllers import RouteA
+from .metrics import compute_metrics
 from .model import IwipParams, LumpedParams
 from .plant import Plant
 from .presets import controller_preset, KINDS
@@ -358,12 +359,14 @@ def regulation_summary(columns: dict, period: float, fell: bool) -> dict:
     Return the figures of a route-A run from its columns (core.simulation's names).
 
     Whether and when it fell, the initial and final state (q1, q1_dot, q2, q2_dot), the
-    IAE of q1, its largest magnitude over the last second, and the peak torque.
+    IAE of q1 and the peak torque (core.metrics, eqs. 74 and 76), and q1's largest
+    magnitude over the last second.
     """
-    t, q1 = columns['t'], np.abs(columns['theta1'])
-    last = q1[-int(round(1.0 / period)):]      # by count: the stamps' t and a sum of periods
+    t, q1 = columns['t'], columns['theta1']
+    indices = compute_metrics(t, q1, np.zeros_like(q1), columns['torque'])
+    last = np.abs(q1[-int(round(1.0 / period)):])   # by count: stamps' t, a sum of periods
     return {'fell': bool(fell), 'fall_time': float(t[-1]) if fell else None,
             'initial': {name: float(columns[c][0]) for name, c in STATE.items()},
             'final': {name: float(columns[c][-1]) for name, c in STATE.items()},
-            'q1_iae': float(np.sum(q1) * period), 'q1_max_last_second': float(last.max()),
-            'peak_torque': float(np.max(np.abs(columns['torque'])))}
+            'q1_iae': indices['theta1']['iae'], 'q1_max_last_second': float(last.max()),
+            'peak_torque': indices['peak_torque']}
