@@ -40,7 +40,7 @@ DONE = re.compile(r'done: (\d+) cycles in ([\d.]+) s wall = ([\d.]+) cycles/s; l
 TIMING = re.compile(r'realtime: lateness p50 ([\d.na]+) ms p99 ([\d.na]+) ms max ([\d.na]+) ms; '
                     r'(\d+) steps more than one period late; ([\d.na]+)x real time')
 FIFO = ['-p', 'realtime_priority:=50']
-STARTED = ' Hz from theta1 = '    # the plant's start line, after its set-up
+STARTED = ' Hz from q1 = '    # the plant's start line, after its set-up
 LOAD = 'while True:\n    pass\n'     # one CPU-bound background process
 
 RING = """
@@ -170,6 +170,8 @@ def _loop(plant_args, cycles, composed=False, realtime=None, node_args=()):
     match = DONE.search(text)
     if not match:
         raise RuntimeError('loop failed:\n' + text)
+    if not started:     # the CPU figures count from that line
+        raise RuntimeError(f'no start line {STARTED!r} in the log:\n' + text)
     cycles_done, wall, rate, p50, p99, missed = match.groups()
     out = {'cycles': int(cycles_done), 'wall': float(wall), 'rate': float(rate),
            'p50_ms': float(p50), 'p99_ms': float(p99), 'missed': int(missed),
@@ -284,6 +286,11 @@ def main() -> int:
     print(_verdict('lockstep 3 processes >= 2000 cycles/s', best >= 2000, f'{best:.0f}'))
     best_composed = max(rate for _, rate, _ in lockstep.values())
     print(_verdict('composed >= 8000 cycles/s', best_composed >= 8000, f'{best_composed:.0f}'))
+    print('issue 22 targets (lockstep):')
+    print(_verdict('composed >= 5000 cycles/s', best_composed >= 5000, f'{best_composed:.0f}'))
+    for label, (rate, composed, _) in lockstep.items():
+        print(_verdict(f'composed no slower than 3 processes ({label})', composed >= rate,
+                       f'{composed:.0f} against {rate:.0f} cycles/s'))
     for label, real in rows.items():
         if 'load' in label:
             continue

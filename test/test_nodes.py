@@ -355,9 +355,20 @@ def test_the_hardware_profile_balances_on_a_urdfs_joint_names_and_a_rate_sensor(
 
 
 def test_composed_brings_the_pendulum_upright(children, monitor):
-    """The composed executable (one process, one executor) does the same."""
+    """
+    The composed executable (one process, one executor) does the same.
+
+    Its nodes hand the loop topics over in process (nodes.local_bus): the monitor, an
+    outside reader, still gets efforts; its writers of joint_states, estimates and
+    effort (unused) are not heard, and each is named in the log.
+    """
     log = _run_lockstep(children, monitor, 'rise', composed=True)
     _assert_upright(monitor, log, 7.0)
+    # In lockstep the loop waits for no reader but a recorder (test_bag_completeness: every
+    # message): the monitor reads what it keeps up with.
+    assert len(monitor.efforts) > 1000 and max(map(abs, monitor.efforts)) <= 5.0
+    for topic in ('/effort', '/estimated_joint_states', '/joint_states'):
+        assert f'{topic} has a writer outside this process: it is not heard' in log, log
 
 
 @pytest.mark.parametrize('scheduler', ['normal', 'fifo'])

@@ -55,6 +55,9 @@ NOISE_STD = 2e-4        # rad: sensor noise of the adaptive RISE loop (with 1e-3
 LOOP_CONTROLLERS = 'rise_controller,smc_controller'   # iwip switch --controllers: the
 #                       loop's (a kind not running costs the command a settled discovery)
 HELD = 4.0              # s of sim time the survivor of a failover is watched holding it up
+# The lockstep swap: RISE -> SMC at 2 s, back at SWAP_BACK (armed by hand after the first:
+# at ~5000 cycles/s composed, 0.5 wall s of set-up is 2.5 s of sim time), for DURATION s.
+SWAP_BACK, LOCKSTEP_DURATION = 8.0, 9.0
 CONFLICT_PERIODS = 2 * SUBSCRIPTION_DEPTH   # documented (contract rule 3): the yielding one
 #                                          may be a queue behind, plus the delivery
 
@@ -311,12 +314,13 @@ def test_realtime_swap_and_live_gains_on_the_tora(children, monitor, tmp_path):
 
 def _lockstep_swap(children, monitor, tmp_path, composed=False, system='iwip'):
     """
-    RISE -> SMC at 2 s -> RISE at 4 s in lockstep; the plant holds sample 0 meanwhile.
+    RISE -> SMC at 2 s -> RISE at SWAP_BACK in lockstep; the plant holds sample 0 meanwhile.
 
     Noise 1e-4 rad on the IWIP, 1e-5 on another ``system`` (its own: docs/class-one.md).
     """
     monitor.reset()
-    plant = ['-p', 'duration:=5.0', '-p', f'noise_std:={1e-4 if system == "iwip" else 1e-5}',
+    plant = ['-p', f'duration:={LOCKSTEP_DURATION}',
+             '-p', f'noise_std:={1e-4 if system == "iwip" else 1e-5}',
              '-p', 'seed:=7', '-p', 'lockstep_timeout:=5.0', '-p', 'exit_when_done:=true',
              '-p', 'ground_truth_subscribers:=2']     # the recorder, `release` below
     bag = _loop(children, tmp_path, mode='lockstep', plant=plant, composed=composed,
@@ -338,13 +342,13 @@ def _lockstep_swap(children, monitor, tmp_path, composed=False, system='iwip'):
                         GetState.Request()).current_state.label == 'inactive'
     # The second hand-over as `ros2 lifecycle set` does it (the CLI's start-up can take
     # longer than lockstep needs for 2 s of sim time).
-    (res,) = monitor.set_params('rise_controller', [Parameter('handover_at', value=4.0)])
+    (res,) = monitor.set_params('rise_controller', [Parameter('handover_at', value=SWAP_BACK)])
     assert res.successful, res.reason
     request = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE))
     assert monitor.call(ChangeState, '/rise_controller/change_state', request).success
     armed = _sim_time(monitor)
     print(f'second hand-over armed at {armed:.2f} s of sim time')
-    assert armed < 4.0, 'too late for the hand-over at 4 s'
+    assert armed < SWAP_BACK, f'too late for the hand-over at {SWAP_BACK} s'
     label = 'composed' if composed else 'plant'
     monitor.spin_until(lambda: children.procs[label].poll() is not None, 240.0, 'the end')
     monitor.node.destroy_subscription(release)
@@ -354,7 +358,7 @@ def _lockstep_swap(children, monitor, tmp_path, composed=False, system='iwip'):
 def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, monitor,
                                                                     tmp_path):
     """
-    The same swap (at 2 s and 4 s, seed 7): clean with processes; the same torques twice.
+    The same swap (at 2 s and SWAP_BACK, seed 7): clean with processes; the same torques twice.
 
     Torque equality is checked on two ``composed`` runs: with processes the plant's
     order-based pairing of efforts and samples can shift by one when its start-up
@@ -371,7 +375,7 @@ def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, mo
     for data in runs:
         result = answers(data)
         _assert_clean_swaps(result, 2)
-        assert [s.t for s in result.switches] == [2.0, 4.0]
+        assert [s.t for s in result.switches] == [2.0, SWAP_BACK]
         _assert_bumpless(data, result)
     efforts = []
     for data in runs[1:]:
@@ -380,16 +384,16 @@ def test_lockstep_swap_is_deterministic_with_processes_and_composed(children, mo
         efforts.append(dict(zip(np.round(t * 1e3).astype(int),
                                 js.joint('effort', 'wheel_joint')[first])))
     common = sorted(set(efforts[0]) & set(efforts[1]))
-    assert len(common) >= 4900 and common[0] == 0, len(common)
+    assert len(common) >= 1000 * LOCKSTEP_DURATION - 100 and common[0] == 0, len(common)
     assert [efforts[0][k] for k in common] == [efforts[1][k] for k in common]
 
 
 def test_lockstep_swap_on_the_tora_composed(children, monitor, tmp_path):
-    """The TORA's swap at 2 s and 4 s in composed lockstep: every sample answered once."""
+    """The TORA's swap at 2 s and SWAP_BACK in composed lockstep: every sample answered once."""
     data = _lockstep_swap(children, monitor, tmp_path, composed=True, system='tora')
     result = answers(data)
     _assert_clean_swaps(result, 2)
-    assert [s.t for s in result.switches] == [2.0, 4.0]
+    assert [s.t for s in result.switches] == [2.0, SWAP_BACK]
     _assert_bumpless(data, result)
     assert data.system == 'tora' and _theta1(data, 2.0).max() < TORA_UP
 

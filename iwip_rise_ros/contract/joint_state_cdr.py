@@ -91,14 +91,12 @@ def decode(raw: bytes) -> JointStateFields:
     if size < 24 or raw[0] != 0 or raw[1] not in (0, 1):
         raise ValueError('malformed JointState: no CDR encapsulation header or truncated')
     little = raw[1]
-    frame_id, offset = _string(raw, 12, little)
-    n, offset = _count(raw, offset, little)
-    if n > MAX_JOINTS:
-        raise ValueError(f'malformed JointState: {n} names')
-    names = []
-    for _ in range(n):
-        name, offset = _string(raw, offset, little)
-        names.append(name)
+    for block_little, block, frame, names in _READ_BLOCKS:
+        if block_little == little and raw.startswith(block, 12):
+            offset = 12 + len(block)
+            break
+    else:
+        frame, names, offset = _names_block(raw, little)
     arrays = []
     for _ in range(3):
         n, offset = _count(raw, offset, little)
@@ -106,16 +104,53 @@ def decode(raw: bytes) -> JointStateFields:
             offset += 4 - offset % 8 if offset % 8 != 4 else 0
             if offset + 8 * n > size:
                 raise ValueError(f'malformed JointState: {n} values past the end')
-            arrays.append(struct.unpack_from(f'{"<" if little else ">"}{n}d', raw, offset))
+            arrays.append(_values(little, n)(raw, offset))
             offset += 8 * n
         else:
             arrays.append(())
     sec, nanosec = _STAMP[little](raw, 4)
-    return JointStateFields(join_ns(sec, nanosec), tuple(names), *arrays, frame_id=frame_id)
+    return JointStateFields(join_ns(sec, nanosec), names, *arrays, frame_id=frame)
 
 
+def frame_id(raw: bytes) -> str:
+    """Return ``header.frame_id`` of CDR-serialized JointState ``raw`` (ValueError as decode)."""
+    if len(raw) < 24 or raw[0] != 0 or raw[1] not in (0, 1):
+        raise ValueError('malformed JointState: no CDR encapsulation header or truncated')
+    return _string(raw, 12, raw[1])[0]
+
+
+# The frame_id and names blocks read last, as bytes: a message that starts with the same
+# bytes has the same frame_id and names (the loop's topics repeat a few).
+_READ_BLOCKS = []   # (endianness, bytes from offset 12 to the end of the names, frame_id, names)
+_READ_BLOCKS_KEPT = 8      # scanned in order at every decode: the loop's topics use a few
 _U32 = (struct.Struct('>I').unpack_from, struct.Struct('<I').unpack_from)
 _STAMP = (struct.Struct('>iI').unpack_from, struct.Struct('<iI').unpack_from)
+_VALUES = {}        # (endianness, count) -> the unpack_from of count float64
+
+
+def _names_block(raw: bytes, little: int) -> tuple:
+    """Return (frame_id, names, the offset after them) read from ``raw``; remember them."""
+    frame, offset = _string(raw, 12, little)
+    n, offset = _count(raw, offset, little)
+    if n > MAX_JOINTS:
+        raise ValueError(f'malformed JointState: {n} names')
+    names = []
+    for _ in range(n):
+        name, offset = _string(raw, offset, little)
+        names.append(name)
+    names = tuple(names)
+    if len(_READ_BLOCKS) >= _READ_BLOCKS_KEPT:
+        _READ_BLOCKS.clear()
+    _READ_BLOCKS.append((little, raw[12:offset], frame, names))
+    return frame, names, offset
+
+
+def _values(little: int, n: int):
+    """Return the unpack_from of ``n`` float64 of the given endianness."""
+    unpack = _VALUES.get((little, n))
+    if unpack is None:
+        unpack = _VALUES[(little, n)] = struct.Struct(f'{"<" if little else ">"}{n}d').unpack_from
+    return unpack
 
 
 def _count(raw: bytes, offset: int, little: int) -> tuple:

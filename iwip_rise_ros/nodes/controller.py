@@ -29,10 +29,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics
+from .local_bus import OnBus
 from .messages import DropCounter, SampleInput
 from .parameters import for_system, ParameterTable
 from .runtime import log, run_nodes
-from ..contract.joint_state_cdr import decode, encode, JointStateFields
+from ..contract.joint_state_cdr import decode, encode, frame_id, JointStateFields
 from ..contract.parameters import check_joint_names, CONTROLLER_TABLES
 from ..contract.stamps import from_seconds
 from ..contract.topics import (CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES,
@@ -52,7 +53,7 @@ def _applied(msg: JointStateFields, actuated: str) -> float:
     return msg.effort[msg.name.index(actuated)] if msg.effort else math.nan
 
 
-class ControllerNode(LifecycleNode):
+class ControllerNode(OnBus, LifecycleNode):
     """Runs a core controller of ``kind`` (presets.KINDS) as a managed (lifecycle) node."""
 
     def __init__(self, kind: str = 'rise', name: str = None, **kwargs):
@@ -249,16 +250,17 @@ class ControllerNode(LifecycleNode):
     # --- samples --------------------------------------------------------------------------
 
     def _on_peer(self, raw: bytes):
+        """Pass a peer's controller_state to the core; this node's own is left unread."""
         try:
+            if frame_id(raw) == self.core.name:
+                return
             msg = decode(raw)
         except ValueError as exc:
             self.peer_drops.drop(CONTROLLER_STATE.name, str(exc))
             return
-        name = msg.frame_id
-        if name != self.core.name:
-            for level, text in self.core.peer(name, msg.stamp_ns,
-                                              dict(zip(msg.name, msg.position))):
-                log(self.get_logger(), level, text)
+        for level, text in self.core.peer(msg.frame_id, msg.stamp_ns,
+                                          dict(zip(msg.name, msg.position))):
+            log(self.get_logger(), level, text)
 
     def _on_sample(self, raw: bytes):
         sample = self.input.admit(raw)

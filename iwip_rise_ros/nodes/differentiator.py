@@ -10,6 +10,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .diagnostics import Diagnostics
+from .local_bus import OnBus
 from .messages import SampleInput
 from .parameters import for_system, ParameterTable
 from .runtime import run_nodes
@@ -28,7 +29,7 @@ def _levant_settings(v: dict) -> tuple:
     return v['lipschitz'], lambdas
 
 
-class DifferentiatorNode(Node):
+class DifferentiatorNode(OnBus, Node):
     """Feeds the measured pendulum angle to the estimator; passes the wheel through."""
 
     def __init__(self, name: str = 'levant_differentiator', **kwargs):

@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Header
 
 from .diagnostics import Diagnostics
+from .local_bus import OnBus
 from .messages import DropCounter, to_stamp
 from .parameters import for_system, ParameterTable
 from .runtime import run_nodes
@@ -43,7 +44,7 @@ EXIT_ACK_TIMEOUT = 5.0  # s (wall): exit_when_done waits this long for the reade
 HANDSHAKE_PERIOD = 0.1   # s (wall): sample 0 is repeated this often until it is answered
 
 
-class PlantNode(Node):
+class PlantNode(OnBus, Node):
     """Steps the core Plant and publishes measured and true joint states, stamped in sim time."""
 
     def __init__(self, name: str = 'plant', **kwargs):

@@ -20,6 +20,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 SPIN_TIMEOUT = 0.1   # s: the longest wait, so a shutdown is seen this soon
+BUS_SLICE = 10_000_000         # ns: the longest run of local deliveries between two spins
+BUS_CHECK_PERIOD = 1_000_000_000   # ns: how often the local topics' writers are counted
 
 
 def make_executor():
@@ -86,12 +88,20 @@ def apply_scheduling(nodes) -> list:
     return lines
 
 
-def spin(executor, nodes, stop=()):
-    """Spin ``executor`` until shutdown or ``stop``, calling the nodes' on_deadline in time."""
+def spin(executor, nodes, stop=(), bus=None):
+    """
+    Spin ``executor`` until shutdown or ``stop``, calling the nodes' on_deadline in time.
+
+    With a ``bus`` (nodes.local_bus), its queued deliveries are made between the spins,
+    at most ``BUS_SLICE`` at a time and never past a node's deadline; an outside writer of
+    its topics is warned about (checked every ``BUS_CHECK_PERIOD``).
+    """
     timed = [node for node in nodes if hasattr(node, 'deadline_ns')]
+    check_at = 0
     while rclpy.ok() and not stop:
         timeout = SPIN_TIMEOUT
         now = time.monotonic_ns()
+        until = now + BUS_SLICE
         for node in timed:
             deadline = node.deadline_ns()
             if deadline is None:
@@ -103,12 +113,26 @@ def spin(executor, nodes, stop=()):
                 if deadline is None:
                     continue
             timeout = min(timeout, max(0.0, (deadline - now) * 1e-9))
+            until = min(until, deadline)
+        if bus is not None:
+            if bus.queue:
+                bus.drain(until)
+                timeout = 0.0
+            if now >= check_at:
+                check_at = now + BUS_CHECK_PERIOD
+                for topic in bus.outside_writers(nodes[0]):
+                    nodes[0].get_logger().warning(
+                        f'{topic} has a writer outside this process: it is not heard, the '
+                        'composed nodes hand that topic over in process (run the nodes as '
+                        'processes to mix them)')
         executor.spin_once(timeout_sec=timeout)
 
 
-def run_nodes(factories, args=None) -> int:
+def run_nodes(factories, args=None, bus=None) -> int:
     """
     Create the nodes from ``factories`` and spin them on one executor until shut down.
+
+    ``bus``: the nodes' LocalBus (``composed``), drained by the spin loop.
 
     The Jazzy main() pattern, with rclpy's signal handlers replaced: SIGINT and SIGTERM
     only raise a flag that the spin loop checks at least every 0.1 s (it spins until the
@@ -137,7 +161,7 @@ def run_nodes(factories, args=None) -> int:
             executor.add_node(node)
         apply_scheduling(nodes)
         try:
-            spin(executor, nodes, stop)
+            spin(executor, nodes, stop, bus)
         except Exception:
             if rclpy.ok():
                 raise

@@ -1,0 +1,170 @@
+"""
+The in-process hand-off of ``composed``: its nodes hear one another without DDS.
+
+rclpy has no intra-process transport: a message between two nodes of one process goes
+through DDS and one executor wake-up per reader (issue 22's profile: 8 a cycle in composed
+lockstep). The nodes on a :class:`LocalBus` still publish every message, so the topics
+keep their contract for outside readers; their own subscriptions of the loop topics
+(``LOCAL_TOPICS``: /clock, joint_states, estimated_joint_states, effort, controller_state,
+by resolved name, after remapping) are served from the bus instead, in publication order,
+from the spin loop (:func:`runtime.spin`), as DDS would: to every reader of the topic and
+type, the publishing node included. A writer of those topics outside the process is not
+heard, and is warned about (:meth:`LocalBus.outside_writers`).
+"""
+from collections import deque
+import time
+
+from rclpy.serialization import deserialize_message, serialize_message
+
+from ..contract.topics import CLOCK, CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES
+
+LOCAL_TOPICS = frozenset(t.name for t in (CLOCK, JOINT_STATES, ESTIMATED_JOINT_STATES, EFFORT,
+                                          CONTROLLER_STATE))
+
+
+class LocalSubscription:
+    """A subscription served by the bus: the callback, its type, raw (CDR bytes) or typed."""
+
+    def __init__(self, topic_name: str, msg_type, callback, raw: bool):
+        """Read ``topic_name`` (resolved) of ``msg_type``; ``raw``: the callback takes bytes."""
+        self.topic_name = topic_name
+        self.msg_type = msg_type
+        self.callback = callback
+        self.raw = raw
+        self.alive = True
+
+    def deliver(self, msg):
+        """Call the callback with ``msg`` (bytes or a message) in the form it asked for."""
+        if isinstance(msg, bytes):
+            self.callback(msg if self.raw else deserialize_message(msg, self.msg_type))
+        else:
+            self.callback(serialize_message(msg) if self.raw else msg)
+
+
+class LocalPublisher:
+    """An rclpy publisher whose messages also go to the bus's readers of its topic."""
+
+    def __init__(self, publisher, bus: 'LocalBus', topic_name: str, msg_type):
+        """Wrap ``publisher`` of ``msg_type`` on ``topic_name`` (resolved)."""
+        self.publisher = publisher
+        self.bus = bus
+        self.topic_name = topic_name
+        self.msg_type = msg_type
+
+    def publish(self, msg):
+        """Publish ``msg`` (a message or its CDR bytes) to DDS and to the local readers."""
+        self.publisher.publish(msg)
+        self.bus.post(self.topic_name, self.msg_type, msg)
+
+    def __getattr__(self, name):
+        """Return the rclpy publisher's attribute (get_subscription_count, ...)."""
+        return getattr(self.publisher, name)
+
+
+class LocalBus:
+    """The queue of local deliveries, and the readers and writers of each local topic."""
+
+    def __init__(self):
+        """Start with no readers, no writers and nothing queued."""
+        self.readers = {}     # resolved topic name -> [LocalSubscription]
+        self.writers = {}     # resolved topic name -> number of local publishers
+        self.queue = deque()  # (LocalSubscription, message) in publication order
+        self.warned = set()
+
+    @staticmethod
+    def serves(topic: str) -> bool:
+        """Return whether ``topic`` (as a node names it, before remapping) goes by the bus."""
+        return topic in LOCAL_TOPICS
+
+    def subscribe(self, topic_name: str, msg_type, callback, raw: bool) -> LocalSubscription:
+        """Add a reader of ``topic_name``; return its handle."""
+        subscription = LocalSubscription(topic_name, msg_type, callback, raw)
+        self.readers.setdefault(topic_name, []).append(subscription)
+        return subscription
+
+    def unsubscribe(self, subscription: LocalSubscription) -> bool:
+        """Remove a reader; what was queued for it is dropped. Return whether it was there."""
+        readers = self.readers.get(subscription.topic_name, [])
+        if subscription not in readers:
+            return False
+        readers.remove(subscription)
+        subscription.alive = False
+        return True
+
+    def publisher(self, publisher, topic_name: str, msg_type) -> LocalPublisher:
+        """Return ``publisher`` wrapped so that its messages also reach the local readers."""
+        self.writers[topic_name] = self.writers.get(topic_name, 0) + 1
+        return LocalPublisher(publisher, self, topic_name, msg_type)
+
+    def unpublish(self, publisher: LocalPublisher):
+        """Count one local writer of its topic less."""
+        self.writers[publisher.topic_name] -= 1
+
+    def post(self, topic_name: str, msg_type, msg):
+        """Queue ``msg`` for every local reader of ``topic_name`` of the same type."""
+        for reader in self.readers.get(topic_name, ()):
+            if reader.msg_type is msg_type:     # DDS matches no reader of another type
+                self.queue.append((reader, msg))
+
+    def drain(self, until_ns: int):
+        """Deliver the queued messages in order until the queue is empty or ``until_ns``."""
+        queue = self.queue
+        while queue and time.monotonic_ns() < until_ns:
+            reader, msg = queue.popleft()
+            if reader.alive:
+                reader.deliver(msg)
+
+    def outside_writers(self, node) -> list:
+        """
+        Return the local topics with a writer outside the process, each named once.
+
+        ``node`` asks the ROS graph; a topic is named the first time only.
+        """
+        found = []
+        for topic_name in sorted(self.readers):
+            if topic_name not in self.warned and \
+                    node.count_publishers(topic_name) > self.writers.get(topic_name, 0):
+                self.warned.add(topic_name)
+                found.append(topic_name)
+        return found
+
+
+class OnBus:
+    """
+    Node mixin: with ``bus`` (``composed``), the loop topics go through a :class:`LocalBus`.
+
+    Without one the node's publishers and subscriptions are rclpy's own, unchanged.
+    """
+
+    def __init__(self, *args, bus: LocalBus = None, **kwargs):
+        """Keep ``bus`` before rclpy's Node is made (its TimeSource subscribes /clock)."""
+        self._bus = bus
+        super().__init__(*args, **kwargs)
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """Create the rclpy publisher; on the bus, wrapped to reach the local readers too."""
+        publisher = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if self._bus is None or not self._bus.serves(topic):
+            return publisher
+        return self._bus.publisher(publisher, self.resolve_topic_name(topic), msg_type)
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, *, raw=False,
+                            **kwargs):
+        """Subscribe through DDS, or, for a loop topic on the bus, through the bus only."""
+        if self._bus is None or not self._bus.serves(topic):
+            return super().create_subscription(msg_type, topic, callback, qos_profile,
+                                               raw=raw, **kwargs)
+        return self._bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, raw)
+
+    def destroy_publisher(self, publisher) -> bool:
+        """Destroy a publisher, a wrapped one included."""
+        if isinstance(publisher, LocalPublisher):
+            self._bus.unpublish(publisher)
+            publisher = publisher.publisher
+        return super().destroy_publisher(publisher)
+
+    def destroy_subscription(self, subscription) -> bool:
+        """Destroy a subscription, or take a bus reader off the bus."""
+        if isinstance(subscription, LocalSubscription):
+            return self._bus.unsubscribe(subscription)
+        return super().destroy_subscription(subscription)
