@@ -12,10 +12,17 @@ SIGKILL's; more are false ones), the peak |theta1|, and the CPU per sample of ea
 process from the settled loop to the kill (``cpu_budget``; the ``iwip switch`` processes
 are not in it).
 
-Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N]``. Runs on a
-private ROS_DOMAIN_ID, Fast DDS on UDP over loopback only.
+``--composed`` runs plant, differentiator and both controllers as one ``composed`` process
+(``--controller rise --standby smc``: the loop topics handed over in process) beside the
+recorder; there is no controller process to SIGKILL then. ``--reader`` adds one more
+outside reader of ``ground_truth/joint_states`` at 1 kHz (typed, as ``ros2 topic echo`` or
+a plot reads it), not counted in the loop's CPU.
+
+Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N] [--composed]
+[--reader]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on UDP over loopback only.
 """
 import argparse
+import json
 import os
 from pathlib import Path
 import signal
@@ -33,6 +40,32 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 
 SIM = ['-p', 'use_sim_time:=true']
+PLANT = {'theta0': 0.05, 'ground_truth_subscribers': 1, 'clock_decimation': 10}
+READER = """
+import rclpy
+from rclpy.experimental import EventsExecutor
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node('outside_reader')
+node.create_subscription(JointState, 'ground_truth/joint_states', lambda msg: None, 10)
+executor = EventsExecutor()
+executor.add_node(node)
+try:
+    while rclpy.ok():      # EventsExecutor.spin() kept a core busy here
+        executor.spin_once(timeout_sec=0.1)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def bag_losses(data, bag) -> str:
+    """Return, per stamped JointState topic of the bag, the samples missing between its ends."""
+    cells = []
+    for topic in ('joint_states', 'estimated_joint_states', 'ground_truth/joint_states'):
+        stamps = np.unique(np.round(data.get(topic).t * 1e3).astype(int))
+        missing = int(stamps[-1] - stamps[0] + 1 - len(stamps)) if len(stamps) else -1
+        cells.append(f'{topic} {len(stamps)} samples, {missing} missing')
+    return f'{bag}: ' + '; '.join(cells)
 
 
 def main() -> int:
@@ -45,6 +78,12 @@ def main() -> int:
     parser.add_argument('--mutual', action='store_true',
                         help='failover:=true on both controllers (mutual backup), not only '
                         'on the standby')
+    parser.add_argument('--composed', action='store_true',
+                        help='plant, differentiator and both controllers in one process')
+    parser.add_argument('--shm', action='store_true',
+                        help="Fast DDS's default transports (shared memory) instead of UDP")
+    parser.add_argument('--reader', action='store_true',
+                        help='one more outside reader of ground_truth/joint_states')
     args = parser.parse_args()
     # UDP over loopback, as the tests (config/fastdds_udp_loopback.xml): with shared memory
     # the SIGKILLed controller stalled the plant's writers for 1 s, which was the failover.
@@ -52,27 +91,44 @@ def main() -> int:
                ROS_AUTOMATIC_DISCOVERY_RANGE='SYSTEM_DEFAULT',
                FASTRTPS_DEFAULT_PROFILES_FILE=str(REPO / 'config' / 'fastdds_udp_loopback.xml'),
                PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
+    if args.shm:
+        del env['FASTRTPS_DEFAULT_PROFILES_FILE']
     work = Path(tempfile.mkdtemp(prefix='bench_switch_'))
     procs = {}
 
     def start(label, *cmd):
         log = open(work / f'{label}.log', 'w')
-        procs[label] = subprocess.Popen([sys.executable, '-m', *cmd], env=env, stdout=log,
+        procs[label] = subprocess.Popen([sys.executable, *cmd], env=env, stdout=log,
                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
 
     bag = work / 'bag'
-    start('recorder', 'iwip_rise_ros.nodes.bag_recorder', '--ros-args', *SIM,
+    start('recorder', '-m', 'iwip_rise_ros.nodes.bag_recorder', '--ros-args', *SIM,
           '-p', f'bag_path:={bag}')
-    start('diff', 'iwip_rise_ros.nodes.differentiator', '--ros-args', *SIM)
-    failover = ['-p', 'failover:=true', '-p', f'failover_timeout:={args.failover_timeout}']
-    start('rise', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args', *SIM,
-          *(failover if args.mutual else []))
-    start('smc', 'iwip_rise_ros.nodes.controller', 'smc', '--ros-args', *SIM,
-          '-p', 'autostart:=false', *failover)
-    time.sleep(4.0)
-    start('plant', 'iwip_rise_ros.nodes.plant', '--ros-args', '-p', 'theta0:=0.05',
-          '-p', 'ground_truth_subscribers:=1', '-p', 'clock_decimation:=10')
-    meter = CpuMeter(procs)
+    failover = {'failover': True, 'failover_timeout': args.failover_timeout}
+    if args.reader:
+        start('reader', '-c', READER)
+    if args.composed:
+        params = work / 'params.yaml'
+        params.write_text(json.dumps({
+            'plant': {'ros__parameters': {**PLANT, 'ground_truth_subscribers':
+                                          1 + args.reader}},
+            'rise_controller': {'ros__parameters': failover if args.mutual else {}},
+            'smc_controller': {'ros__parameters': failover}}))     # JSON is YAML
+        start('composed', '-m', 'iwip_rise_ros.nodes.composed', '--controller', 'rise',
+              '--standby', 'smc', '--ros-args', *SIM, '--params-file', str(params))
+    else:
+        flags = [a for key, value in failover.items() for a in ('-p', f'{key}:={value}')]
+        start('diff', '-m', 'iwip_rise_ros.nodes.differentiator', '--ros-args', *SIM)
+        start('rise', '-m', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args', *SIM,
+              *(flags if args.mutual else []))
+        start('smc', '-m', 'iwip_rise_ros.nodes.controller', 'smc', '--ros-args', *SIM,
+              '-p', 'autostart:=false', *flags)
+        time.sleep(4.0)
+        start('plant', '-m', 'iwip_rise_ros.nodes.plant', '--ros-args',
+              *(a for key, value in {**PLANT, 'ground_truth_subscribers': 1 + args.reader}
+                .items() for a in ('-p', f'{key}:={value}')))
+    loop = {label: proc for label, proc in procs.items() if label != 'reader'}
+    meter = CpuMeter(loop)
     failed = []      # the `iwip switch` runs that did not exit 0
     try:
         time.sleep(5.0)
@@ -88,12 +144,13 @@ def main() -> int:
                               f'{done.stderr.strip().splitlines()[-1:]}')
             time.sleep(2.0)
         meter.stop()
-        procs[active].send_signal(signal.SIGKILL)
-        time.sleep(3.0)
+        if not args.composed:
+            procs[active].send_signal(signal.SIGKILL)
+            time.sleep(3.0)
     finally:
-        for label in ('plant', 'diff', 'rise', 'smc', 'recorder'):
-            proc = procs[label]
-            if proc.poll() is None:
+        for label in ('plant', 'composed', 'diff', 'rise', 'smc', 'reader', 'recorder'):
+            proc = procs.get(label)
+            if proc is not None and proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
                 try:
                     proc.wait(15)
@@ -117,18 +174,25 @@ def main() -> int:
         jumps = np.array([s.jump for s in switches])
         print(f'switch gap [periods]: max {max(gaps)}, all {gaps}')
         print(f'torque jump [N m]: median {np.median(jumps):.2e}, max {jumps.max():.2e}')
-    if failover:
+    killed = 0 if args.composed else 1
+    if failover and killed:
         print(f'failover after SIGKILL: gap {failover[-1].gap} periods, jump '
               f'{failover[-1].jump:.2e} N m (failover_timeout {args.failover_timeout:g} s; '
               f'{len(failover)} switch(es) after the asked ones)')
-    else:
+    elif killed:
         print('failover: none seen in the bag')
-    logged = {label: (work / f'{label}.log').read_text().count('failing over')
-              for label in ('rise', 'smc')}
-    print(f"failovers logged: rise {logged['rise']}, smc {logged['smc']} (the SIGKILL's is "
-          f'one; false ones: {sum(logged.values()) - 1})')
+    else:
+        print(f'composed: no SIGKILL; {len(failover)} switch(es) after the asked ones')
+    logs = {label: (work / f'{label}.log').read_text() for label in procs}
+    lines = [line for text in logs.values() for line in text.splitlines()
+             if 'failing over' in line]
+    logged = {kind: sum(f'[{kind}_controller]' in line for line in lines)
+              for kind in ('rise', 'smc')}
+    print(f"failovers logged: rise {logged['rise']}, smc {logged['smc']} (the SIGKILL's: "
+          f'{killed}; false ones: {sum(logged.values()) - killed})')
     print(f'peak |theta1| from 1 s before the first switch: {theta.max():.2e} rad')
-    print(meter.table((work / 'plant.log').read_text()))
+    print(f'bag: {bag_losses(data, bag)}')
+    print(meter.table(logs['composed' if args.composed else 'plant']))
     print(f'logs and bag in {work}')
     return 0
 

@@ -9,6 +9,7 @@ DDS is in test_nodes, test_switch and test_bag_completeness.
 from iwip_rise_ros.contract.joint_state_cdr import decode, encode
 from iwip_rise_ros.nodes.local_bus import LOCAL_TOPICS, LocalBus, LocalPublisher, OnBus
 import pytest
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -91,6 +92,26 @@ def test_a_reader_taken_off_gets_nothing_more_not_even_what_was_queued():
     bus.post('/x', Float64, EFFORT)
     bus.drain(FOREVER)
     assert kept == [EFFORT, EFFORT] and gone == []
+
+
+@pytest.mark.parametrize('depth, expected', [
+    (None, [0.0, 1.0, 2.0, 3.0, 4.0]),      # KEEP_ALL
+    (10, [0.0, 1.0, 2.0, 3.0, 4.0]),
+    (2, [3.0, 4.0]),                       # KEEP_LAST 2: the oldest lost
+    (1, [4.0]),
+])
+def test_a_reader_behind_keeps_the_last_depth_messages_as_dds_would(depth, expected):
+    """Five messages queued before a drain: a reader of depth d gets the last d of them."""
+    bus, shallow, full = LocalBus(), [], []
+    bus.subscribe('/x', Float64, lambda m: shallow.append(m.data), False, depth)
+    bus.subscribe('/x', Float64, lambda m: full.append(m.data), False)
+    for value in range(5):
+        bus.post('/x', Float64, Float64(data=float(value)))
+    bus.drain(FOREVER)
+    assert shallow == expected and full == [0.0, 1.0, 2.0, 3.0, 4.0]
+    bus.post('/x', Float64, Float64(data=5.0))
+    bus.drain(FOREVER)
+    assert shallow == expected + [5.0] and not bus.queue
 
 
 def test_a_drain_out_of_time_leaves_the_queue_for_the_next():
@@ -198,6 +219,14 @@ class BaseNode:
 
 class Node(OnBus, BaseNode):
     """A node on the bus, or not."""
+
+
+@pytest.mark.parametrize('qos, depth', [
+    (10, 10), (QoSProfile(depth=1), 1), (QoSProfile(history=HistoryPolicy.KEEP_ALL), None)])
+def test_a_bus_reader_keeps_the_depth_of_its_qos(qos, depth):
+    """The depth of a history depth or a KEEP_LAST profile; a KEEP_ALL one keeps all."""
+    node = Node('n', bus=LocalBus())
+    assert node.create_subscription(Float64, 'effort', print, qos).depth == depth
 
 
 @pytest.mark.parametrize('topic', sorted(LOCAL_TOPICS) + ['ground_truth/joint_states'])

@@ -8,12 +8,15 @@ keep their contract for outside readers; their own subscriptions of the loop top
 (``LOCAL_TOPICS``: /clock, joint_states, estimated_joint_states, effort, controller_state,
 by resolved name, after remapping) are served from the bus instead, in publication order,
 from the spin loop (:func:`runtime.spin`), as DDS would: to every reader of the topic and
-type, the publishing node included. A writer of those topics outside the process is not
-heard, and is warned about (:meth:`LocalBus.outside_writers`).
+type, the publishing node included, each keeping the last ``depth`` of its subscription's
+QoS (KEEP_LAST: a reader that falls behind loses the oldest, so that it answers fresh
+samples rather than a growing backlog). A writer of those topics outside the process is
+not heard, and is warned about (:meth:`LocalBus.outside_writers`).
 """
 from collections import deque
 import time
 
+from rclpy.qos import HistoryPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
 from ..contract.topics import CLOCK, CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES
@@ -25,12 +28,18 @@ LOCAL_TOPICS = frozenset(t.name for t in (CLOCK, JOINT_STATES, ESTIMATED_JOINT_S
 class LocalSubscription:
     """A subscription served by the bus: the callback, its type, raw (CDR bytes) or typed."""
 
-    def __init__(self, topic_name: str, msg_type, callback, raw: bool):
-        """Read ``topic_name`` (resolved) of ``msg_type``; ``raw``: the callback takes bytes."""
+    def __init__(self, topic_name: str, msg_type, callback, raw: bool, depth: int = None):
+        """
+        Read ``topic_name`` (resolved) of ``msg_type``; ``raw``: the callback takes bytes.
+
+        ``depth``: the messages kept for it at most (None: all, KEEP_ALL).
+        """
         self.topic_name = topic_name
         self.msg_type = msg_type
         self.callback = callback
         self.raw = raw
+        self.depth = depth
+        self.queued = deque()   # its entries of the bus's queue, oldest first
         self.alive = True
 
     def deliver(self, msg):
@@ -76,9 +85,10 @@ class LocalBus:
         """Return whether ``topic`` (as a node names it, before remapping) goes by the bus."""
         return topic in LOCAL_TOPICS
 
-    def subscribe(self, topic_name: str, msg_type, callback, raw: bool) -> LocalSubscription:
-        """Add a reader of ``topic_name``; return its handle."""
-        subscription = LocalSubscription(topic_name, msg_type, callback, raw)
+    def subscribe(self, topic_name: str, msg_type, callback, raw: bool,
+                  depth: int = None) -> LocalSubscription:
+        """Add a reader of ``topic_name`` keeping ``depth`` messages; return its handle."""
+        subscription = LocalSubscription(topic_name, msg_type, callback, raw, depth)
         self.readers.setdefault(topic_name, []).append(subscription)
         return subscription
 
@@ -101,17 +111,26 @@ class LocalBus:
         self.writers[publisher.topic_name] -= 1
 
     def post(self, topic_name: str, msg_type, msg):
-        """Queue ``msg`` for every local reader of ``topic_name`` of the same type."""
+        """
+        Queue ``msg`` for every local reader of ``topic_name`` of the same type.
+
+        A reader with ``depth`` messages queued loses its oldest (left in the queue, dead).
+        """
         for reader in self.readers.get(topic_name, ()):
             if reader.msg_type is msg_type:     # DDS matches no reader of another type
-                self.queue.append((reader, msg))
+                entry = [reader, msg]
+                if reader.depth is not None and len(reader.queued) >= reader.depth:
+                    reader.queued.popleft()[0] = None
+                reader.queued.append(entry)
+                self.queue.append(entry)
 
     def drain(self, until_ns: int):
         """Deliver the queued messages in order until the queue is empty or ``until_ns``."""
         queue = self.queue
         while queue and time.monotonic_ns() < until_ns:
             reader, msg = queue.popleft()
-            if reader.alive:
+            if reader is not None and reader.alive:
+                reader.queued.popleft()
                 reader.deliver(msg)
 
     def outside_writers(self, node) -> list:
@@ -154,7 +173,10 @@ class OnBus:
         if self._bus is None or not self._bus.serves(topic):
             return super().create_subscription(msg_type, topic, callback, qos_profile,
                                                raw=raw, **kwargs)
-        return self._bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, raw)
+        depth = qos_profile if isinstance(qos_profile, int) else None \
+            if qos_profile.history == HistoryPolicy.KEEP_ALL else qos_profile.depth
+        return self._bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, raw,
+                                   depth)
 
     def destroy_publisher(self, publisher) -> bool:
         """Destroy a publisher, a wrapped one included."""

@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 SPIN_TIMEOUT = 0.1   # s: the longest wait, so a shutdown is seen this soon
-BUS_SLICE = 10_000_000         # ns: the longest run of local deliveries between two spins
+BUS_SLICE = 10_000_000         # ns: the longest run of local deliveries without a spin
 BUS_CHECK_PERIOD = 1_000_000_000   # ns: how often the local topics' writers are counted
 
 
@@ -93,11 +93,12 @@ def spin(executor, nodes, stop=(), bus=None):
     Spin ``executor`` until shutdown or ``stop``, calling the nodes' on_deadline in time.
 
     With a ``bus`` (nodes.local_bus), its queued deliveries are made between the spins,
-    at most ``BUS_SLICE`` at a time and never past a node's deadline; an outside writer of
-    its topics is warned about (checked every ``BUS_CHECK_PERIOD``).
+    never past a node's deadline, with a spin of the executor at least every
+    ``BUS_SLICE``; an outside writer of its topics is warned about (checked every
+    ``BUS_CHECK_PERIOD``).
     """
     timed = [node for node in nodes if hasattr(node, 'deadline_ns')]
-    check_at = 0
+    check_at = spun_at = 0
     while rclpy.ok() and not stop:
         timeout = SPIN_TIMEOUT
         now = time.monotonic_ns()
@@ -117,7 +118,12 @@ def spin(executor, nodes, stop=(), bus=None):
         if bus is not None:
             if bus.queue:
                 bus.drain(until)
+            if bus.queue:   # not all delivered by the deadline
+                if time.monotonic_ns() - spun_at < BUS_SLICE:
+                    continue    # the deadline first; the executor at least every slice
                 timeout = 0.0
+            else:   # all delivered: sleep until the deadline, not a round more (~50 us CPU)
+                timeout = min(timeout, max(0.0, (until - time.monotonic_ns()) * 1e-9))
             if now >= check_at:
                 check_at = now + BUS_CHECK_PERIOD
                 for topic in bus.outside_writers(nodes[0]):
@@ -126,6 +132,7 @@ def spin(executor, nodes, stop=(), bus=None):
                         'composed nodes hand that topic over in process (run the nodes as '
                         'processes to mix them)')
         executor.spin_once(timeout_sec=timeout)
+        spun_at = time.monotonic_ns()
 
 
 def run_nodes(factories, args=None, bus=None) -> int:
