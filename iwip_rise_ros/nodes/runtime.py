@@ -7,6 +7,7 @@ deadline, so steps land on absolute deadlines rather than on an rclpy timer (a 1
 rclpy timer delivers ~950 Hz here). The scheduling parameters (``realtime_priority``,
 ``cpu``; contract.parameters.SCHEDULING) of the nodes apply to the whole process.
 """
+import ctypes
 import os
 from pathlib import Path
 import signal
@@ -22,6 +23,22 @@ from rclpy.signals import SignalHandlerOptions
 SPIN_TIMEOUT = 0.1   # s: the longest wait, so a shutdown is seen this soon
 BUS_SLICE = 10_000_000         # ns: the longest run of local deliveries without a spin
 BUS_CHECK_PERIOD = 1_000_000_000   # ns: how often the local topics' writers are counted
+PR_SET_TIMERSLACK = 29     # prctl(2) option (linux/prctl.h)
+TIMER_SLACK_NS = 1000      # the kernel's default is 50 us
+
+
+def reduce_timer_slack(ns: int = TIMER_SLACK_NS) -> bool:
+    """
+    Set the calling thread's timer slack to ``ns``; threads it starts later inherit it.
+
+    With the default 50 us the kernel may wake a sleep to a deadline that much late
+    (docs/benchmarks.md: realtime composed, lateness p50 0.13 -> 0.08 ms with 1 us).
+    Return whether it was set (not on a system without prctl).
+    """
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, ns, 0, 0, 0) == 0
+    except (OSError, AttributeError):    # pragma: no cover - not Linux
+        return False
 
 
 def make_executor():
@@ -139,7 +156,8 @@ def run_nodes(factories, args=None, bus=None) -> int:
     """
     Create the nodes from ``factories`` and spin them on one executor until shut down.
 
-    ``bus``: the nodes' LocalBus (``composed``), drained by the spin loop.
+    ``bus``: the nodes' LocalBus (``composed``), drained by the spin loop. The process's
+    timer slack is 1 us (``reduce_timer_slack``), so that sleeps end on their deadlines.
 
     The Jazzy main() pattern, with rclpy's signal handlers replaced: SIGINT and SIGTERM
     only raise a flag that the spin loop checks at least every 0.1 s (it spins until the
@@ -151,6 +169,7 @@ def run_nodes(factories, args=None, bus=None) -> int:
     file at start-up print one line and return 2.
     """
     stop = []
+    reduce_timer_slack()    # before rclpy.init: its threads inherit it
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as exc:     # e.g. a malformed --params-file, an unsafe YAML tag
