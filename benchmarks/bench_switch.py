@@ -40,7 +40,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 
 SIM = ['-p', 'use_sim_time:=true']
-PLANT = {'theta0': 0.05, 'ground_truth_subscribers': 1, 'clock_decimation': 10}
+PLANT = {'theta0': 0.05, 'clock_decimation': 10}
 READER = """
 import rclpy
 from rclpy.experimental import EventsExecutor
@@ -56,6 +56,11 @@ try:
 except KeyboardInterrupt:
     pass
 """
+
+
+def ros_params(values: dict) -> list:
+    """Return ``values`` as ROS arguments: ``-p name:=value`` each."""
+    return [arg for key, value in values.items() for arg in ('-p', f'{key}:={value}')]
 
 
 def bag_losses(data, bag) -> str:
@@ -105,28 +110,26 @@ def main() -> int:
     start('recorder', '-m', 'iwip_rise_ros.nodes.bag_recorder', '--ros-args', *SIM,
           '-p', f'bag_path:={bag}')
     failover = {'failover': True, 'failover_timeout': args.failover_timeout}
+    plant = {**PLANT, 'ground_truth_subscribers': 1 + args.reader}    # the recorder, reader
     if args.reader:
         start('reader', '-c', READER)
     if args.composed:
         params = work / 'params.yaml'
         params.write_text(json.dumps({
-            'plant': {'ros__parameters': {**PLANT, 'ground_truth_subscribers':
-                                          1 + args.reader}},
+            'plant': {'ros__parameters': plant},
             'rise_controller': {'ros__parameters': failover if args.mutual else {}},
             'smc_controller': {'ros__parameters': failover}}))     # JSON is YAML
         start('composed', '-m', 'iwip_rise_ros.nodes.composed', '--controller', 'rise',
               '--standby', 'smc', '--ros-args', *SIM, '--params-file', str(params))
     else:
-        flags = [a for key, value in failover.items() for a in ('-p', f'{key}:={value}')]
+        flags = ros_params(failover)
         start('diff', '-m', 'iwip_rise_ros.nodes.differentiator', '--ros-args', *SIM)
         start('rise', '-m', 'iwip_rise_ros.nodes.controller', 'rise', '--ros-args', *SIM,
               *(flags if args.mutual else []))
         start('smc', '-m', 'iwip_rise_ros.nodes.controller', 'smc', '--ros-args', *SIM,
               '-p', 'autostart:=false', *flags)
         time.sleep(4.0)
-        start('plant', '-m', 'iwip_rise_ros.nodes.plant', '--ros-args',
-              *(a for key, value in {**PLANT, 'ground_truth_subscribers': 1 + args.reader}
-                .items() for a in ('-p', f'{key}:={value}')))
+        start('plant', '-m', 'iwip_rise_ros.nodes.plant', '--ros-args', *ros_params(plant))
     loop = {label: proc for label, proc in procs.items() if label != 'reader'}
     meter = CpuMeter(loop)
     failed = []      # the `iwip switch` runs that did not exit 0

@@ -88,9 +88,7 @@ def decode(raw: bytes) -> JointStateFields:
     8 of the payload is at an offset of 4 modulo 8.
     """
     size = len(raw)
-    if size < 24 or raw[0] != 0 or raw[1] not in (0, 1):
-        raise ValueError('malformed JointState: no CDR encapsulation header or truncated')
-    little = raw[1]
+    little = _endianness(raw)
     for block_little, block, frame, names in _READ_BLOCKS:
         if block_little == little and raw.startswith(block, 12):
             offset = 12 + len(block)
@@ -114,9 +112,14 @@ def decode(raw: bytes) -> JointStateFields:
 
 def frame_id(raw: bytes) -> str:
     """Return ``header.frame_id`` of CDR-serialized JointState ``raw`` (ValueError as decode)."""
+    return _string(raw, 12, _endianness(raw))[0]
+
+
+def _endianness(raw: bytes) -> int:
+    """Return 1 for little-endian CDR, 0 for big; ValueError without a header and stamp."""
     if len(raw) < 24 or raw[0] != 0 or raw[1] not in (0, 1):
         raise ValueError('malformed JointState: no CDR encapsulation header or truncated')
-    return _string(raw, 12, raw[1])[0]
+    return raw[1]
 
 
 # The frame_id and names blocks read last, as bytes: a message that starts with the same

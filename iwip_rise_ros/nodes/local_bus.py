@@ -40,7 +40,6 @@ class LocalSubscription:
         self.raw = raw
         self.depth = depth
         self.queued = deque()   # its entries of the bus's queue, oldest first
-        self.alive = True
 
     def deliver(self, msg):
         """Call the callback with ``msg`` (bytes or a message) in the form it asked for."""
@@ -77,7 +76,8 @@ class LocalBus:
         """Start with no readers, no writers and nothing queued."""
         self.readers = {}     # resolved topic name -> [LocalSubscription]
         self.writers = {}     # resolved topic name -> number of local publishers
-        self.queue = deque()  # (LocalSubscription, message) in publication order
+        self.queue = deque()  # [LocalSubscription, message] in publication order; a
+        #                       dropped entry's reader is None
         self.warned = set()
 
     @staticmethod
@@ -98,7 +98,8 @@ class LocalBus:
         if subscription not in readers:
             return False
         readers.remove(subscription)
-        subscription.alive = False
+        while subscription.queued:
+            subscription.queued.popleft()[0] = None
         return True
 
     def publisher(self, publisher, topic_name: str, msg_type) -> LocalPublisher:
@@ -129,7 +130,7 @@ class LocalBus:
         queue = self.queue
         while queue and time.monotonic_ns() < until_ns:
             reader, msg = queue.popleft()
-            if reader is not None and reader.alive:
+            if reader is not None:
                 reader.queued.popleft()
                 reader.deliver(msg)
 
@@ -173,8 +174,10 @@ class OnBus:
         if self._bus is None or not self._bus.serves(topic):
             return super().create_subscription(msg_type, topic, callback, qos_profile,
                                                raw=raw, **kwargs)
-        depth = qos_profile if isinstance(qos_profile, int) else None \
-            if qos_profile.history == HistoryPolicy.KEEP_ALL else qos_profile.depth
+        if isinstance(qos_profile, int):        # a history depth, as rclpy takes it
+            depth = qos_profile
+        else:
+            depth = None if qos_profile.history == HistoryPolicy.KEEP_ALL else qos_profile.depth
         return self._bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, raw,
                                    depth)
 

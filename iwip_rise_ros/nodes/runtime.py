@@ -119,7 +119,7 @@ def spin(executor, nodes, stop=(), bus=None):
     while rclpy.ok() and not stop:
         timeout = SPIN_TIMEOUT
         now = time.monotonic_ns()
-        until = now + BUS_SLICE
+        soonest = None      # the earliest deadline [ns]
         for node in timed:
             deadline = node.deadline_ns()
             if deadline is None:
@@ -131,16 +131,16 @@ def spin(executor, nodes, stop=(), bus=None):
                 if deadline is None:
                     continue
             timeout = min(timeout, max(0.0, (deadline - now) * 1e-9))
-            until = min(until, deadline)
+            soonest = deadline if soonest is None else min(soonest, deadline)
         if bus is not None:
             if bus.queue:
-                bus.drain(until)
-            if bus.queue:   # not all delivered by the deadline
+                end = now + BUS_SLICE
+                bus.drain(end if soonest is None else min(end, soonest))
                 if time.monotonic_ns() - spun_at < BUS_SLICE:
-                    continue    # the deadline first; the executor at least every slice
-                timeout = 0.0
-            else:   # all delivered: sleep until the deadline, not a round more (~50 us CPU)
-                timeout = min(timeout, max(0.0, (until - time.monotonic_ns()) * 1e-9))
+                    # The deadlines again (a delivery may have set one: the plant starts
+                    # on its first answer), then the rest of the queue or the sleep.
+                    continue
+                timeout = 0.0   # the executor at least every slice
             if now >= check_at:
                 check_at = now + BUS_CHECK_PERIOD
                 for topic in bus.outside_writers(nodes[0]):
