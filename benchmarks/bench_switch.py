@@ -12,14 +12,16 @@ SIGKILL's; more are false ones), the peak |theta1|, and the CPU per sample of ea
 process from the settled loop to the kill (``cpu_budget``; the ``iwip switch`` processes
 are not in it).
 
-``--composed`` runs plant, differentiator and both controllers as one ``composed`` process
-(``--controller rise --standby smc``: the loop topics handed over in process) beside the
-recorder; there is no controller process to SIGKILL then. ``--reader`` adds one more
+``--composed`` runs plant, differentiator, both controllers and the recorder as one
+``composed`` process (``--controller rise --standby smc --record``: the loop topics handed
+over in process; ``--recorder-apart``: the recorder as a process beside it); there is no
+controller process to SIGKILL then. ``--reader`` adds one more
 outside reader of ``ground_truth/joint_states`` at 1 kHz (typed, as ``ros2 topic echo`` or
 a plot reads it), not counted in the loop's CPU.
 
-Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N] [--composed]
-[--reader]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on UDP over loopback only.
+Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N] [--composed
+[--recorder-apart]] [--reader]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on UDP over
+loopback only.
 """
 import argparse
 import json
@@ -84,7 +86,10 @@ def main() -> int:
                         help='failover:=true on both controllers (mutual backup), not only '
                         'on the standby')
     parser.add_argument('--composed', action='store_true',
-                        help='plant, differentiator and both controllers in one process')
+                        help='plant, differentiator, both controllers and the recorder in '
+                        'one process')
+    parser.add_argument('--recorder-apart', action='store_true',
+                        help='with --composed: the recorder in a process of its own')
     parser.add_argument('--shm', action='store_true',
                         help="Fast DDS's default transports (shared memory) instead of UDP")
     parser.add_argument('--reader', action='store_true',
@@ -107,8 +112,9 @@ def main() -> int:
                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
 
     bag = work / 'bag'
-    start('recorder', '-m', 'iwip_rise_ros.nodes.bag_recorder', '--ros-args', *SIM,
-          '-p', f'bag_path:={bag}')
+    if args.recorder_apart or not args.composed:
+        start('recorder', '-m', 'iwip_rise_ros.nodes.bag_recorder', '--ros-args', *SIM,
+              '-p', f'bag_path:={bag}')
     failover = {'failover': True, 'failover_timeout': args.failover_timeout}
     plant = {**PLANT, 'ground_truth_subscribers': 1 + args.reader}    # the recorder, reader
     if args.reader:
@@ -118,9 +124,11 @@ def main() -> int:
         params.write_text(json.dumps({
             'plant': {'ros__parameters': plant},
             'rise_controller': {'ros__parameters': failover if args.mutual else {}},
-            'smc_controller': {'ros__parameters': failover}}))     # JSON is YAML
+            'smc_controller': {'ros__parameters': failover},
+            'bag_recorder': {'ros__parameters': {'bag_path': str(bag)}}}))  # JSON is YAML
+        record = [] if args.recorder_apart else ['--record']
         start('composed', '-m', 'iwip_rise_ros.nodes.composed', '--controller', 'rise',
-              '--standby', 'smc', '--ros-args', *SIM, '--params-file', str(params))
+              '--standby', 'smc', *record, '--ros-args', *SIM, '--params-file', str(params))
     else:
         flags = ros_params(failover)
         start('diff', '-m', 'iwip_rise_ros.nodes.differentiator', '--ros-args', *SIM)

@@ -2,10 +2,12 @@
 No lost messages in a bag (issue 17 point 5): a lockstep loop never outruns its recorder.
 
 The ``composed`` loop runs lockstep at full speed, recorded by a bag_recorder with its
-default topics; the plant waits for the recorder's acknowledgements
-(``contract.lockstep``, RECORDER_WINDOW). Every sample stamp must be in the bag exactly
-once on every stamped topic (sample 0, repeated on ``joint_states`` until the loop
-answers it, at least once), and the unstamped topics must have one message per sample
+default topics, in a process of its own or in the loop's (``composed --record``, on the
+local bus: its last samples are delivered after the plant ends the run); the plant waits
+for the recorder's acknowledgements (``contract.lockstep``, RECORDER_WINDOW). Every
+sample stamp must be in the bag exactly once on every stamped topic (sample 0, repeated
+on ``joint_states`` until the loop answers it, at least once), and the unstamped topics
+must have one message per sample
 (``disturbance``) or per answer (``effort``).
 """
 from collections import Counter
@@ -40,10 +42,16 @@ def _stamp_counts(bag) -> dict:
     return counts
 
 
-def _record_run(children, tmp_path, run: int):
+def _record_run(children, tmp_path, run: int, in_process: bool):
     """Record one composed lockstep run of DURATION s; return (bag path, plant log)."""
     bag = tmp_path / f'bag{run}'
     recorder, loop = f'recorder{run}', f'composed{run}'
+    if in_process:
+        proc = children.start(loop, 'composed', *SIM, *LOCKSTEP, '-p', f'duration:={DURATION}',
+                              '-p', f'bag_path:={bag}', extra=['--controller', 'rise', '--record'])
+        assert proc.wait(300) == 0, children.log(loop)
+        assert f'closed {bag}' in children.log(loop), children.log(loop)
+        return bag, children.log(loop)
     children.start(recorder, 'bag_recorder', *SIM, '-p', f'bag_path:={bag}')
     children.wait_log(recorder, 'recording')
     proc = children.start(loop, 'composed', *SIM, *LOCKSTEP, '-p', f'duration:={DURATION}',
@@ -53,11 +61,12 @@ def _record_run(children, tmp_path, run: int):
     return bag, children.log(loop)
 
 
-def test_a_full_speed_composed_lockstep_bag_holds_every_sample_once_three_times(children,
-                                                                                tmp_path):
+@pytest.mark.parametrize('in_process', [False, True], ids=['recorder apart', 'recorder in'])
+def test_a_full_speed_composed_lockstep_bag_holds_every_sample_once_three_times(
+        children, tmp_path, in_process):
     """Three 20 s runs in a row at full speed: zero lost and zero doubled stamps."""
     for run in range(3):
-        bag, log = _record_run(children, tmp_path, run)
+        bag, log = _record_run(children, tmp_path, run, in_process)
         assert f'done: {SAMPLES} cycles' in log and 'lockstep timeouts 0' in log, log
         assert 'acknowledged nothing' not in log, log
         counts = _stamp_counts(bag)

@@ -191,6 +191,41 @@ def test_mcap_bags_have_jazzy_metadata_without_a_rewrite(tmp_path, monkeypatch, 
         assert sum(1 for _ in bag.messages()) == count * len(topics)
 
 
+def _write_mcap(path, topics: dict, count: int, flush_every: int, store) -> bytes:
+    """Write ``count`` messages a topic as the recorder does; return the mcap file."""
+    payloads = {msgtype: serialized_sample(store, msgtype) for msgtype, _ in topics.values()}
+    writer = bag_write.open_writer(path)
+    try:
+        conns = {topic: bag_write.add_topic(writer, topic, msgtype, [bag_write.qos(depth)], store)
+                 for topic, (msgtype, depth) in topics.items()}
+        for k in range(count):
+            for topic, (msgtype, _) in topics.items():
+                writer.write(conns[topic], 1_000_000_000 + k * 1_000_000, payloads[msgtype])
+            if flush_every and k % flush_every == 0:
+                bag_write.flush_mcap(writer)
+    finally:
+        writer.close()
+    return (path / f'{path.name}.mcap').read_bytes()
+
+
+@pytest.mark.parametrize('topics, count, flush_every',
+                         [case[1:4] for case in JAZZY_MCAP_CASES if not case[4]],
+                         ids=[case[0] for case in JAZZY_MCAP_CASES if not case[4]])
+def test_mcap_chunks_are_closed_byte_for_byte_as_rosbags_closes_them(tmp_path, monkeypatch,
+                                                                     topics, count,
+                                                                     flush_every):
+    """Chunks of JazzyMcapWriter (indexes packed as written) are the bytes rosbags writes."""
+    from iwip_rise_ros.recording import bag_mcap
+    monkeypatch.setattr(bag_mcap.time, 'time_ns', lambda: 1_700_000_000_000_000_000)
+    store = bag_format.typestore()
+    ours = _write_mcap(tmp_path / 'ours' / 'bag', topics, count, flush_every, store)
+    monkeypatch.setattr(bag_mcap.JazzyMcapWriter, 'close_chunk',
+                        bag_mcap.McapWriter.close_chunk)
+    monkeypatch.setattr(bag_mcap.JazzyMcapWriter, 'message_index', list)
+    theirs = _write_mcap(tmp_path / 'theirs' / 'bag', topics, count, flush_every, store)
+    assert len(ours) > 100 * count and ours == theirs
+
+
 def ros2_metadata(storage, file_name, topics, start, duration):
     """metadata.yaml text laid out as rosbag2 (Jazzy, version 9) writes it."""
     total = sum(n for _, _, _, n in topics)

@@ -7,7 +7,8 @@ the outside writers, and the node mixin's routing by topic. The composed executa
 DDS is in test_nodes, test_switch and test_bag_completeness.
 """
 from iwip_rise_ros.contract.joint_state_cdr import decode, encode
-from iwip_rise_ros.nodes.local_bus import LOCAL_TOPICS, LocalBus, LocalPublisher, OnBus
+from iwip_rise_ros.nodes.local_bus import (LOCAL_TOPICS, LocalBus, LocalPublisher, OnBus,
+                                           RECORDER_TOPICS)
 import pytest
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.serialization import serialize_message
@@ -152,9 +153,51 @@ def test_a_local_publisher_publishes_for_outside_readers_too():
     publisher.publish(EFFORT)
     bus.drain(FOREVER)
     assert inner.sent == [EFFORT] and got == [EFFORT]
-    assert publisher.get_subscription_count() == 3 and bus.writers == {'/x': 1}
+    assert publisher.get_subscription_count() == 3 + 1 and bus.writers == {'/x': 1}
+    assert bus.readers['/x'][0].get_publisher_count() == 1
     bus.unpublish(publisher)
     assert bus.writers == {'/x': 0}
+
+
+def test_a_publishers_readers_are_dds_readers_and_local_readers_of_its_type():
+    """get_subscription_count: DDS's (3 here) and the bus's readers of its topic and type."""
+    bus = LocalBus()
+    publisher = bus.publisher(FakePublisher(), '/x', Float64)
+    counts = [publisher.get_subscription_count()]
+    for reader_type in (Float64, JointState, Float64):
+        bus.subscribe('/x', reader_type, print, False)
+        counts.append(publisher.get_subscription_count())
+    assert counts == [3, 4, 4, 5]
+
+
+@pytest.mark.parametrize('reader_sink, expected', [(True, [1.0, 2.0]), (False, [])])
+def test_once_the_loop_stopped_the_sinks_get_what_was_queued_and_the_rest_is_dropped(
+        reader_sink, expected):
+    """flush_sinks: a recorder gets the last samples; a controller, nothing more."""
+    bus, got, other = LocalBus(), [], []
+    bus.subscribe('/x', Float64, lambda m: got.append(m.data), False, sink=reader_sink)
+    bus.subscribe('/x', Float64, lambda m: other.append(m.data), False, sink=not reader_sink)
+    publisher = bus.publisher(FakePublisher(), '/x', Float64)
+    for value in (1.0, 2.0):
+        publisher.publish(Float64(data=value))
+    bus.flush_sinks()
+    assert got == expected and other == [1.0, 2.0][:2 - len(expected)] and not bus.pending()
+    assert all(not reader.queued for reader in bus.readers['/x'])
+
+
+def test_the_loops_readers_are_served_before_the_sinks_each_in_publication_order():
+    """A recorder behind (sink entries queued first) delays no controller; nor in a slice."""
+    bus, order = LocalBus(), []
+    bus.subscribe('/x', Float64, lambda m: order.append(('sink', m.data)), False, sink=True)
+    bus.subscribe('/x', Float64, lambda m: order.append(('loop', m.data)), False)
+    publisher = bus.publisher(FakePublisher(), '/x', Float64)
+    for value in (1.0, 2.0):
+        publisher.publish(Float64(data=value))
+    bus.drain(0)                                    # out of time: nothing
+    assert order == [] and bus.pending()
+    bus.drain(FOREVER)
+    assert order == [('loop', 1.0), ('loop', 2.0), ('sink', 1.0), ('sink', 2.0)]
+    assert not bus.pending()
 
 
 class GraphNode:
@@ -248,6 +291,33 @@ def test_on_a_bus_the_loop_topics_go_through_it_and_the_others_through_dds(topic
     node.destroy_publisher(publisher)
     assert node.calls[-1] == ('destroy publisher', 'FakePublisher')
     assert bus.readers.get(resolved, []) == [] and bus.writers.get(resolved, 0) == 0
+
+
+@pytest.mark.parametrize('topics, served', [
+    (LOCAL_TOPICS, False),                      # composed
+    (LOCAL_TOPICS | RECORDER_TOPICS, True),     # composed --record
+])
+def test_the_recorders_topics_go_by_the_bus_only_with_the_recorder_in_process(topics,
+                                                                              served):
+    """The ground truth, disturbance and acknowledgements: on the bus with --record."""
+    bus = LocalBus(topics)
+    node = Node('n', bus=bus)
+    for topic in ('ground_truth/joint_states', 'disturbance', 'recorded'):
+        subscription = node.create_subscription(Float64, topic, print, 10)
+        assert (subscription != ('dds', topic)) is served, topic
+
+
+class Recorder(OnBus, BaseNode):
+    """A node that only records: its bus readers are sinks."""
+
+    BUS_SINK = True
+
+
+def test_a_recording_nodes_bus_readers_are_sinks_and_the_others_are_not():
+    """Every reader a node makes on the bus has its BUS_SINK (OnBus)."""
+    bus = LocalBus()
+    assert Recorder('r', bus=bus).create_subscription(Float64, 'effort', print, 10).sink
+    assert not Node('n', bus=bus).create_subscription(Float64, 'effort', print, 10).sink
 
 
 def test_without_a_bus_every_topic_goes_through_dds():

@@ -253,3 +253,30 @@ def test_refuses_to_overwrite(tmp_path):
     assert proc.returncode == 2
     assert 'exists already' in err and len(err.strip().splitlines()) == 1
     assert [p.name for p in (tmp_path / 'bag').iterdir()] == ['keep']
+
+
+@pytest.mark.parametrize('namespace', ['', '/composed_test'])
+def test_in_process_the_recorder_reads_the_loops_topics_from_the_bus(tmp_path, namespace):
+    """``composed --record``: the loop's topics and the acks by the bus, the others by DDS."""
+    from iwip_rise_ros.nodes.bag_recorder import BagRecorder, close_and_report
+    from iwip_rise_ros.nodes.local_bus import (LOCAL_TOPICS, LocalBus, LocalPublisher,
+                                               LocalSubscription, RECORDER_TOPICS)
+    from rclpy.parameter import Parameter
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN_ID)
+    bus = LocalBus(LOCAL_TOPICS | RECORDER_TOPICS)
+    node = BagRecorder(bus=bus, context=context, namespace=namespace, parameter_overrides=[
+        Parameter('bag_path', value=str(tmp_path / 'bag'))])
+    try:
+        on_bus = {topic for topic, sub in node.subscriptions_by_topic.items()
+                  if isinstance(sub, LocalSubscription)}
+        assert on_bus == {f'{namespace}/{name}' for name in bag_format.DEFAULT_TOPICS
+                          if name in bus.topics}
+        assert len(on_bus) == 6      # the transition events (not 1 kHz) by DDS
+        assert len(node.subscriptions_by_topic) == len(bag_format.DEFAULT_TOPICS)
+        assert node.deferred is None and isinstance(node.ack_pub, LocalPublisher)
+        assert all(reader.sink for readers in bus.readers.values() for reader in readers)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert close_and_report(node) == 0

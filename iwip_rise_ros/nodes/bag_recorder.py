@@ -27,6 +27,12 @@ recorder subscribes to that topic last, once DDS has matched every writer the gr
 on its other topics (at most ``MATCH_TIMEOUT`` s, then with a warning naming the others),
 so that a writer matched late (the differentiator's estimates, 0.7 s into a run once) does
 not miss the start of the run.
+
+In ``composed --record`` it runs in the loop's process, on its nodes.local_bus: the loop's
+1 kHz topics and its acknowledgements go by the bus, not DDS (its readers are sinks,
+served to the end of the run), the ground truth is subscribed at once (the bus has no
+late match: sample 0 is in the bag without ``ground_truth_subscribers``), and a recording
+stopped early (a full disk) ends the run.
 """
 import datetime
 import errno
@@ -46,6 +52,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
 
+from .local_bus import OnBus
 from .parameters import ParameterTable
 from ..contract.lockstep import ACK_PERIOD, RECORDED
 from ..contract.parameters import RECORDER
@@ -84,8 +91,10 @@ def bag_qos(profile):
                          profile.avoid_ros_namespace_conventions)
 
 
-class BagRecorder(Node):
+class BagRecorder(OnBus, Node):
     """Subscribe to the topics and write every message into the bag."""
+
+    BUS_SINK = True     # on a bus: it publishes nothing the loop reads but its acks
 
     def __init__(self, **kwargs):
         """Declare the parameters, open the bag and subscribe."""
@@ -119,11 +128,13 @@ class BagRecorder(Node):
             self.counts[topic] = 0
             stamped = stamped or has_header
             callback = self._callback(topic, msgtype, has_header)
-            if topic == self.resolve_topic_name(GROUND_TRUTH.name) and len(topics) > 1:
+            on_bus = self._bus is not None and self._bus.serves(name)    # matched at once
+            if topic == self.resolve_topic_name(GROUND_TRUTH.name) and len(topics) > 1 \
+                    and not on_bus:
                 self.deferred = (topic, cls, callback)
             else:
                 self.subscriptions_by_topic[topic] = self.create_subscription(
-                    cls, topic, callback, self.qos, raw=True)
+                    cls, name, callback, self.qos, raw=True)    # as named: a bus serves it
         if self.deferred:
             self.match_deadline = time.monotonic() + self.MATCH_TIMEOUT
             self.match_timer = self.create_timer(self.MATCH_POLL, self._subscribe_deferred,
@@ -223,6 +234,9 @@ class BagRecorder(Node):
 
     def _stop(self, reason: str) -> bool:
         self.stopped = reason
+        if self._bus is not None:   # in the loop's process: the run ends with its record
+            self.get_logger().error(f'{reason}: stopped recording; ending the run')
+            self.context.try_shutdown()
         return False
 
     def _connect(self, topic: str, msgtype: str, graph: bool = True):
@@ -279,13 +293,13 @@ def main(args=None) -> int:
         code = 2
     finally:
         if node is not None:
-            code = _close(node) or code
+            code = close_and_report(node) or code
             node.destroy_node()
         rclpy.try_shutdown()
     return code
 
 
-def _close(node) -> int:
+def close_and_report(node) -> int:
     """Close the bag (metadata for what was written); print one line; return 1 on trouble."""
     try:
         total = node.close()

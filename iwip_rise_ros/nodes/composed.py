@@ -6,8 +6,10 @@ the same parameters (``--params-file`` sections by node name), spin on one execu
 hand the loop topics to one another in process (nodes.local_bus: every message is still
 published for outside readers; a writer of those topics outside the process is not heard).
 ``--standby`` adds the other controller as a standby (autostart false), ready for
-``iwip switch`` or ``ros2 lifecycle set``.
-Usage: ``composed [--controller rise|smc] [--standby rise|smc] [--ros-args ...]``.
+``iwip switch`` or ``ros2 lifecycle set``. ``--record`` adds the bag_recorder (its
+parameters, ``bag_path`` ..., by its section or ``-p``), fed by the bus: a recorder in
+another process costs every writer of the loop its DDS deliveries (docs/benchmarks.md).
+Usage: ``composed [--controller rise|smc] [--standby rise|smc] [--record] [--ros-args ...]``.
 """
 import argparse
 import sys
@@ -15,9 +17,10 @@ import sys
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
+from .bag_recorder import BagRecorder, close_and_report
 from .controller import ControllerNode, KINDS
 from .differentiator import DifferentiatorNode
-from .local_bus import LocalBus
+from .local_bus import LOCAL_TOPICS, LocalBus, RECORDER_TOPICS
 from .plant import PlantNode
 from .runtime import run_nodes
 
@@ -30,18 +33,30 @@ def main(args=None) -> int:
                         help='which controller node to run (default: rise)')
     parser.add_argument('--standby', choices=sorted(KINDS),
                         help='also run this controller, inactive (autostart false)')
+    parser.add_argument('--record', action='store_true',
+                        help='also run the bag_recorder, in process (its -p bag_path:=...)')
     options = parser.parse_args(remove_ros_args(argv)[1:])
     if options.standby == options.controller:
         print(f'composed: --standby must differ from --controller {options.controller}',
               file=sys.stderr)
         return 2
-    bus = LocalBus()
+    bus = LocalBus(LOCAL_TOPICS | RECORDER_TOPICS if options.record else LOCAL_TOPICS)
     factories = [lambda: PlantNode(bus=bus), lambda: DifferentiatorNode(bus=bus),
                  lambda: ControllerNode(options.controller, bus=bus)]
     if options.standby:
         factories.append(lambda: ControllerNode(options.standby, bus=bus, parameter_overrides=[
             Parameter('autostart', value=False)]))
-    return run_nodes(factories, argv, bus)
+    recorders = []
+
+    def recorder():
+        recorders.append(BagRecorder(bus=bus))
+        return recorders[-1]
+    if options.record:
+        factories.append(recorder)
+    code = run_nodes(factories, argv, bus)
+    for node in recorders:      # destroyed: the bag is closed with what it got
+        code = close_and_report(node) or code
+    return code
 
 
 if __name__ == '__main__':

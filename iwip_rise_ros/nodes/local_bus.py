@@ -11,7 +11,11 @@ from the spin loop (:func:`runtime.spin`), as DDS would: to every reader of the 
 type, the publishing node included, each keeping the last ``depth`` of its subscription's
 QoS (KEEP_LAST: a reader that falls behind loses the oldest, so that it answers fresh
 samples rather than a growing backlog). A writer of those topics outside the process is
-not heard, and is warned about (:meth:`LocalBus.outside_writers`).
+not heard, and is warned about (:meth:`LocalBus.outside_writers`). With the recorder in the
+process (``composed --record``) the bus serves ``RECORDER_TOPICS`` too, and its readers
+are sinks: served after the loop's readers, so that a recorder behind never delays a
+controller, and to the end: what is queued for them when the loop stops is still
+delivered (:meth:`LocalBus.flush_sinks`), so that the bag has the last samples.
 """
 from collections import deque
 import time
@@ -19,27 +23,39 @@ import time
 from rclpy.qos import HistoryPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from ..contract.topics import CLOCK, CONTROLLER_STATE, EFFORT, ESTIMATED_JOINT_STATES, JOINT_STATES
+from ..contract import lockstep
+from ..contract.topics import (CLOCK, CONTROLLER_STATE, DISTURBANCE, EFFORT,
+                               ESTIMATED_JOINT_STATES, GROUND_TRUTH, JOINT_STATES)
 
 LOCAL_TOPICS = frozenset(t.name for t in (CLOCK, JOINT_STATES, ESTIMATED_JOINT_STATES, EFFORT,
                                           CONTROLLER_STATE))
+# Read in process only by a recorder there: the plant's other 1 kHz topics, its acks.
+RECORDER_TOPICS = frozenset(t.name for t in (GROUND_TRUTH, DISTURBANCE, lockstep.RECORDED))
 
 
 class LocalSubscription:
     """A subscription served by the bus: the callback, its type, raw (CDR bytes) or typed."""
 
-    def __init__(self, topic_name: str, msg_type, callback, raw: bool, depth: int = None):
+    def __init__(self, bus: 'LocalBus', topic_name: str, msg_type, callback, raw: bool,
+                 depth: int = None, sink: bool = False):
         """
         Read ``topic_name`` (resolved) of ``msg_type``; ``raw``: the callback takes bytes.
 
-        ``depth``: the messages kept for it at most (None: all, KEEP_ALL).
+        ``depth``: the messages kept for it at most (None: all, KEEP_ALL). ``sink``: a
+        reader that publishes nothing (a recorder), served to the end.
         """
+        self.bus = bus
         self.topic_name = topic_name
         self.msg_type = msg_type
         self.callback = callback
         self.raw = raw
         self.depth = depth
+        self.sink = sink
         self.queued = deque()   # its entries of the bus's queue, oldest first
+
+    def get_publisher_count(self) -> int:
+        """Return the writers it hears: the local ones of its topic, as rclpy's would."""
+        return self.bus.writers.get(self.topic_name, 0)
 
     def deliver(self, msg):
         """Call the callback with ``msg`` (bytes or a message) in the form it asked for."""
@@ -64,6 +80,12 @@ class LocalPublisher:
         self.publisher.publish(msg)
         self.bus.post(self.topic_name, self.msg_type, msg)
 
+    def get_subscription_count(self) -> int:
+        """Return its readers: DDS's (outside the process) and the bus's of its type."""
+        local = sum(reader.msg_type is self.msg_type
+                    for reader in self.bus.readers.get(self.topic_name, ()))
+        return self.publisher.get_subscription_count() + local
+
     def __getattr__(self, name):
         """Return the rclpy publisher's attribute (get_subscription_count, ...)."""
         return getattr(self.publisher, name)
@@ -72,23 +94,24 @@ class LocalPublisher:
 class LocalBus:
     """The queue of local deliveries, and the readers and writers of each local topic."""
 
-    def __init__(self):
-        """Start with no readers, no writers and nothing queued."""
+    def __init__(self, topics=LOCAL_TOPICS):
+        """Serve ``topics`` (as nodes name them); no readers, writers or queue yet."""
+        self.topics = frozenset(topics)
         self.readers = {}     # resolved topic name -> [LocalSubscription]
         self.writers = {}     # resolved topic name -> number of local publishers
         self.queue = deque()  # [LocalSubscription, message] in publication order; a
         #                       dropped entry's reader is None
+        self.sink_queue = deque()   # the same, for the sinks
         self.warned = set()
 
-    @staticmethod
-    def serves(topic: str) -> bool:
+    def serves(self, topic: str) -> bool:
         """Return whether ``topic`` (as a node names it, before remapping) goes by the bus."""
-        return topic in LOCAL_TOPICS
+        return topic in self.topics
 
     def subscribe(self, topic_name: str, msg_type, callback, raw: bool,
-                  depth: int = None) -> LocalSubscription:
+                  depth: int = None, sink: bool = False) -> LocalSubscription:
         """Add a reader of ``topic_name`` keeping ``depth`` messages; return its handle."""
-        subscription = LocalSubscription(topic_name, msg_type, callback, raw, depth)
+        subscription = LocalSubscription(self, topic_name, msg_type, callback, raw, depth, sink)
         self.readers.setdefault(topic_name, []).append(subscription)
         return subscription
 
@@ -123,16 +146,28 @@ class LocalBus:
                 if reader.depth is not None and len(reader.queued) >= reader.depth:
                     reader.queued.popleft()[0] = None
                 reader.queued.append(entry)
-                self.queue.append(entry)
+                (self.sink_queue if reader.sink else self.queue).append(entry)
+
+    def pending(self) -> bool:
+        """Return whether anything is queued."""
+        return bool(self.queue or self.sink_queue)
 
     def drain(self, until_ns: int):
-        """Deliver the queued messages in order until the queue is empty or ``until_ns``."""
-        queue = self.queue
-        while queue and time.monotonic_ns() < until_ns:
-            reader, msg = queue.popleft()
+        """Deliver in order until nothing is queued or ``until_ns``: the loop's, then sinks'."""
+        for queue in (self.queue, self.sink_queue):
+            while queue and time.monotonic_ns() < until_ns:
+                reader, msg = queue.popleft()
+                if reader is not None:
+                    reader.queued.popleft()
+                    reader.deliver(msg)
+
+    def flush_sinks(self):
+        """Once the loop stopped: drop what is queued for its readers; serve the sinks."""
+        for reader, _ in self.queue:
             if reader is not None:
-                reader.queued.popleft()
-                reader.deliver(msg)
+                reader.queued.clear()
+        self.queue.clear()
+        self.drain(2 ** 63)
 
     def outside_writers(self, node) -> list:
         """
@@ -153,8 +188,11 @@ class OnBus:
     """
     Node mixin: with ``bus`` (``composed``), the loop topics go through a :class:`LocalBus`.
 
-    Without one the node's publishers and subscriptions are rclpy's own, unchanged.
+    Without one the node's publishers and subscriptions are rclpy's own, unchanged. A node
+    that only records sets ``BUS_SINK``: its readers are sinks.
     """
+
+    BUS_SINK = False
 
     def __init__(self, *args, bus: LocalBus = None, **kwargs):
         """Keep ``bus`` before rclpy's Node is made (its TimeSource subscribes /clock)."""
@@ -179,7 +217,7 @@ class OnBus:
         else:
             depth = None if qos_profile.history == HistoryPolicy.KEEP_ALL else qos_profile.depth
         return self._bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, raw,
-                                   depth)
+                                   depth, self.BUS_SINK)
 
     def destroy_publisher(self, publisher) -> bool:
         """Destroy a publisher, a wrapped one included."""

@@ -133,7 +133,7 @@ def spin(executor, nodes, stop=(), bus=None):
             timeout = min(timeout, max(0.0, (deadline - now) * 1e-9))
             soonest = deadline if soonest is None else min(soonest, deadline)
         if bus is not None:
-            if bus.queue:
+            if bus.pending():
                 end = now + BUS_SLICE
                 bus.drain(end if soonest is None else min(end, soonest))
                 if time.monotonic_ns() - spun_at < BUS_SLICE:
@@ -203,6 +203,8 @@ def run_nodes(factories, args=None, bus=None) -> int:
               file=sys.stderr)
         code = 1
     finally:
+        if bus is not None:
+            bus.flush_sinks()       # a recorder in process gets the last samples
         for node in nodes:
             if hasattr(node, 'on_stop') and rclpy.ok():
                 node.on_stop()

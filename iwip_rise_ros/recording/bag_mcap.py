@@ -4,19 +4,23 @@ rosbags' mcap storage writing what Jazzy's rosbag2 mcap plugin writes (``JazzyMc
 It relies on the internals of rosbags' ``McapWriter``: ``bag_write.open_writer`` uses it
 only when ``bag_write.jazzy_mcap_support`` accepts the installed rosbags.
 """
+from collections import defaultdict
 from io import BytesIO
+import struct
 import time
 
-from rosbags.rosbag2.storage_mcap import (Channel, McapWriter, write_channel, write_record,
-                                          write_schema, write_string, write_uint16,
-                                          write_uint32, write_uint64)
+from rosbags.rosbag2.storage_mcap import (Channel, McapWriter, PendingChunk, write_channel,
+                                          write_record, write_schema, write_string,
+                                          write_uint16, write_uint32, write_uint64)
 
 from .bag_metadata import jazzy_metadata, ROS_DISTRO
 
 
 SCHEMA, CHANNEL, FOOTER, CHUNK_INDEX, STATISTICS = 0x03, 0x04, 0x02, 0x08, 0x0B
+CHUNK, MESSAGE_INDEX = 0x06, 0x07
 METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = 0x0C, 0x0D, 0x0E, 0x0F
 MAGIC = b'\x89MCAP0\r\n'
+INDEX_ENTRY = struct.Struct('<QQ')     # a message index entry: log time, offset in the chunk
 
 
 def _string_map(pairs: dict) -> bytes:
@@ -28,6 +32,20 @@ def _string_map(pairs: dict) -> bytes:
     return data.getvalue()
 
 
+class PackedIndex:
+    """A channel's message index in the pending chunk, packed as each message is written."""
+
+    __slots__ = ('data',)
+
+    def __init__(self):
+        """Start empty."""
+        self.data = bytearray()
+
+    def append(self, entry):
+        """Add ``(log time, offset)``, as rosbags' ``write`` appends it to a list."""
+        self.data += INDEX_ENTRY.pack(*entry)
+
+
 class JazzyMcapWriter(McapWriter):
     """
     rosbags' ``McapWriter`` with Jazzy's channel metadata and ``rosbag2`` metadata records.
@@ -35,12 +53,17 @@ class JazzyMcapWriter(McapWriter):
     Each channel's metadata has the ``topic_type_hash`` (RIHS01) after its
     ``offered_qos_profiles``; a ``rosbag2`` record ``{'ROS_DISTRO': 'jazzy'}`` follows the
     header, and the close writes a ``rosbag2`` record whose ``serialized_metadata`` is the
-    metadata.yaml text ``bag_metadata.finish_bag`` writes for a bag with messages.
+    metadata.yaml text ``bag_metadata.finish_bag`` writes for a bag with messages. Its
+    chunks are the bytes rosbags writes, their message indexes packed message by message
+    (``PackedIndex``).
     """
+
+    message_index = PackedIndex     # of each channel of the pending chunk
 
     def __init__(self, path, compression) -> None:
         """Open the file as rosbags does and write the ``ROS_DISTRO`` record."""
         super().__init__(path, compression)
+        self.chunk.msgs = defaultdict(self.message_index)
         self.opened_ns = time.time_ns()
         self.metadata_indexes: list = []
         self._write_metadata({'ROS_DISTRO': ROS_DISTRO})
@@ -53,6 +76,45 @@ class JazzyMcapWriter(McapWriter):
                                      connection.ext.serialization_format, metadata))
         self.channel_stats[connection.id] = 0
         write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    def close_chunk(self) -> None:
+        """
+        Write the pending chunk, its message indexes and keep its chunk index, as rosbags.
+
+        rosbags packs the indexes here, 8 bytes a call: 4 ms for a 1 MiB chunk (6,400 joint
+        states), a pause of the loop when it records in process (``composed --record``).
+        """
+        chunk = self.chunk
+        rec = BytesIO()
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
+        write_uint64(rec, chunk.bio.tell())
+        write_uint32(rec, 0)
+        compressed = self.compressor(chunk.bio.getvalue())
+        write_string(rec, self.compression)
+        write_uint64(rec, len(compressed))
+        rec.write(compressed)
+        chunk_start = self.bio.tell()
+        write_record(self.bio, CHUNK, rec)
+        chunk_end = self.bio.tell()
+        offsets = []
+        for cid, index in chunk.msgs.items():
+            offsets.append((cid, self.bio.tell()))
+            rec = BytesIO()
+            rec.write(struct.pack('<HI', cid, len(index.data)))
+            rec.write(index.data)
+            write_record(self.bio, MESSAGE_INDEX, rec)
+        rec = BytesIO()
+        rec.write(struct.pack('<QQQQI', chunk.message_start_time, chunk.message_end_time,
+                              chunk_start, chunk_end - chunk_start, 10 * len(offsets)))
+        for cid, offset in offsets:
+            rec.write(struct.pack('<HQ', cid, offset))
+        write_uint64(rec, self.bio.tell() - chunk_end)
+        write_string(rec, self.compression)
+        write_uint64(rec, len(compressed))
+        write_uint64(rec, chunk.bio.tell())
+        self.chunks.append(rec)
+        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(self.message_index))
 
     def close(self, version: int, metadata: str) -> None:
         """Write the pending chunk, the ``serialized_metadata`` record, the summary, close."""
