@@ -369,3 +369,78 @@ def test_recover_refusals(tmp_path, source, run):
     (tmp_path / 'sql' / 'sql.db3').write_bytes(b'')
     with pytest.raises(bag_format.BagError, match='sqlite3'):
         bag_recover.recover(tmp_path / 'sql')
+
+
+class StallingFile:
+    """A file whose writes wait for ``release`` (a disk in writeback), or fail with ``errno``."""
+
+    def __init__(self, errno_=None):
+        """Start empty, held."""
+        import threading
+        self.data, self.flushes, self.closed = bytearray(), 0, False
+        self.release, self.errno = threading.Event(), errno_
+
+    def tell(self) -> int:
+        """Return the size written."""
+        return len(self.data)
+
+    def write(self, data) -> int:
+        """Wait for the release, then keep ``data`` or fail."""
+        self.release.wait()
+        if self.errno:
+            raise OSError(self.errno, 'No space left on device')
+        self.data += data
+        return len(data)
+
+    def flush(self):
+        """Count a flush."""
+        self.flushes += 1
+
+    def close(self):
+        """Mark it closed."""
+        self.closed = True
+
+
+def test_a_background_file_returns_at_once_keeps_order_and_copies_what_it_was_given():
+    """A stalled disk stalls only the file's thread; tell and the content are the file's."""
+    from io import BytesIO
+    import time
+    from iwip_rise_ros.recording.bag_mcap import BackgroundFile
+    file = StallingFile()
+    background = BackgroundFile(file)
+    record = BytesIO(b'chunk')
+    started = time.monotonic()
+    background.write(b'head')
+    background.write(record.getbuffer())
+    record.seek(0)
+    record.write(b'XXXXX')          # the buffer changes after the write: the copy does not
+    background.flush()
+    assert time.monotonic() - started < 0.5 and background.tell() == 9 and file.data == b''
+    file.release.set()
+    background.flush(wait=True)
+    assert file.data == b'headchunk' and file.flushes == 2
+    background.close()
+    assert file.closed and not background.thread.is_alive()
+
+
+@pytest.mark.parametrize('next_call', ['write', 'flush', 'close'])
+def test_a_background_files_error_is_raised_by_the_next_call_and_nothing_more_is_written(
+        next_call):
+    """ENOSPC in the thread reaches the recorder (bag_recorder stops on it) at its next call."""
+    import errno
+    import time
+    from iwip_rise_ros.recording.bag_mcap import BackgroundFile
+    file = StallingFile(errno.ENOSPC)
+    file.release.set()
+    background = BackgroundFile(file)
+    background.write(b'lost')
+    deadline = time.monotonic() + 10.0
+    while background.error is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+    with pytest.raises(OSError) as raised:
+        getattr(background, next_call)(*([b'more'] if next_call == 'write' else []))
+    assert raised.value.errno == errno.ENOSPC and file.data == b''
+    if next_call != 'close':
+        with pytest.raises(OSError):
+            background.close()
+    assert file.closed

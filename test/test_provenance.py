@@ -88,7 +88,7 @@ def test_flush_mcap_puts_every_message_on_disk_before_close(tmp_path, run):
             writer.write(conn, k, store.serialize_cdr(float64(data=float(k)), bag_format.FLOAT64))
         mcap = tmp_path / 'bag' / 'bag.mcap'
         before = mcap.read_bytes()
-        bag_write.flush_mcap(writer)
+        bag_write.flush_mcap(writer, wait=True)
         after = mcap.read_bytes()
         stamps = []
         with open(mcap, 'rb') as stream:
@@ -98,7 +98,7 @@ def test_flush_mcap_puts_every_message_on_disk_before_close(tmp_path, run):
                         stamps.append(record.log_time)
         assert len(after) > len(before)
         assert stamps == list(range(50))
-        bag_write.flush_mcap(writer)  # nothing pending: no empty chunk
+        bag_write.flush_mcap(writer, wait=True)  # nothing pending: no empty chunk
         assert mcap.read_bytes() == after
     finally:
         writer.close()

@@ -2,11 +2,15 @@
 rosbags' mcap storage writing what Jazzy's rosbag2 mcap plugin writes (``JazzyMcapWriter``).
 
 It relies on the internals of rosbags' ``McapWriter``: ``bag_write.open_writer`` uses it
-only when ``bag_write.jazzy_mcap_support`` accepts the installed rosbags.
+only when ``bag_write.jazzy_mcap_support`` accepts the installed rosbags. Its file is a
+``BackgroundFile``: the disk's stalls stall a thread of its own, not the recorder's (nor,
+in ``composed --record``, the loop's).
 """
 from collections import defaultdict
 from io import BytesIO
+import queue
 import struct
+import threading
 import time
 
 from rosbags.rosbag2.storage_mcap import (Channel, McapWriter, PendingChunk, write_channel,
@@ -30,6 +34,70 @@ def _string_map(pairs: dict) -> bytes:
         write_string(data, key)
         write_string(data, value)
     return data.getvalue()
+
+
+class BackgroundFile:
+    """
+    A binary file written by a thread of its own: ``write`` hands a copy over and returns.
+
+    The page cache's writeback every 5 s held a writer for 30-370 ms here (a bag on the
+    VM's disk; none on tmpfs); in ``composed --record`` that was the loop's thread. Order
+    is kept; ``flush`` asks the thread to flush (and waits with ``wait``); ``close`` waits
+    for it. An OSError of the thread (ENOSPC) is raised by the next call; what comes after
+    it is not written.
+    """
+
+    def __init__(self, file):
+        """Take over ``file`` (open for writing) and start the thread."""
+        self.file = file
+        self.position = file.tell()
+        self.error = None
+        self.pending = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._write_out, name='bag file', daemon=True)
+        self.thread.start()
+
+    def write(self, data) -> int:
+        """Queue a copy of ``data`` (bytes, or a buffer about to change); return its size."""
+        self._raise()
+        data = bytes(data)
+        self.pending.put(data)
+        self.position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        """Return the position after everything written so far, as the file will have it."""
+        return self.position
+
+    def flush(self, wait: bool = False) -> None:
+        """Have the thread flush the file once what came before is written; ``wait`` for it."""
+        self._raise()
+        done = threading.Event()
+        self.pending.put(done)
+        if wait:
+            done.wait()
+            self._raise()
+
+    def close(self) -> None:
+        """Write out what is queued, stop the thread, close the file."""
+        self.pending.put(None)
+        self.thread.join()
+        self.file.close()
+        self._raise()
+
+    def _raise(self):
+        if self.error is not None:
+            raise self.error
+
+    def _write_out(self):
+        while (item := self.pending.get()) is not None:
+            flush = isinstance(item, threading.Event)
+            if self.error is None:
+                try:
+                    self.file.flush() if flush else self.file.write(item)
+                except OSError as exc:
+                    self.error = exc
+            if flush:
+                item.set()
 
 
 class PackedIndex:
@@ -63,6 +131,7 @@ class JazzyMcapWriter(McapWriter):
     def __init__(self, path, compression) -> None:
         """Open the file as rosbags does and write the ``ROS_DISTRO`` record."""
         super().__init__(path, compression)
+        self.bio = BackgroundFile(self.bio)
         self.chunk.msgs = defaultdict(self.message_index)
         self.opened_ns = time.time_ns()
         self.metadata_indexes: list = []

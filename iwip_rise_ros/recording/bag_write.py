@@ -110,12 +110,21 @@ def jazzy_mcap_support() -> str:
     return reason
 
 
-def flush_mcap(writer) -> None:
-    """Write the pending chunk of an open mcap ``writer`` to disk (see ``flush_support``)."""
+def flush_mcap(writer, wait: bool = False) -> None:
+    """
+    Write the pending chunk of an open mcap ``writer`` to disk (see ``flush_support``).
+
+    A ``bag_mcap.JazzyMcapWriter`` writes it from its file's thread, at once; ``wait``
+    returns once it is in the file.
+    """
+    from .bag_mcap import BackgroundFile
     storage = writer.storage
     if storage is not None and storage.chunk.bio.tell():
         storage.close_chunk()
-        storage.bio.flush()
+        if isinstance(storage.bio, BackgroundFile):
+            storage.bio.flush(wait)
+        else:
+            storage.bio.flush()
 
 
 def add_topic(writer, topic: str, msgtype: str, offered_qos_profiles=(), store=None):
