@@ -32,7 +32,7 @@ import sys
 import tempfile
 import time
 
-from cpu_budget import cpu_seconds, reaped_cpu_seconds
+from cpu_budget import cpu_seconds, reaped_cpu_seconds, verdict
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DONE = re.compile(r'done: (\d+) cycles in ([\d.]+) s wall = ([\d.]+) cycles/s; latency p50 '
@@ -206,10 +206,6 @@ def _realtime_row(label: str, seconds: float, real: dict) -> str:
                                                    else '') + f'; {_cpu(real)}')
 
 
-def _verdict(name: str, ok: bool, figure: str) -> str:
-    return f"  {'MET    ' if ok else 'NOT MET'} {name}: {figure}"
-
-
 def composed_runs(count: int, seconds: float) -> int:
     """Run ``composed`` in realtime ``count`` times for ``seconds``; print each and the falls."""
     falls = 0
@@ -219,8 +215,8 @@ def composed_runs(count: int, seconds: float) -> int:
         print(f"run {k + 1}: fallen {real['fallen']}; "
               + _realtime_row('composed', seconds, real), flush=True)
     print(f'load average after: {os.getloadavg()[0]:.2f}')
-    print(_verdict(f'realtime composed: {count} runs of {seconds:g} s without a fall',
-                   falls == 0, f'{falls} fell'))
+    print(verdict(f'realtime composed: {count} runs of {seconds:g} s without a fall',
+                  falls == 0, f'{falls} fell'))
     return 0
 
 
@@ -280,17 +276,17 @@ def main() -> int:
     print(f'load average after: {os.getloadavg()[0]:.2f}')
     print('issue 12 targets:')
     for label, (rate, _, ring_rate) in lockstep.items():
-        print(_verdict(f'lockstep 3 processes ({label}) >= 85 % of the ring',
-                       rate >= 0.85 * ring_rate, f'{100 * rate / ring_rate:.0f} %'))
+        print(verdict(f'lockstep 3 processes ({label}) >= 85 % of the ring',
+                      rate >= 0.85 * ring_rate, f'{100 * rate / ring_rate:.0f} %'))
     best = max(rate for rate, _, _ in lockstep.values())
-    print(_verdict('lockstep 3 processes >= 2000 cycles/s', best >= 2000, f'{best:.0f}'))
+    print(verdict('lockstep 3 processes >= 2000 cycles/s', best >= 2000, f'{best:.0f}'))
     best_composed = max(rate for _, rate, _ in lockstep.values())
-    print(_verdict('composed >= 8000 cycles/s', best_composed >= 8000, f'{best_composed:.0f}'))
+    print(verdict('composed >= 8000 cycles/s', best_composed >= 8000, f'{best_composed:.0f}'))
     print('issue 22 targets (lockstep):')
-    print(_verdict('composed >= 5000 cycles/s', best_composed >= 5000, f'{best_composed:.0f}'))
+    print(verdict('composed >= 5000 cycles/s', best_composed >= 5000, f'{best_composed:.0f}'))
     for label, (rate, composed, _) in lockstep.items():
-        print(_verdict(f'composed no slower than 3 processes ({label})', composed >= rate,
-                       f'{composed:.0f} against {rate:.0f} cycles/s'))
+        print(verdict(f'composed no slower than 3 processes ({label})', composed >= rate,
+                      f'{composed:.0f} against {rate:.0f} cycles/s'))
     for label, real in rows.items():
         if 'load' in label:
             continue
@@ -298,8 +294,8 @@ def main() -> int:
         rate = periods / real['wall']
         lost = 100 * real['missed'] / (periods + real['missed'])
         ok = rate >= 999 and lost < 0.1 and real['p99_ms'] < 1.0
-        print(_verdict(f'realtime ({label}) >= 999/s, < 0.1 % missed, p99 < 1 ms', ok,
-                       f"{rate:.1f}/s, {lost:.2f} %, p99 {real['p99_ms']:.3f} ms"))
+        print(verdict(f'realtime ({label}) >= 999/s, < 0.1 % missed, p99 < 1 ms', ok,
+                      f"{rate:.1f}/s, {lost:.2f} %, p99 {real['p99_ms']:.3f} ms"))
     return 0
 
 

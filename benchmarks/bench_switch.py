@@ -10,7 +10,7 @@ without an answer at each switch (the gap), samples answered twice, the torque j
 switch, the failover gap in periods, the failovers each controller logged (one is the
 SIGKILL's; more are false ones), the peak |theta1|, and the CPU per sample of each
 process from the settled loop to the kill (``cpu_budget``; the ``iwip switch`` processes
-are not in it).
+are not in it), and issue 22's swap-loop targets, MET or NOT MET.
 
 ``--composed`` runs plant, differentiator, both controllers and the recorder as one
 ``composed`` process (``--controller rise --standby smc --record``: the loop topics handed
@@ -25,6 +25,7 @@ loopback only.
 """
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import signal
@@ -33,7 +34,7 @@ import sys
 import tempfile
 import time
 
-from cpu_budget import CpuMeter
+from cpu_budget import CpuMeter, verdict
 from iwip_rise_ros.contract.topics import FAILOVER_TIMEOUT
 from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.switches import answers
@@ -65,14 +66,35 @@ def ros_params(values: dict) -> list:
     return [arg for key, value in values.items() for arg in ('-p', f'{key}:={value}')]
 
 
-def bag_losses(data, bag) -> str:
-    """Return, per stamped JointState topic of the bag, the samples missing between its ends."""
-    cells = []
+def bag_losses(data) -> dict:
+    """Return {stamped JointState topic: (samples, missing between its ends)} of the bag."""
+    losses = {}
     for topic in ('joint_states', 'estimated_joint_states', 'ground_truth/joint_states'):
         stamps = np.unique(np.round(data.get(topic).t * 1e3).astype(int))
         missing = int(stamps[-1] - stamps[0] + 1 - len(stamps)) if len(stamps) else -1
-        cells.append(f'{topic} {len(stamps)} samples, {missing} missing')
-    return f'{bag}: ' + '; '.join(cells)
+        losses[topic] = len(stamps), missing
+    return losses
+
+
+def targets(rate: float, loop_ms: float, lost: int, missing: int, switched: int, asked: int,
+            false_failovers: int, kill_gap) -> list:
+    """
+    Return issue 22's swap-loop targets, each MET or NOT MET with this run's figure.
+
+    ``kill_gap``: the periods from the SIGKILL to the failover (inf: none), None in composed.
+    """
+    lines = [verdict('>= 999 samples/s (< 0.1 % missed)', rate >= 999.0,
+                     f'{rate:.1f} ({max(0.0, 100.0 * (1.0 - rate / 1000.0)):.2f} % missed)'),
+             verdict('0 lost before a controller, 0 missing in the bag',
+                     lost == 0 and missing == 0, f'{lost} and {missing}'),
+             verdict(f'iwip switch {asked}/{asked}', switched == asked, f'{switched}/{asked}'),
+             verdict('0 false failovers', false_failovers == 0, str(false_failovers)),
+             verdict('<= 1.0 core-ms a sample, the whole loop', loop_ms <= 1.0,
+                     f'{loop_ms:.3f}')]
+    if kill_gap is not None:        # processes: the active controller was SIGKILLed
+        lines.append(verdict('SIGKILL caught within 20 periods', kill_gap <= 20,
+                             f'{kill_gap} periods' if kill_gap < math.inf else 'not caught'))
+    return lines
 
 
 def main() -> int:
@@ -202,8 +224,19 @@ def main() -> int:
     print(f"failovers logged: rise {logged['rise']}, smc {logged['smc']} (the SIGKILL's: "
           f'{killed}; false ones: {sum(logged.values()) - killed})')
     print(f'peak |theta1| from 1 s before the first switch: {theta.max():.2e} rad')
-    print(f'bag: {bag_losses(data, bag)}')
-    print(meter.table(logs['composed' if args.composed else 'plant']))
+    losses = bag_losses(data)
+    print(f'bag: {bag}: ' + '; '.join(f'{topic} {count} samples, {missing} missing'
+                                      for topic, (count, missing) in losses.items()))
+    plant_log = logs['composed' if args.composed else 'plant']
+    print(meter.table(plant_log))
+    _, rate, per = meter.per_sample(plant_log)
+    print('issue 22 swap-loop targets:')
+    kill_gap = None if args.composed else failover[-1].gap if failover else math.inf
+    for line in targets(rate, sum(per.values()), len(result.lost),
+                        sum(missing for _, missing in losses.values()),
+                        args.switches - len(failed), args.switches,
+                        sum(logged.values()) - killed, kill_gap):
+        print(line)
     print(f'logs and bag in {work}')
     return 0
 

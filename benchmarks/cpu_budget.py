@@ -3,6 +3,7 @@ CPU per sample of each process of a loop (issue 22): utime + stime from ``/proc`
 
 ``CpuMeter`` reads the CPU seconds of each process at two instants; the plant's ``timing:``
 lines (one a wall second, with its step count) give its rate between them, so the samples.
+``verdict`` is the line a benchmark prints for each target of an issue.
 """
 import math
 import os
@@ -53,12 +54,22 @@ class CpuMeter:
         """Note the time and the CPU of every process."""
         self.t1, self.last = time.time(), self._read()
 
-    def table(self, plant_log: str) -> str:
-        """Return the CPU per sample [core-ms] of each process and of the whole loop."""
+    def per_sample(self, plant_log: str) -> tuple:
+        """Return (span [s], samples/s, {label: core-ms a sample}) from start to stop."""
         span = self.t1 - self.t0
         rate = sample_rate(plant_log, self.t0, self.t1)
         per = {label: (self.last[label] - self.first[label]) / (span * rate) * 1e3
                for label in self.first if label in self.last}
+        return span, rate, per
+
+    def table(self, plant_log: str) -> str:
+        """Return the CPU per sample [core-ms] of each process and of the whole loop."""
+        span, rate, per = self.per_sample(plant_log)
         cells = ', '.join(f'{label} {ms:.3f}' for label, ms in per.items())
         return (f'cpu per sample [core-ms] over {span:.1f} s at {rate:.1f} samples/s: {cells}; '
                 f'loop {sum(per.values()):.3f}')
+
+
+def verdict(name: str, ok: bool, figure: str) -> str:
+    """Return a target's line: MET or NOT MET, its name, the figure measured."""
+    return f"  {'MET    ' if ok else 'NOT MET'} {name}: {figure}"
