@@ -148,19 +148,8 @@ def test_mcap_bags_have_jazzy_metadata_without_a_rewrite(tmp_path, monkeypatch, 
     else:
         assert bag_write.jazzy_mcap_support() is None, bag_write.jazzy_mcap_support()
     store = bag_format.typestore()
-    payloads = {msgtype: serialized_sample(store, msgtype) for msgtype, _ in topics.values()}
     path = tmp_path / 'bag'
-    writer = bag_write.open_writer(path)
-    try:
-        conns = {topic: bag_write.add_topic(writer, topic, msgtype, [bag_write.qos(depth)], store)
-                 for topic, (msgtype, depth) in topics.items()}
-        for k in range(count):
-            for topic, (msgtype, _) in topics.items():
-                writer.write(conns[topic], 1_000_000_000 + k * 1_000_000, payloads[msgtype])
-            if flush_every and k % flush_every == 0:
-                bag_write.flush_mcap(writer)
-    finally:
-        writer.close()
+    _write_mcap(path, topics, count, flush_every, store)
     file = path / 'bag.mcap'
     closed, opened_ns = file.stat(), 1_700_000_000_000_000_000
     bag_metadata.finish_bag(path, opened_ns)
