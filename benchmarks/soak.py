@@ -6,11 +6,13 @@ Starts the swap loop of ``bench_switch`` as processes on a private ROS_DOMAIN_ID
 ``failover:=true``, the default ``failover_timeout``) and bag_recorder (its default topics,
 into a temporary bag); samples each one's VmRSS every 10 s, and prints the growth from
 the end of the first minute (start-up allocations excluded) to the end, that growth scaled
-to 60 minutes, and the recorder's closing line. A benchmark, not a test.
+to 60 minutes, and the recorder's closing line. ``--composed``: the same loop as one
+``composed --controller rise --standby smc --record`` process. A benchmark, not a test.
 
-    scripts/with-ros python benchmarks/soak.py --minutes 60
+    scripts/with-ros python benchmarks/soak.py --minutes 60 [--composed]
 """
 import argparse
+import json
 from pathlib import Path
 import sys
 import tempfile
@@ -38,21 +40,35 @@ def main() -> int:
     """Run the soak and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--minutes', type=float, default=60.0)
+    parser.add_argument('--composed', action='store_true',
+                        help='the loop and its recorder in one composed process')
     args = parser.parse_args()
     if not args.minutes * 60.0 > WARMUP + PERIOD:
         parser.error(f'--minutes must be above {(WARMUP + PERIOD) / 60:.2f}')
     with tempfile.TemporaryDirectory(prefix='iwip-soak-') as tmp:
         kids = Children(Path(tmp))
+        plant = ('-p', 'theta0:=0.02', '-p', 'clock_decimation:=10')
+        # the logs of the plant, the standby and the recorder
+        logs = dict.fromkeys(('plant', 'smc', 'bag_recorder'), 'composed') if args.composed \
+            else {label: label for label in ('plant', 'smc', 'bag_recorder')}
         try:
-            kids.start('bag_recorder', 'bag_recorder', *SIM, '-p', f'bag_path:={tmp}/bag')
-            kids.start('levant_differentiator', 'levant_differentiator', *SIM)
-            kids.start('rise', 'rise_controller', *SIM)
-            kids.start('smc', 'smc_controller', *SIM, '-p', 'autostart:=false',
-                       '-p', 'failover:=true')
-            for label, line in (('rise', 'rise:'), ('smc', 'smc:'),
-                                ('bag_recorder', 'recording')):
-                kids.wait_log(label, line)
-            kids.start('plant', 'plant', '-p', 'theta0:=0.02', '-p', 'clock_decimation:=10')
+            if args.composed:
+                params = Path(tmp) / 'params.yaml'
+                params.write_text(json.dumps(      # JSON is YAML
+                    {'smc_controller': {'ros__parameters': {'failover': True}}}))
+                kids.start('composed', 'composed', *SIM, *plant, '-p', f'bag_path:={tmp}/bag',
+                           '--params-file', str(params),
+                           extra=['--controller', 'rise', '--standby', 'smc', '--record'])
+            else:
+                kids.start('bag_recorder', 'bag_recorder', *SIM, '-p', f'bag_path:={tmp}/bag')
+                kids.start('levant_differentiator', 'levant_differentiator', *SIM)
+                kids.start('rise', 'rise_controller', *SIM)
+                kids.start('smc', 'smc_controller', *SIM, '-p', 'autostart:=false',
+                           '-p', 'failover:=true')
+                for label, line in (('rise', 'rise:'), ('smc', 'smc:'),
+                                    ('bag_recorder', 'recording')):
+                    kids.wait_log(label, line)
+                kids.start('plant', 'plant', *plant)
             start = time.monotonic()
             samples = {label: [] for label in kids.procs}
             while time.monotonic() - start < args.minutes * 60.0:
@@ -61,11 +77,12 @@ def main() -> int:
                 for label, proc in kids.procs.items():
                     assert proc.poll() is None, kids.log(label)
                     samples[label].append((t, rss_mb(proc.pid)))
-            fell = 'fell' in kids.log('plant')
+            fell = 'fell' in kids.log(logs['plant'])
         finally:
             kids.stop_all()
-        closed = [line for line in kids.log('bag_recorder').splitlines() if 'closed' in line]
-        failovers = kids.log('smc').count('failing over')
+        closed = [line for line in kids.log(logs['bag_recorder']).splitlines()
+                  if 'closed' in line]
+        failovers = kids.log(logs['smc']).count('failing over')
     minutes = args.minutes
     print(f'soak: {minutes:g} min realtime at 1 kHz; pendulum fell: {fell}; failovers of '
           f'the standby: {failovers}; {closed[-1] if closed else "the recorder did not close"}')
