@@ -128,9 +128,8 @@ class BagRecorder(OnBus, Node):
             self.counts[topic] = 0
             stamped = stamped or has_header
             callback = self._callback(topic, msgtype, has_header)
-            on_bus = self._bus is not None and self._bus.serves(name)    # matched at once
             if topic == self.resolve_topic_name(GROUND_TRUTH.name) and len(topics) > 1 \
-                    and not on_bus:
+                    and not self.bus_serves(name):      # the bus matches at once
                 self.deferred = (topic, cls, callback)
             else:
                 self.subscriptions_by_topic[topic] = self.create_subscription(

@@ -87,7 +87,7 @@ class LocalPublisher:
         return self.publisher.get_subscription_count() + local
 
     def __getattr__(self, name):
-        """Return the rclpy publisher's attribute (get_subscription_count, ...)."""
+        """Return the rclpy publisher's attribute (wait_for_all_acked, ...)."""
         return getattr(self.publisher, name)
 
 
@@ -199,17 +199,21 @@ class OnBus:
         self._bus = bus
         super().__init__(*args, **kwargs)
 
+    def bus_serves(self, topic: str) -> bool:
+        """Return whether ``topic`` (as the node names it) goes by the node's bus."""
+        return self._bus is not None and self._bus.serves(topic)
+
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         """Create the rclpy publisher; on the bus, wrapped to reach the local readers too."""
         publisher = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
-        if self._bus is None or not self._bus.serves(topic):
+        if not self.bus_serves(topic):
             return publisher
         return self._bus.publisher(publisher, self.resolve_topic_name(topic), msg_type)
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, *, raw=False,
                             **kwargs):
         """Subscribe through DDS, or, for a loop topic on the bus, through the bus only."""
-        if self._bus is None or not self._bus.serves(topic):
+        if not self.bus_serves(topic):
             return super().create_subscription(msg_type, topic, callback, qos_profile,
                                                raw=raw, **kwargs)
         if isinstance(qos_profile, int):        # a history depth, as rclpy takes it

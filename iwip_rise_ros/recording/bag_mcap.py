@@ -170,14 +170,19 @@ class JazzyMcapWriter(McapWriter):
         for cid, index in chunk.msgs.items():
             offsets.append((cid, self.bio.tell()))
             rec = BytesIO()
-            rec.write(struct.pack('<HI', cid, len(index.data)))
-            rec.write(index.data)
+            write_uint16(rec, cid)
+            write_uint32(rec, len(index.data))
+            rec.write(index.data)       # the one change: packed already, not entry by entry
             write_record(self.bio, MESSAGE_INDEX, rec)
         rec = BytesIO()
-        rec.write(struct.pack('<QQQQI', chunk.message_start_time, chunk.message_end_time,
-                              chunk_start, chunk_end - chunk_start, 10 * len(offsets)))
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
+        write_uint64(rec, chunk_start)
+        write_uint64(rec, chunk_end - chunk_start)
+        write_uint32(rec, len(offsets) * 10)
         for cid, offset in offsets:
-            rec.write(struct.pack('<HQ', cid, offset))
+            write_uint16(rec, cid)
+            write_uint64(rec, offset)
         write_uint64(rec, self.bio.tell() - chunk_end)
         write_string(rec, self.compression)
         write_uint64(rec, len(compressed))
