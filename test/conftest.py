@@ -132,7 +132,7 @@ def same_metrics():
 
 @pytest.fixture(scope='session')
 def run():
-    """Run 3 s of RISE + Levant offline with a 0.3 N m sawtooth from 0.5 s (two mcap chunks)."""
+    """Run 3 s of RISE + Levant offline with a 0.3 N m sawtooth from 0.5 s (many mcap chunks)."""
     return run_closed_loop(Plant(disturbance=Sawtooth(0.3, 0.5, 2.5, 1.0)),
                            make_estimator('levant'),
                            RiseController(controller_preset('table2-theta0').gains), 3.0, 1e-3)

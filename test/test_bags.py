@@ -1,5 +1,6 @@
 """Bag reading, writing and recovery without ROS: round trips, ros2-bag-record layouts."""
 from collections import Counter
+from io import BytesIO
 from pathlib import Path
 import shutil
 
@@ -126,7 +127,7 @@ JOINTS_AND_EFFORT = {'/joint_states': (bag_format.JOINT_STATE, 1000),
 # whether rosbags' own McapWriter writes the bag (an untested rosbags), and whether
 # finish_bag then rewrites the mcap file.
 JAZZY_MCAP_CASES = [
-    ('joint states and effort, 2 chunks', JOINTS_AND_EFFORT, 8000, 0, False, False),
+    ('joint states and effort, many chunks', JOINTS_AND_EFFORT, 8000, 0, False, False),
     ('flushed as the recorder does', JOINTS_AND_EFFORT, 3000, 700, False, False),
     ('a type outside the contract', {'/chatter': ('std_msgs/msg/String', 7)}, 3, 0, False,
      False),
@@ -213,6 +214,21 @@ def test_mcap_chunks_are_closed_byte_for_byte_as_rosbags_closes_them(tmp_path, m
     monkeypatch.setattr(bag_mcap.JazzyMcapWriter, 'message_index', list)
     theirs = _write_mcap(tmp_path / 'theirs' / 'bag', topics, count, flush_every, store)
     assert len(ours) > 100 * count and ours == theirs
+
+
+def test_mcap_chunks_are_closed_at_chunk_bytes(tmp_path):
+    """Chunks end past CHUNK_BYTES (rosbags: 1 MiB), each a short close in the loop's thread."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+    from iwip_rise_ros.recording.bag_mcap import CHUNK_BYTES
+    store = bag_format.typestore()
+    data = _write_mcap(tmp_path / 'bag', JOINTS_AND_EFFORT, 8000, 0, store)
+    records = StreamReader(BytesIO(data), emit_chunks=True).records
+    sizes = [record.uncompressed_size for record in records if isinstance(record, Chunk)]
+    record = len(serialized_sample(store, bag_format.JOINT_STATE)) + 31    # its mcap Message
+    assert len(sizes) >= sum(sizes) // CHUNK_BYTES >= 8     # rosbags alone: 2 chunks
+    assert all(CHUNK_BYTES - record < size <= CHUNK_BYTES + record for size in sizes[:-1])
+    assert sizes[-1] <= CHUNK_BYTES + record
 
 
 def ros2_metadata(storage, file_name, topics, start, duration):
@@ -392,7 +408,6 @@ class StallingFile:
 
 def test_a_background_file_returns_at_once_keeps_order_and_copies_what_it_was_given():
     """A stalled disk stalls only the file's thread; tell and the content are the file's."""
-    from io import BytesIO
     import time
     from iwip_rise_ros.recording.bag_mcap import BackgroundFile
     file = StallingFile()

@@ -20,6 +20,21 @@ def no_nan(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
+NICED = {'switch': True, 'param': True, 'node': True, 'topic': True, 'bag': False,
+         'sim': False, 'experiment': False, 'report': False, 'recover': False}
+
+
+@pytest.mark.parametrize('name, niced', sorted(NICED.items()))
+def test_the_clients_of_a_running_loop_yield_the_cpu_to_it(monkeypatch, name, niced):
+    """switch, param, node and topic run at nice CLIENT_NICE; a loop's source or owner not."""
+    import argparse
+    calls = []
+    monkeypatch.setattr(cli, 'load_command', lambda n: (argparse.ArgumentParser(), lambda a: 0))
+    monkeypatch.setattr(cli.os, 'nice', calls.append)
+    assert cli.main([name]) == 0
+    assert calls == ([cli.CLIENT_NICE] if niced else [])
+
+
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory, run):
     return bag_write.write_run_bag(tmp_path_factory.mktemp('cli') / 'bag', run.columns)

@@ -84,7 +84,7 @@ def test_flush_mcap_puts_every_message_on_disk_before_close(tmp_path, run):
         conn = bag_write.add_topic(writer, '/effort', bag_format.FLOAT64, [bag_write.qos(10)])
         store = bag_format.typestore()
         float64 = store.types[bag_format.FLOAT64]
-        for k in range(50):  # far below the 1 MiB chunk size: nothing written unflushed
+        for k in range(50):  # far below bag_mcap.CHUNK_BYTES: nothing written unflushed
             writer.write(conn, k, store.serialize_cdr(float64(data=float(k)), bag_format.FLOAT64))
         mcap = tmp_path / 'bag' / 'bag.mcap'
         before = mcap.read_bytes()

@@ -204,7 +204,7 @@ class BagRecorder(OnBus, Node):
         Write one serialized message (registering its topic on first use); True if written.
 
         Every ``SPACE_CHECK`` messages the free space is checked: under ``RESERVE`` bytes
-        (a pending 1 MiB chunk, the summary and metadata.yaml must still fit), recording
+        (a pending chunk of up to 1 MiB, the summary and metadata.yaml must still fit), recording
         stops and main() closes the bag; an ENOSPC from the writer stops it too.
         """
         if self.stopped:

@@ -25,6 +25,10 @@ CHUNK, MESSAGE_INDEX = 0x06, 0x07
 METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = 0x0C, 0x0D, 0x0E, 0x0F
 MAGIC = b'\x89MCAP0\r\n'
 INDEX_ENTRY = struct.Struct('<QQ')     # a message index entry: log time, offset in the chunk
+CHUNK_BYTES = 128 * 1024
+"""A chunk is closed once it holds more (rosbags: 1 MiB). Closing one costs ~0.75 ms a MiB in
+the writing thread: up to 2.5 ms for a 1 MiB chunk in ``composed --record``'s loop, 0.1-0.4 ms
+for 128 KiB (docs/benchmarks.md)."""
 
 
 def _string_map(pairs: dict) -> bytes:
@@ -123,7 +127,7 @@ class JazzyMcapWriter(McapWriter):
     header, and the close writes a ``rosbag2`` record whose ``serialized_metadata`` is the
     metadata.yaml text ``bag_metadata.finish_bag`` writes for a bag with messages. Its
     chunks are the bytes rosbags writes, their message indexes packed message by message
-    (``PackedIndex``).
+    (``PackedIndex``), closed at :data:`CHUNK_BYTES`.
     """
 
     message_index = PackedIndex     # of each channel of the pending chunk
@@ -145,6 +149,12 @@ class JazzyMcapWriter(McapWriter):
                                      connection.ext.serialization_format, metadata))
         self.channel_stats[connection.id] = 0
         write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    def write(self, connection, timestamp: int, data) -> None:
+        """Write one message as rosbags does, closing the chunk past :data:`CHUNK_BYTES`."""
+        super().write(connection, timestamp, data)
+        if self.chunk.bio.tell() > CHUNK_BYTES:
+            self.close_chunk()
 
     def close_chunk(self) -> None:
         """

@@ -7,6 +7,9 @@ Bad names and impossible values print one line and return exit code 2; Ctrl-C en
 one line and 130 (after the ``finally`` blocks stopped any child node); a closed stdout
 pipe (``iwip report --json BAG | head``) ends quietly with 141, as SIGPIPE would.
 
+The clients of a running loop (:data:`YIELDING`) run at nice :data:`CLIENT_NICE`, so that the
+loop's processes get the CPU first on a busy machine.
+
 The flags that describe a run (``sim``, ``sweep``, ``experiment``, ``replay``) are declared
 once by :func:`add_run_arguments` and turned into one checked
 ``core.run_description.RunDescription`` by :func:`describe_from_args`.
@@ -33,6 +36,12 @@ COMMANDS = {
     'replay': ('.workflows.replay', 'offline re-run of differentiator + controller'),
     'switch': ('.ros2_verbs.switch', 'move the active role to another controller'),
 }
+
+YIELDING = ('switch', 'param', 'node', 'topic')
+"""The commands that are clients of a running loop (not ``bag play``: it may be a loop's
+source). Measured: ``iwip switch`` started every 2 s cost the composed swap loop 0.6-0.8 % of
+its periods at nice 0 and 0.3-0.4 % at nice 10 (docs/benchmarks.md)."""
+CLIENT_NICE = 10
 
 
 class UsageError(Exception):
@@ -178,6 +187,8 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         args = parser.parse_args(argv[1:])
+        if name in YIELDING:
+            os.nice(CLIENT_NICE)
         code = run(args)
         sys.stdout.flush()  # a closed pipe fails here, not at exit
         return code
