@@ -2,7 +2,7 @@
 ``iwip experiment``: the closed loop over the ROS nodes, recorded and reported.
 
 It starts ``bag_recorder``, a controller, ``levant_differentiator`` and ``plant`` as
-separate processes (or ``composed`` plus the recorder with ``--composed``) on a private
+separate processes (or one ``composed --record`` process with ``--composed``) on a private
 ROS_DOMAIN_ID, in lockstep, for the scenario's duration; then stops them cleanly, reads the
 bag and writes ``DIR/bag/``, ``DIR/metrics.json`` (the keys of ``iwip sim --json``),
 ``DIR/params.yaml`` and ``DIR/figures/*.png``. ``--visualize`` adds the ``visualizer``
@@ -59,7 +59,7 @@ def add_arguments(parser):
     add_run_arguments(parser, scenario='noisy')
     parser.add_argument('--params-file', help='a ROS params file applied after the scenario')
     parser.add_argument('--composed', action='store_true',
-                        help='plant, differentiator and controller in one process')
+                        help='plant, differentiator, controller and recorder in one process')
     parser.add_argument('--visualize', action='store_true',
                         help='also run the visualizer (markers for Foxglove or RViz) and '
                         'record its markers')
@@ -373,15 +373,15 @@ def _run_loop(out: Path, params: dict, kind: str, estimator: str, duration: floa
     wall_limit = 120.0 + 20.0 * duration
     bar = progress.bar(duration, 'experiment', fmt=progress.SIM_SECONDS, show=show_progress)
     try:
-        launch.start('bag_recorder', NODE_MODULES['bag_recorder'], ros_args)
-        time.sleep(1.0)
-        launch.check()
+        if not composed:
+            launch.start('bag_recorder', NODE_MODULES['bag_recorder'], ros_args)
+            time.sleep(1.0)
+            launch.check()
         if visualize:
             launch.start('visualizer', NODE_MODULES['visualizer'], ros_args)
-        if composed:
-            launch.start('composed', NODE_MODULES['composed'],
-                         ['--controller', kind] + ros_args + remap)
-            plant = launch.procs[-1][1]
+        if composed:    # the recorder in the loop's process, on its bus (issue 22)
+            plant = launch.start('composed', NODE_MODULES['composed'],
+                                 ['--controller', kind, '--record'] + ros_args + remap)
         else:
             launch.start(controller_node, NODE_MODULES[controller_node],
                          [kind] + ros_args + remap)
