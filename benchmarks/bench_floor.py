@@ -64,7 +64,7 @@ def main() -> int:
                         help='busy CPU a step [ms] (the composed swap loop: 0.5-0.8)')
     args = parser.parse_args()
     reduce_timer_slack()
-    print(f'load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}')
+    print('load average before: %.2f %.2f' % os.getloadavg()[:2])
     for clients in (False, True):
         steps, missed, started = run_loop(args.seconds, args.work_ms * 1e-3, clients)
         label = (f'with an rclpy process at nice {CLIENT_NICE} every {CLIENT_EVERY:g} s '
@@ -72,7 +72,7 @@ def main() -> int:
         print(f'bare loop, {args.work_ms:g} ms of work a step, {label}: '
               f'{steps / args.seconds:.1f} steps/s, {missed} missed periods '
               f'({100.0 * missed / (steps + missed):.3f} %)')
-    print(f'load average after: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}')
+    print('load average after: %.2f %.2f' % os.getloadavg()[:2])
     return 0
 
 

@@ -40,7 +40,7 @@ COMMANDS = {
 YIELDING = ('switch', 'param', 'node', 'topic')
 """The commands that are clients of a running loop (not ``bag play``: it may be a loop's
 source). Measured: ``iwip switch`` started every 2 s cost the composed swap loop 0.6-0.8 % of
-its periods at nice 0 and 0.3-0.4 % at nice 10 (docs/benchmarks.md)."""
+its periods at nice 0 and 0.25-0.47 % at nice 10 (docs/benchmarks.md)."""
 CLIENT_NICE = 10
 
 
