@@ -2,9 +2,10 @@
 nodes.local_bus, ROS-free: the in-process hand-off of ``composed`` (no rclpy context).
 
 What each kind of local reader gets of each kind of message, in publication order; a
-reader taken off, a drain that runs out of time, a reader that publishes (no recursion),
-the outside writers, and the node mixin's routing by topic. The composed executable over
-DDS is in test_nodes, test_switch and test_bag_completeness.
+reader taken off, a drain that runs out of time, a loop that catches up past the plant's
+deadline, a reader that publishes (no recursion), the outside writers, and the node
+mixin's routing by topic. The composed executable over DDS is in test_nodes, test_switch
+and test_bag_completeness.
 """
 from iwip_rise_ros.contract.joint_state_cdr import decode, encode
 from iwip_rise_ros.nodes.local_bus import (LOCAL_TOPICS, LocalBus, LocalPublisher, OnBus,
@@ -124,6 +125,42 @@ def test_a_drain_out_of_time_leaves_the_queue_for_the_next():
     assert got == [] and len(bus.queue) == 1
     bus.drain(FOREVER)
     assert got == [EFFORT]
+
+
+@pytest.mark.parametrize('depth, sink, catch_up_at', [
+    (10, False, 5),         # SUBSCRIPTION_DEPTH: behind at 5 queued, 5 before a loss
+    (100, False, 50),
+    (3, False, 2),
+    (2, False, 2),          # at least 2
+    (1, False, None),       # depth 1: pending, never behind
+    (None, False, None),    # KEEP_ALL loses nothing
+    (10, True, None),       # a sink never holds up the plant
+])
+def test_a_loop_reader_is_behind_at_half_its_depth(depth, sink, catch_up_at):
+    """catch_up_at: the queued messages at which the loop catches up before the plant."""
+    bus = LocalBus()
+    assert bus.subscribe('/x', Float64, print, False, depth, sink).catch_up_at == catch_up_at
+
+
+@pytest.mark.parametrize('posts, behind, delivered', [
+    (4, False, 0),      # 4 of 10 queued: the plant's deadline holds
+    (5, True, 5),       # half the depth: the loop's backlog goes past the deadline
+    (12, True, 10),     # too late for 2 of them: the oldest lost as before
+])
+def test_a_drain_past_the_deadline_only_while_the_loop_is_behind(posts, behind, delivered):
+    """drain(until passed, catch_up later) serves a behind loop to the end; no sink."""
+    bus, got, sunk = LocalBus(), [], []
+    bus.subscribe('/x', Float64, got.append, False, 10)
+    bus.subscribe('/x', Float64, sunk.append, False, 10, sink=True)
+    for value in range(posts):
+        bus.post('/x', Float64, Float64(data=float(value)))
+    assert bus.behind == behind
+    bus.drain(0, FOREVER)
+    assert len(got) == delivered and sunk == [] and not bus.behind
+    bus.drain(0)                # nothing behind: the deadline holds again
+    assert len(got) == delivered
+    bus.drain(FOREVER)
+    assert len(got) == min(posts, 10) and len(sunk) == min(posts, 10) and not bus.pending()
 
 
 def test_a_reader_that_publishes_is_answered_after_it_returns_not_inside_it():

@@ -10,12 +10,15 @@ by resolved name, after remapping) are served from the bus instead, in publicati
 from the spin loop (:func:`runtime.spin`), as DDS would: to every reader of the topic and
 type, the publishing node included, each keeping the last ``depth`` of its subscription's
 QoS (KEEP_LAST: a reader that falls behind loses the oldest, so that it answers fresh
-samples rather than a growing backlog). A writer of those topics outside the process is
-not heard, and is warned about (:meth:`LocalBus.outside_writers`). With the recorder in the
-process (``composed --record``) the bus serves ``RECORDER_TOPICS`` too, and its readers
-are sinks: served after the loop's readers, so that a recorder behind never delays a
-controller, and to the end: what is queued for them when the loop stops is still
-delivered (:meth:`LocalBus.flush_sinks`), so that the bag has the last samples.
+samples rather than a growing backlog). Before it comes to that, the loop catches up: once
+a reader of the loop holds half its depth (``catch_up_at``), its deliveries go before the
+next deadline of the plant, which steps late instead (issue 22: on two busy cores the
+differentiator lost samples in bursts, 1-57 in a minute). A writer of those topics outside
+the process is not heard, and is warned about (:meth:`LocalBus.outside_writers`). With the
+recorder in the process (``composed --record``) the bus serves ``RECORDER_TOPICS`` too,
+and its readers are sinks: served after the loop's readers, so that a recorder behind
+never delays a controller, and to the end: what is queued for them when the loop stops is
+still delivered (:meth:`LocalBus.flush_sinks`), so that the bag has the last samples.
 """
 from collections import deque
 import time
@@ -52,6 +55,9 @@ class LocalSubscription:
         self.depth = depth
         self.sink = sink
         self.queued = deque()   # its entries of the bus's queue, oldest first
+        # Queued messages at which the loop is behind: half the depth, at least 2 (a
+        # reader of depth 1 is never behind, only pending); none for a sink or KEEP_ALL.
+        self.catch_up_at = None if sink or depth is None or depth < 2 else max(2, depth // 2)
 
     def get_publisher_count(self) -> int:
         """Return the writers it hears: the local ones of its topic, as rclpy's would."""
@@ -102,6 +108,7 @@ class LocalBus:
         self.queue = deque()  # [LocalSubscription, message] in publication order; a
         #                       dropped entry's reader is None
         self.sink_queue = deque()   # the same, for the sinks
+        self.behind = False   # a loop reader reached its catch_up_at since the queue emptied
         self.warned = set()
 
     def serves(self, topic: str) -> bool:
@@ -138,28 +145,46 @@ class LocalBus:
         """
         Queue ``msg`` for every local reader of ``topic_name`` of the same type.
 
-        A reader with ``depth`` messages queued loses its oldest (left in the queue, dead).
+        A reader with ``depth`` messages queued loses its oldest (left in the queue, dead);
+        one holding its ``catch_up_at`` puts the bus ``behind``.
         """
         for reader in self.readers.get(topic_name, ()):
             if reader.msg_type is msg_type:     # DDS matches no reader of another type
                 entry = [reader, msg]
-                if reader.depth is not None and len(reader.queued) >= reader.depth:
-                    reader.queued.popleft()[0] = None
-                reader.queued.append(entry)
+                queued = reader.queued
+                if reader.depth is not None and len(queued) >= reader.depth:
+                    queued.popleft()[0] = None
+                queued.append(entry)
                 (self.sink_queue if reader.sink else self.queue).append(entry)
+                if reader.catch_up_at is not None and len(queued) >= reader.catch_up_at:
+                    self.behind = True
 
     def pending(self) -> bool:
         """Return whether anything is queued."""
         return bool(self.queue or self.sink_queue)
 
-    def drain(self, until_ns: int):
-        """Deliver in order until nothing is queued or ``until_ns``: the loop's, then sinks'."""
-        for queue in (self.queue, self.sink_queue):
-            while queue and time.monotonic_ns() < until_ns:
-                reader, msg = queue.popleft()
-                if reader is not None:
-                    reader.queued.popleft()
-                    reader.deliver(msg)
+    def drain(self, until_ns: int, catch_up_ns: int = None):
+        """
+        Deliver in order until nothing is queued or ``until_ns``: the loop's, then sinks'.
+
+        While the bus is ``behind``, the loop's go on until ``catch_up_ns`` (if later), and
+        the bus is no longer behind once the loop's queue is empty.
+        """
+        queue = self.queue
+        catch_up_ns = until_ns if catch_up_ns is None else max(until_ns, catch_up_ns)
+        while queue and time.monotonic_ns() < (catch_up_ns if self.behind else until_ns):
+            self._deliver(queue.popleft())
+        if not queue:
+            self.behind = False
+        while self.sink_queue and time.monotonic_ns() < until_ns:
+            self._deliver(self.sink_queue.popleft())
+
+    @staticmethod
+    def _deliver(entry):
+        reader, msg = entry
+        if reader is not None:
+            reader.queued.popleft()
+            reader.deliver(msg)
 
     def flush_sinks(self):
         """Once the loop stopped: drop what is queued for its readers; serve the sinks."""

@@ -110,7 +110,8 @@ def spin(executor, nodes, stop=(), bus=None):
     Spin ``executor`` until shutdown or ``stop``, calling the nodes' on_deadline in time.
 
     With a ``bus`` (nodes.local_bus), its queued deliveries are made between the spins,
-    never past a node's deadline, with a spin of the executor at least every
+    never past a node's deadline unless the bus is behind (then the loop's backlog goes
+    first, up to ``BUS_SLICE``), with a spin of the executor at least every
     ``BUS_SLICE``; an outside writer of its topics is warned about (checked every
     ``BUS_CHECK_PERIOD``).
     """
@@ -135,7 +136,7 @@ def spin(executor, nodes, stop=(), bus=None):
         if bus is not None:
             if bus.pending():
                 end = now + BUS_SLICE
-                bus.drain(end if soonest is None else min(end, soonest))
+                bus.drain(end if soonest is None else min(end, soonest), end)
                 if time.monotonic_ns() - spun_at < BUS_SLICE:
                     # The deadlines again (a delivery may have set one: the plant starts
                     # on its first answer), then the rest of the queue or the sleep.
