@@ -283,7 +283,9 @@ def main() -> int:
     best_composed = max(rate for _, rate, _ in lockstep.values())
     print(verdict('composed >= 8000 cycles/s', best_composed >= 8000, f'{best_composed:.0f}'))
     print('issue 22 targets (lockstep):')
-    print(verdict('composed >= 5000 cycles/s', best_composed >= 5000, f'{best_composed:.0f}'))
+    normal = max(rate for label, (_, rate, _) in lockstep.items() if 'SCHED_FIFO' not in label)
+    print(verdict('composed >= 5000 cycles/s (normal scheduler)', normal >= 5000,
+                  f'{normal:.0f}'))
     for label, (rate, composed, _) in lockstep.items():
         print(verdict(f'composed no slower than 3 processes ({label})', composed >= rate,
                       f'{composed:.0f} against {rate:.0f} cycles/s'))
