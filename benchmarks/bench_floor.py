@@ -25,6 +25,7 @@ PERIOD_NS = 1_000_000
 CLIENT = ('import time, rclpy; rclpy.init(); node = rclpy.create_node("_bench_floor_client"); '
           'time.sleep(0.5); node.destroy_node(); rclpy.shutdown()')
 CLIENT_EVERY = 2.0      # s (wall), bench_switch's pause between two `iwip switch`
+WORK_MS = 0.55          # ms of busy CPU a step: the composed swap loop's (0.5-0.8)
 
 
 def run_loop(seconds: float, work_s: float, clients: bool) -> tuple:
@@ -60,7 +61,7 @@ def main() -> int:
     """Print the floor, alone and with the client starts."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--seconds', type=float, default=30.0)
-    parser.add_argument('--work-ms', type=float, default=0.55,
+    parser.add_argument('--work-ms', type=float, default=WORK_MS,
                         help='busy CPU a step [ms] (the composed swap loop: 0.5-0.8)')
     args = parser.parse_args()
     reduce_timer_slack()

@@ -17,10 +17,12 @@ are not in it), and issue 22's swap-loop targets, MET or NOT MET.
 over in process; ``--recorder-apart``: the recorder as a process beside it); there is no
 controller process to SIGKILL then. ``--reader`` adds one more
 outside reader of ``ground_truth/joint_states`` at 1 kHz (typed, as ``ros2 topic echo`` or
-a plot reads it), not counted in the loop's CPU.
+a plot reads it), not counted in the loop's CPU. First, for ``--floor`` seconds (0: not),
+the machine's floor in this invocation: bench_floor's bare loop with the client starts, the
+yardstick of the missed periods (as the ring is bench_lockstep's).
 
 Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N] [--composed
-[--recorder-apart]] [--reader]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on UDP over
+[--recorder-apart]] [--reader] [--floor S]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on UDP over
 loopback only.
 """
 import argparse
@@ -34,8 +36,10 @@ import sys
 import tempfile
 import time
 
+from bench_floor import run_loop, WORK_MS
 from cpu_budget import CpuMeter, verdict
 from iwip_rise_ros.contract.topics import FAILOVER_TIMEOUT
+from iwip_rise_ros.nodes.runtime import reduce_timer_slack
 from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.switches import answers
 import numpy as np
@@ -116,7 +120,17 @@ def main() -> int:
                         help="Fast DDS's default transports (shared memory) instead of UDP")
     parser.add_argument('--reader', action='store_true',
                         help='one more outside reader of ground_truth/joint_states')
+    parser.add_argument('--floor', type=float, default=30.0,
+                        help="seconds of the machine's floor first (bench_floor; 0: none)")
     args = parser.parse_args()
+    floor = None
+    if args.floor > 0:
+        reduce_timer_slack()    # as the nodes and bench_floor
+        steps, missed, started = run_loop(args.floor, WORK_MS * 1e-3, clients=True)
+        floor = 100.0 * missed / (steps + missed)
+        print(f"the machine's floor: a bare loop ({WORK_MS:g} ms of work a step, {started} "
+              f'client starts) missed {missed} periods in {args.floor:g} s ({floor:.2f} %)',
+              flush=True)
     # UDP over loopback, as the tests (config/fastdds_udp_loopback.xml): with shared memory
     # the SIGKILLed controller stalled the plant's writers for 1 s, which was the failover.
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80),
@@ -237,6 +251,8 @@ def main() -> int:
                         args.switches - len(failed), args.switches,
                         sum(logged.values()) - killed, kill_gap):
         print(line)
+    if floor is not None:
+        print(f"  (the machine's floor in this invocation: {floor:.2f} % missed)")
     print(f'logs and bag in {work}')
     return 0
 
