@@ -22,8 +22,8 @@ the machine's floor in this invocation: bench_floor's bare loop with the client 
 yardstick of the missed periods (as the ring is bench_lockstep's).
 
 Usage: ``PYTHONPATH=. python benchmarks/bench_switch.py [--switches N] [--composed
-[--recorder-apart]] [--reader] [--floor S]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on UDP over
-loopback only.
+[--recorder-apart]] [--reader] [--floor S]``. Runs on a private ROS_DOMAIN_ID, Fast DDS on
+UDP over loopback only.
 """
 import argparse
 import json

@@ -11,14 +11,15 @@ from the spin loop (:func:`runtime.spin`), as DDS would: to every reader of the 
 type, the publishing node included, each keeping the last ``depth`` of its subscription's
 QoS (KEEP_LAST: a reader that falls behind loses the oldest, so that it answers fresh
 samples rather than a growing backlog). Before it comes to that, the loop catches up: once
-a reader of the loop holds half its depth (``catch_up_at``), its deliveries go before the
-next deadline of the plant, which steps late instead (issue 22: on two busy cores the
-differentiator lost samples in bursts, 1-57 in a minute). A writer of those topics outside
-the process is not heard, and is warned about (:meth:`LocalBus.outside_writers`). With the
-recorder in the process (``composed --record``) the bus serves ``RECORDER_TOPICS`` too,
-and its readers are sinks: served after the loop's readers, so that a recorder behind
-never delays a controller, and to the end: what is queued for them when the loop stops is
-still delivered (:meth:`LocalBus.flush_sinks`), so that the bag has the last samples.
+a reader of the loop holds half its depth (``catch_up_at``), the loop's deliveries go on
+past the plant's next deadline, and the plant steps late instead (issue 22: on two busy
+cores the differentiator lost samples in bursts, 1-57 in a minute). A writer of those
+topics outside the process is not heard, and is warned about
+(:meth:`LocalBus.outside_writers`). With the recorder in the process (``composed
+--record``) the bus serves ``RECORDER_TOPICS`` too, and its readers are sinks: served after
+the loop's readers, so that a recorder behind never delays a controller, and to the end:
+what is queued for them when the loop stops is still delivered
+(:meth:`LocalBus.flush_sinks`), so that the bag has the last samples.
 """
 from collections import deque
 import time
