@@ -57,6 +57,17 @@ def run_loop(seconds: float, work_s: float, clients: bool) -> tuple:
     return schedule.steps, schedule.missed, len(procs)
 
 
+def floor(seconds: float, work_ms: float, clients: bool) -> tuple:
+    """Run the bare loop with the nodes' timer slack; return (its line, % periods missed)."""
+    reduce_timer_slack()
+    steps, missed, started = run_loop(seconds, work_ms * 1e-3, clients)
+    percent = 100.0 * missed / (steps + missed)
+    label = (f'with an rclpy process at nice {CLIENT_NICE} every {CLIENT_EVERY:g} s '
+             f'({started} started)' if clients else 'alone')
+    return (f'bare loop, {work_ms:g} ms of work a step, {label}: {steps / seconds:.1f} '
+            f'steps/s, {missed} missed periods ({percent:.3f} %)'), percent
+
+
 def main() -> int:
     """Print the floor, alone and with the client starts."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
@@ -64,15 +75,9 @@ def main() -> int:
     parser.add_argument('--work-ms', type=float, default=WORK_MS,
                         help='busy CPU a step [ms] (the composed swap loop: 0.5-0.8)')
     args = parser.parse_args()
-    reduce_timer_slack()
     print('load average before: %.2f %.2f' % os.getloadavg()[:2])
     for clients in (False, True):
-        steps, missed, started = run_loop(args.seconds, args.work_ms * 1e-3, clients)
-        label = (f'with an rclpy process at nice {CLIENT_NICE} every {CLIENT_EVERY:g} s '
-                 f'({started} started)' if clients else 'alone')
-        print(f'bare loop, {args.work_ms:g} ms of work a step, {label}: '
-              f'{steps / args.seconds:.1f} steps/s, {missed} missed periods '
-              f'({100.0 * missed / (steps + missed):.3f} %)')
+        print(floor(args.seconds, args.work_ms, clients)[0])
     print('load average after: %.2f %.2f' % os.getloadavg()[:2])
     return 0
 

@@ -36,10 +36,9 @@ import sys
 import tempfile
 import time
 
-from bench_floor import run_loop, WORK_MS
+import bench_floor
 from cpu_budget import CpuMeter, verdict
 from iwip_rise_ros.contract.topics import FAILOVER_TIMEOUT
-from iwip_rise_ros.nodes.runtime import reduce_timer_slack
 from iwip_rise_ros.recording.bag_read import read_bag
 from iwip_rise_ros.recording.switches import answers
 import numpy as np
@@ -125,12 +124,8 @@ def main() -> int:
     args = parser.parse_args()
     floor = None
     if args.floor > 0:
-        reduce_timer_slack()    # as the nodes and bench_floor
-        steps, missed, started = run_loop(args.floor, WORK_MS * 1e-3, clients=True)
-        floor = 100.0 * missed / (steps + missed)
-        print(f"the machine's floor: a bare loop ({WORK_MS:g} ms of work a step, {started} "
-              f'client starts) missed {missed} periods in {args.floor:g} s ({floor:.2f} %)',
-              flush=True)
+        line, floor = bench_floor.floor(args.floor, bench_floor.WORK_MS, clients=True)
+        print(f"the machine's floor: {line}", flush=True)
     # UDP over loopback, as the tests (config/fastdds_udp_loopback.xml): with shared memory
     # the SIGKILLed controller stalled the plant's writers for 1 s, which was the failover.
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80),
